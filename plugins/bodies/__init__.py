@@ -1,0 +1,1 @@
+"""Built-in rigid bodies (none yet: the landslide issue adds prescribed and incline_slide)."""

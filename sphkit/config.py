@@ -1,0 +1,371 @@
+"""Validated configuration of a simulation: pydantic models, file loading, overrides.
+
+Loading validates everything before anything is allocated or compiled. Each plugin's
+section is validated by that plugin's own ``Options`` model; every error names the dotted
+key, the value, what is allowed and the plugin that owns the key.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import tomllib
+from pathlib import Path
+from typing import Annotated, Any
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+
+from sphkit.errors import ConfigError, PluginError, did_you_mean
+from sphkit.interfaces import Options, Plugin
+from sphkit.registry import Registry, get_registry
+
+PositiveFloat = Annotated[float, Field(gt=0, allow_inf_nan=False)]
+"""A finite number > 0."""
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class RunConfig(_Strict):
+    """Time loop and output settings."""
+
+    end_time: PositiveFloat = Field(description="simulated time to reach, s")
+    output_interval: PositiveFloat = Field(description="simulated time between frames, s")
+    probe_interval: PositiveFloat | None = Field(
+        None, description="simulated time between probe samples, s (default: output_interval)")
+    dt: PositiveFloat | None = Field(
+        None, description="fixed time step, s (default: the scheme's adaptive step)")
+    max_steps: int | None = Field(None, gt=0, description="stop after this many steps")
+    max_speed: PositiveFloat | None = Field(
+        None, description="blow-up bound on particle speed, m/s (default: the scheme's)")
+    output: str | None = Field(None, description="netCDF path (default: <config stem>.nc)")
+    progress: bool = Field(True, description="show a progress bar")
+
+
+class PluginChoice(BaseModel):
+    """A resolved plugin section: its name, class and validated options."""
+
+    model_config = ConfigDict(frozen=True, arbitrary_types_allowed=True)
+
+    name: str
+    cls: Any = Field(exclude=True)
+    options: Any
+
+    def dump(self) -> dict[str, Any]:
+        return {"name": self.name, **self.options.model_dump(mode="json")}
+
+
+class KernelChoice(PluginChoice):
+    """Kernel section: a plugin plus the smoothing length ratio h/dx."""
+
+    h_over_dx: float = 1.5
+
+    def dump(self) -> dict[str, Any]:
+        return {**super().dump(), "h_over_dx": self.h_over_dx}
+
+
+class Material(BaseModel):
+    """A fluid material: its name, reference density and rheology."""
+
+    model_config = ConfigDict(frozen=True, arbitrary_types_allowed=True)
+
+    name: str
+    density: float
+    rheology: PluginChoice
+
+    def dump(self) -> dict[str, Any]:
+        return {"name": self.name, "density": self.density,
+                "rheology": {"model": self.rheology.name,
+                             **self.rheology.options.model_dump(mode="json")}}
+
+
+class _RawMaterial(_Strict):
+    name: str = Field(pattern=r"^[A-Za-z][A-Za-z0-9_\-]*$",
+                      description="material name used by scenes")
+    density: PositiveFloat = Field(description="reference density rho_0, kg/m^3")
+    rheology: dict[str, Any] = Field(
+        default_factory=lambda: {"model": "newtonian", "mu": 0.0},
+        description="rheology table: model = <rheology plugin> and its parameters")
+
+
+class _RawConfig(_Strict):
+    run: RunConfig
+    scene: dict[str, Any] = Field(description="scene table: name = <scene plugin> and options")
+    scheme: dict[str, Any] = Field(default_factory=lambda: {"name": "wcsph"},
+                                   description="scheme table: name = <scheme plugin>")
+    kernel: dict[str, Any] = Field(default_factory=lambda: {"name": "cubic_spline"},
+                                   description="kernel table: name and h_over_dx")
+    boundary: dict[str, Any] = Field(default_factory=lambda: {"name": "dummy_particles"},
+                                     description="boundary table: name = <boundary plugin>")
+    materials: list[_RawMaterial] = Field(min_length=1, description="[[materials]] tables")
+    bodies: list[dict[str, Any]] = Field(default_factory=list, description="[[bodies]] tables")
+    gravity: tuple[float, float] = Field((0.0, -9.81), description="body force, m/s^2")
+
+    @field_validator("materials")
+    @classmethod
+    def _unique_names(cls, mats: list[_RawMaterial]) -> list[_RawMaterial]:
+        names = [m.name for m in mats]
+        dup = {n for n in names if names.count(n) > 1}
+        if dup:
+            raise ValueError(f"material names must be unique; repeated: {sorted(dup)}")
+        return mats
+
+
+class Config(BaseModel):
+    """A fully validated simulation configuration (frozen)."""
+
+    model_config = ConfigDict(frozen=True, arbitrary_types_allowed=True)
+
+    run: RunConfig
+    scene: PluginChoice
+    scheme: PluginChoice
+    kernel: KernelChoice
+    boundary: PluginChoice
+    materials: tuple[Material, ...]
+    bodies: tuple[PluginChoice, ...] = ()
+    gravity: tuple[float, float]
+    source: str | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        """The resolved config (defaults filled in) as plain data; loads back to an equal Config."""
+        return {
+            "run": self.run.model_dump(mode="json"),
+            "scene": self.scene.dump(),
+            "scheme": self.scheme.dump(),
+            "kernel": self.kernel.dump(),
+            "boundary": self.boundary.dump(),
+            "materials": [m.dump() for m in self.materials],
+            "bodies": [b.dump() for b in self.bodies],
+            "gravity": list(self.gravity),
+        }
+
+    def to_json(self) -> str:
+        return json.dumps(self.to_dict(), sort_keys=True)
+
+    def material(self, name: str) -> Material:
+        for m in self.materials:
+            if m.name == name:
+                return m
+        raise ConfigError(f"unknown material {name!r}.{did_you_mean(name, self.material_names)}"
+                          f" Defined materials: {', '.join(self.material_names)}")
+
+    @property
+    def material_names(self) -> tuple[str, ...]:
+        return tuple(m.name for m in self.materials)
+
+    def with_overrides(self, overrides: dict[str, Any] | list[str],
+                       registry: Registry | None = None) -> Config:
+        """A new Config with dotted-key overrides applied and everything validated again."""
+        raw = self.to_dict()
+        items = parse_overrides(overrides) if isinstance(overrides, list) else overrides
+        for key, value in items.items():
+            set_dotted(raw, key, value)
+        return validate_config(raw, registry=registry, source=self.source)
+
+
+# -- reading -------------------------------------------------------------------------------
+def read_file(path: str | Path) -> dict[str, Any]:
+    """Parse a TOML, YAML or JSON file into plain data."""
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(f"config file {str(path)!r} does not exist")
+    text = path.read_text()
+    suffix = path.suffix.lower()
+    try:
+        if suffix == ".toml":
+            return tomllib.loads(text)
+        if suffix in (".yaml", ".yml"):
+            import yaml
+
+            data = yaml.safe_load(text)
+        elif suffix == ".json":
+            data = json.loads(text)
+        else:
+            raise ConfigError(f"config file {str(path)!r}: unknown format {suffix!r}; "
+                              "use .toml, .yaml, .yml or .json")
+    except (tomllib.TOMLDecodeError, json.JSONDecodeError, ValueError) as exc:
+        if isinstance(exc, ConfigError):
+            raise
+        raise ConfigError(f"config file {str(path)!r} could not be parsed: {exc}") from None
+    except Exception as exc:  # yaml errors
+        raise ConfigError(f"config file {str(path)!r} could not be parsed: {exc}") from None
+    if not isinstance(data, dict):
+        raise ConfigError(f"config file {str(path)!r} must hold a table/mapping at top level")
+    return data
+
+
+def load_config(path: str | Path, overrides: list[str] | dict[str, Any] | None = None,
+                registry: Registry | None = None) -> Config:
+    """Load and validate a simulation config file (TOML, YAML or JSON).
+
+    ``overrides`` are dotted keys (``{"scene.dx": 0.01}`` or ``["scene.dx=0.01"]``) applied
+    before validation; a list of materials is addressed by material name
+    (``materials.water.density``).
+    """
+    raw = read_file(path)
+    if overrides:
+        items = parse_overrides(overrides) if isinstance(overrides, list) else overrides
+        for key, value in items.items():
+            set_dotted(raw, key, value)
+    return validate_config(raw, registry=registry, source=str(path))
+
+
+def parse_overrides(items: list[str]) -> dict[str, Any]:
+    """``["a.b=1", "c=x"]`` to ``{"a.b": 1, "c": "x"}``; values parse as TOML, else strings."""
+    out: dict[str, Any] = {}
+    for item in items:
+        if "=" not in item:
+            raise ConfigError(f"override {item!r} must look like dotted.key=value")
+        key, value = item.split("=", 1)
+        out[key.strip()] = parse_value(value.strip())
+    return out
+
+
+def parse_value(text: str) -> Any:
+    """Interpret a command-line value as TOML (number, bool, array, inline table), else str."""
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text
+
+
+def set_dotted(raw: dict[str, Any], key: str, value: Any) -> None:
+    """Set ``raw[a][b]... = value`` for ``key = "a.b..."``; lists of tables match by name."""
+    parts = key.split(".")
+    node: Any = raw
+    for depth, part in enumerate(parts[:-1]):
+        node = _child(node, part, ".".join(parts[: depth + 1]))
+    last = parts[-1]
+    if isinstance(node, list):
+        node[_list_index(node, last, key)] = value
+    elif isinstance(node, dict):
+        node[last] = copy.deepcopy(value)
+    else:
+        raise ConfigError(f"override {key!r}: {'.'.join(parts[:-1])!r} is not a table")
+
+
+def _child(node: Any, part: str, where: str) -> Any:
+    if isinstance(node, dict):
+        return node.setdefault(part, {})
+    if isinstance(node, list):
+        return node[_list_index(node, part, where)]
+    raise ConfigError(f"override key {where!r}: parent is a value, not a table")
+
+
+def _list_index(items: list[Any], part: str, where: str) -> int:
+    names = [it.get("name") for it in items if isinstance(it, dict)]
+    for i, it in enumerate(items):
+        if isinstance(it, dict) and it.get("name") == part:
+            return i
+    if part.isdigit() and int(part) < len(items):
+        return int(part)
+    raise ConfigError(f"override key {where!r}: no entry named {part!r}."
+                      f"{did_you_mean(part, [n for n in names if n])} Entries: {names}")
+
+
+# -- validation ----------------------------------------------------------------------------
+def validate_config(raw: dict[str, Any], registry: Registry | None = None,
+                    source: str | None = None) -> Config:
+    """Validate plain data (as read from a file) into a :class:`Config`."""
+    reg = registry or get_registry()
+    try:
+        base = _RawConfig.model_validate(raw)
+    except ValidationError as exc:
+        raise ConfigError(format_validation_error(exc, "", _RawConfig, None)) from None
+    materials = []
+    for i, mat in enumerate(base.materials):
+        rheo = dict(mat.rheology)
+        if "model" not in rheo:
+            raise ConfigError(f"materials.{mat.name}.rheology needs model = <rheology plugin>; "
+                              f"registered: {', '.join(reg.names('rheology'))}")
+        model = rheo.pop("model")
+        choice = resolve_plugin(reg, "rheology", model, rheo, f"materials.{mat.name}.rheology",
+                                name_key="model")
+        materials.append(Material(name=mat.name, density=mat.density, rheology=choice))
+        del i
+    kernel_raw = dict(base.kernel)
+    h_over_dx = kernel_raw.pop("h_over_dx", 1.5)
+    if not isinstance(h_over_dx, int | float) or not 0.5 <= float(h_over_dx) <= 4.0:
+        raise ConfigError(f"kernel.h_over_dx = {h_over_dx!r}: must be a number in [0.5, 4] "
+                          "(smoothing length over initial particle spacing)")
+    kname = _pop_name(kernel_raw, "kernel")
+    kchoice = resolve_plugin(reg, "kernel", kname, kernel_raw, "kernel")
+    bodies = []
+    for j, body in enumerate(base.bodies):
+        body = dict(body)
+        bodies.append(resolve_plugin(reg, "body", _pop_name(body, f"bodies.{j}"), body,
+                                     f"bodies.{j}"))
+    sections = {}
+    for kind, key in (("scene", "scene"), ("scheme", "scheme"), ("boundary", "boundary")):
+        sec = dict(getattr(base, key))
+        sections[key] = resolve_plugin(reg, kind, _pop_name(sec, key), sec, key)
+    return Config(
+        run=base.run,
+        scene=sections["scene"],
+        scheme=sections["scheme"],
+        kernel=KernelChoice(name=kchoice.name, cls=kchoice.cls, options=kchoice.options,
+                            h_over_dx=float(h_over_dx)),
+        boundary=sections["boundary"],
+        materials=tuple(materials),
+        bodies=tuple(bodies),
+        gravity=base.gravity,
+        source=source,
+    )
+
+
+def _pop_name(section: dict[str, Any], path: str) -> str:
+    if "name" not in section:
+        raise ConfigError(f"{path} needs name = <plugin name>")
+    name = section.pop("name")
+    if not isinstance(name, str):
+        raise ConfigError(f"{path}.name = {name!r}: must be a plugin name (a string)")
+    return name
+
+
+def resolve_plugin(reg: Registry, kind: str, name: str | type[Plugin], values: dict[str, Any],
+                   path: str, name_key: str = "name") -> PluginChoice:
+    """Look up a plugin and validate ``values`` with its Options model."""
+    try:
+        cls = reg.get(kind, name)
+    except PluginError as exc:
+        raise ConfigError(f"{path}.{name_key} = {name!r}: {exc}") from None
+    try:
+        options = cls.Options.model_validate(values)
+    except ValidationError as exc:
+        raise ConfigError(format_validation_error(exc, path, cls.Options, cls)) from None
+    return PluginChoice(name=cls.name, cls=cls, options=options)
+
+
+def format_validation_error(exc: ValidationError, prefix: str, model: type[BaseModel],
+                            plugin: type[Plugin] | None) -> str:
+    """One paragraph per problem: dotted key, value, what is allowed, owning plugin."""
+    owner = f" ({plugin.kind} plugin {plugin.name!r})" if plugin else ""
+    lines = []
+    for err in exc.errors():
+        loc = [str(p) for p in err["loc"]]
+        dotted = ".".join([prefix, *loc] if prefix else loc) or prefix
+        field_desc = _field_description(model, loc)
+        if err["type"] == "extra_forbidden":
+            valid = list(model.model_fields)
+            lines.append(f"unknown key {dotted!r}{owner}.{did_you_mean(loc[-1], valid)} "
+                         f"Valid keys: {', '.join(valid) or '(none)'}.")
+        elif err["type"] == "missing":
+            lines.append(f"{dotted} is required{owner}{field_desc}.")
+        else:
+            msg = err["msg"].removeprefix("Value error, ")
+            lines.append(f"{dotted} = {err.get('input')!r}: {msg}{field_desc}{owner}.")
+    return "\n".join(lines)
+
+
+def _field_description(model: type[BaseModel], loc: list[str]) -> str:
+    if not loc:
+        return ""
+    info = model.model_fields.get(loc[0])
+    if info is None or not info.description:
+        return ""
+    return f" ({loc[0]}: {info.description})"
+
+
+__all__ = ["Config", "Material", "Options", "PluginChoice", "RunConfig", "load_config",
+           "validate_config", "read_file", "set_dotted", "parse_overrides"]

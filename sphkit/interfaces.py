@@ -1,0 +1,231 @@
+"""One small base class per plugin kind.
+
+A plugin is a plain class with a ``name``, an ``Options`` pydantic model (its parameters,
+validated with ``extra="forbid"``), a one-line ``description`` and a ``citation``. The core
+never imports a concrete plugin: it finds classes through :mod:`sphkit.registry`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any, ClassVar
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict
+
+if TYPE_CHECKING:  # pragma: no cover
+    from sphkit.assembly import Simulation
+    from sphkit.diagnostics import Probe
+
+KINDS = ("kernel", "rheology", "scheme", "boundary", "body", "scene")
+
+
+class Options(BaseModel):
+    """Base of every plugin's options model: unknown keys are errors, never ignored."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True, populate_by_name=True)
+
+
+class NoOptions(Options):
+    """For plugins without parameters."""
+
+
+class Plugin:
+    """Common attributes of every plugin class."""
+
+    kind: ClassVar[str] = ""
+    name: ClassVar[str] = ""
+    description: ClassVar[str] = ""
+    citation: ClassVar[str] = ""
+    Options: ClassVar[type[Options]] = NoOptions
+
+    def __repr__(self) -> str:
+        return f"<{self.kind} plugin {self.name!r}: {self.description} [{self.citation}]>"
+
+
+class Kernel(Plugin):
+    """A 2D smoothing kernel W(r, h) = sigma2d / h**2 * f(r / h), zero for r >= support * h.
+
+    ``f`` and ``df`` (its derivative in q = r/h) must be numba-jitted scalar functions; the core
+    inlines them into the pair loops it builds per kernel (:func:`sphkit.operators.kernel_ops`).
+    """
+
+    kind = "kernel"
+    support: ClassVar[float] = 2.0
+    sigma2d: ClassVar[float] = 1.0
+    f: ClassVar[Callable[[float], float]]
+    df: ClassVar[Callable[[float], float]]
+
+
+class Rheology(Plugin):
+    """Apparent dynamic viscosity mu (Pa s) as a function of the shear rate (1/s).
+
+    ``Options`` is the parameter model; ``viscosity`` must be vectorised, finite and positive
+    at shear rate 0 and at very large rates. Set ``needs_strain_rate = False`` when mu does not
+    depend on the shear rate, so assembly skips the strain-rate stage.
+    """
+
+    kind = "rheology"
+    needs_strain_rate: ClassVar[bool] = True
+
+    @classmethod
+    def viscosity(cls, shear_rate: np.ndarray, params: Options) -> np.ndarray:
+        raise NotImplementedError
+
+    @classmethod
+    def constant_viscosity(cls, params: Options) -> float | None:
+        """mu if it does not depend on the shear rate, else None."""
+        if cls.needs_strain_rate:
+            return None
+        return float(np.asarray(cls.viscosity(np.zeros(1), params))[0])
+
+
+@dataclass(frozen=True)
+class Stage:
+    """One entry of a pipeline as ``sphkit plan`` prints it."""
+
+    name: str
+    terms: tuple[str, ...] = ()
+    note: str = ""
+
+
+class Scheme(Plugin):
+    """A time integrator for the fluid. Instances are built per simulation by assembly."""
+
+    kind = "scheme"
+    #: boundary plugin names this scheme can work with (empty: any)
+    supported_boundaries: ClassVar[tuple[str, ...]] = ()
+
+    def __init__(self, options: Options, sim: Simulation) -> None:
+        self.options = options
+        self.sim = sim
+
+    @classmethod
+    def stages(cls, options: Options, needs: Needs) -> list[Stage]:
+        """The stages one step runs for a scene with these needs (for ``sphkit plan``)."""
+        raise NotImplementedError
+
+    @classmethod
+    def fields(cls, options: Options, needs: Needs) -> tuple[str, ...]:
+        """Per-particle fields the scheme allocates beyond the base set."""
+        return ()
+
+    def initialise(self) -> None:
+        """Called once before the first step (initial pressure, wall state ...)."""
+
+    def time_step(self) -> float:
+        """The stable time step (s) for the current state."""
+        raise NotImplementedError
+
+    def step(self, dt: float) -> None:
+        """Advance the simulation state by dt seconds."""
+        raise NotImplementedError
+
+    def speed_limit(self) -> float:
+        """A speed (m/s) that no particle may exceed in a sound run; inf if none."""
+        return float("inf")
+
+    def diagnostics(self) -> dict[str, float]:
+        """Scalars recorded per output frame (solver iterations, density error ...)."""
+        return {}
+
+
+class Boundary(Plugin):
+    """Wall treatment: how many layers of wall particles to make and how to set their state."""
+
+    kind = "boundary"
+
+    def __init__(self, options: Options, sim: Simulation) -> None:
+        self.options = options
+        self.sim = sim
+
+    @classmethod
+    def wall_layers(cls, options: Options, support_over_dx: float) -> int:
+        """Rows of wall particles a scene must lay behind each wall surface."""
+        raise NotImplementedError
+
+    #: how wall density is obtained: "extrapolated" (set from fluid each step by ``update``)
+    #: or "continuity" (integrated by the scheme like fluid density)
+    wall_density: ClassVar[str] = "extrapolated"
+
+    def update(self) -> None:
+        """Set wall particles' p, rho and viscous velocity from the current fluid state."""
+
+
+class Body(Plugin):
+    """A rigid body made of body particles, moved as one piece."""
+
+    kind = "body"
+
+    def __init__(self, options: Options, sim: Simulation, particles: np.ndarray) -> None:
+        self.options = options
+        self.sim = sim
+        self.particles = particles
+
+
+@dataclass
+class Block:
+    """Particles a scene lays out: positions (n, 2) in m and what they are."""
+
+    pos: np.ndarray
+    kind: str  # "fluid", "wall" or "body"
+    material: str = ""
+    vel: np.ndarray | None = None
+    pressure: np.ndarray | None = None
+    body: str = ""
+
+
+@dataclass
+class SceneSetup:
+    """Everything a scene produces: particles, the domain, periodicity, probes, scales.
+
+    ``domain`` is ((xmin, xmax), (ymin, ymax)) in m; a particle outside it is a blow-up.
+    ``periodic`` gives, per axis, the periodic interval or None.
+    ``velocity_scale`` (m/s) and ``length_scale`` (m) set weakly-compressible sound speeds.
+    """
+
+    blocks: list[Block]
+    domain: tuple[tuple[float, float], tuple[float, float]]
+    dx: float
+    velocity_scale: float
+    length_scale: float
+    periodic: tuple[tuple[float, float] | None, tuple[float, float] | None] = (None, None)
+    probes: list[Probe] = field(default_factory=list)
+    attrs: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class SceneContext:
+    """What a scene may know about the rest of the config when it lays out particles."""
+
+    wall_layers: int
+    h_over_dx: float
+    materials: tuple[str, ...]
+
+
+class Scene(Plugin):
+    """Geometry and probes. A scene makes particles; it never steps them."""
+
+    kind = "scene"
+
+    @classmethod
+    def build(cls, options: Options, ctx: SceneContext) -> SceneSetup:
+        raise NotImplementedError
+
+    @classmethod
+    def dx(cls, options: Options) -> float:
+        """Initial particle spacing (m) of this scene's options."""
+        return float(options.dx)
+
+
+@dataclass(frozen=True)
+class Needs:
+    """What a scene requires, derived once by assembly; schemes build their step from it."""
+
+    viscous: bool
+    strain_rate: bool
+    multi_material: bool
+    bodies: bool
+    periodic: tuple[bool, bool]
+    walls: bool

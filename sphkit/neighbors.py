@@ -1,0 +1,172 @@
+"""Cell-linked-list neighbour search (numba), giving a CSR pair list reused by every term.
+
+The list is built with a cut-off ``support + skin`` and rebuilt only when some particle has
+moved more than half the skin since the last build (a Verlet list), so pair loops check
+``r < support`` themselves. At each rebuild the particles are sorted into cell order, in
+place, so neighbours sit close in memory. Periodic axes use the minimum-image convention:
+pair loops get the period lengths ``(px, py)`` (0 for a non-periodic axis).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from sphkit.errors import ConfigError
+from sphkit.jit import jit, prange
+from sphkit.particles import ParticleSet
+
+
+@jit
+def min_image(d: float, period: float) -> float:
+    """Shortest signed separation along a periodic axis of length ``period`` (0: none)."""
+    if period > 0.0:
+        if d > 0.5 * period:
+            return d - period
+        if d < -0.5 * period:
+            return d + period
+    return d
+
+
+@jit(parallel=True)
+def _pairs(pos, cell_start, cx, cy, ncx, ncy, px, py, rc2, offsets, out, fill):
+    n = pos.shape[0]
+    for i in prange(n):
+        c = 0
+        base = offsets[i]
+        xi = pos[i, 0]
+        yi = pos[i, 1]
+        for ox in range(-1, 2):
+            nx = cx[i] + ox
+            if px > 0.0:
+                nx = nx % ncx
+            elif nx < 0 or nx >= ncx:
+                continue
+            for oy in range(-1, 2):
+                ny = cy[i] + oy
+                if py > 0.0:
+                    ny = ny % ncy
+                elif ny < 0 or ny >= ncy:
+                    continue
+                cell = nx * ncy + ny
+                for j in range(cell_start[cell], cell_start[cell + 1]):
+                    if j == i:
+                        continue
+                    dx = min_image(xi - pos[j, 0], px)
+                    dy = min_image(yi - pos[j, 1], py)
+                    if dx * dx + dy * dy < rc2:
+                        if fill:
+                            out[base + c] = j
+                        c += 1
+        if not fill:
+            out[i] = c
+
+
+@jit(parallel=True)
+def _max_displacement(pos, ref, px, py):
+    n = pos.shape[0]
+    d2 = np.zeros(n)
+    for i in prange(n):
+        dx = min_image(pos[i, 0] - ref[i, 0], px)
+        dy = min_image(pos[i, 1] - ref[i, 1], py)
+        d2[i] = dx * dx + dy * dy
+    return math.sqrt(d2.max()) if n else 0.0
+
+
+class NeighborList:
+    """Pairs within ``cutoff + skin`` (m) as CSR arrays ``start`` (n+1) and ``index``.
+
+    ``periodic`` is, per axis, the periodic interval (lo, hi) or None.
+    """
+
+    def __init__(self, cutoff: float, skin: float,
+                 periodic: tuple[tuple[float, float] | None, tuple[float, float] | None]
+                 = (None, None)) -> None:
+        if cutoff <= 0 or skin < 0:
+            raise ConfigError(f"neighbour search: cutoff {cutoff} must be > 0 and skin {skin} "
+                              ">= 0 (m)")
+        self.cutoff = cutoff
+        self.skin = skin
+        self.periodic = periodic
+        self.period = np.array([0.0 if p is None else p[1] - p[0] for p in periodic])
+        rc = cutoff + skin
+        for axis, p in enumerate(periodic):
+            if p is not None and (p[1] - p[0]) < 3 * rc:
+                raise ConfigError(
+                    f"periodic axis {'xy'[axis]} is {p[1] - p[0]:g} m long, shorter than three "
+                    f"neighbour cut-offs ({3 * rc:g} m); enlarge the domain or reduce h")
+        self.start = np.zeros(1, dtype=np.int64)
+        self.index = np.zeros(0, dtype=np.int64)
+        self.builds = 0
+        self._ref: np.ndarray | None = None
+
+    @property
+    def px(self) -> float:
+        return float(self.period[0])
+
+    @property
+    def py(self) -> float:
+        return float(self.period[1])
+
+    def wrap(self, pos: np.ndarray) -> None:
+        """Move positions back into the periodic interval of each periodic axis (in place)."""
+        for axis, p in enumerate(self.periodic):
+            if p is not None:
+                lo, length = p[0], p[1] - p[0]
+                pos[:, axis] = lo + np.mod(pos[:, axis] - lo, length)
+
+    def update(self, ps: ParticleSet, force: bool = False) -> bool:
+        """Rebuild (reordering ``ps``) if needed; True when a rebuild happened."""
+        pos = ps.pos
+        if (not force and self._ref is not None and len(self._ref) == len(pos)
+                and _max_displacement(pos, self._ref, self.px, self.py) < 0.5 * self.skin):
+            return False
+        self.build(ps)
+        return True
+
+    def build(self, ps: ParticleSet) -> None:
+        """Sort particles into cell order (in place) and build the pair list."""
+        pos = ps.pos
+        self.wrap(pos)
+        rc = self.cutoff + self.skin
+        lo = np.empty(2)
+        ncell = np.empty(2, dtype=np.int64)
+        size = np.empty(2)
+        for axis, p in enumerate(self.periodic):
+            if p is not None:
+                lo[axis] = p[0]
+                ncell[axis] = max(1, int((p[1] - p[0]) // rc))
+                size[axis] = (p[1] - p[0]) / ncell[axis]
+            else:
+                lo[axis] = pos[:, axis].min() if len(pos) else 0.0
+                span = (pos[:, axis].max() - lo[axis]) if len(pos) else 0.0
+                ncell[axis] = max(1, int(span // rc) + 1)
+                size[axis] = rc
+        cxy = np.floor((pos - lo) / size).astype(np.int64)
+        np.clip(cxy, 0, ncell - 1, out=cxy)
+        cell = cxy[:, 0] * ncell[1] + cxy[:, 1]
+        perm = np.argsort(cell, kind="stable")
+        ps.reorder(perm)
+        cell = cell[perm]
+        cxy = cxy[perm]
+        cell_start = np.searchsorted(cell, np.arange(ncell[0] * ncell[1] + 1)).astype(np.int64)
+        n = len(pos)
+        counts = np.zeros(n, dtype=np.int64)
+        zero = np.zeros(n + 1, dtype=np.int64)
+        cx = np.ascontiguousarray(cxy[:, 0])
+        cy = np.ascontiguousarray(cxy[:, 1])
+        _pairs(pos, cell_start, cx, cy, ncell[0], ncell[1], self.px, self.py, rc * rc, zero,
+               counts, False)
+        start = np.zeros(n + 1, dtype=np.int64)
+        np.cumsum(counts, out=start[1:])
+        index = np.empty(start[-1], dtype=np.int64)
+        _pairs(pos, cell_start, cx, cy, ncell[0], ncell[1], self.px, self.py, rc * rc, start,
+               index, True)
+        self.start, self.index = start, index
+        self._ref = pos.copy()
+        self.builds += 1
+
+    @property
+    def pair_count(self) -> int:
+        return int(self.start[-1])

@@ -1,0 +1,121 @@
+"""Generic SPH pair loops, specialised per kernel by a memoised closure factory.
+
+A kernel plugin supplies jitted scalar shape functions ``f(q)`` and ``df(q)``; the factory
+closes over them so numba inlines them into each loop (no function passed at run time, and
+numba's cache keys the closure by its captured values). Every loop is in gather form: the
+iteration for particle i writes only row i, so ``prange`` is race-free.
+
+Conventions: r_ab = r_a - r_b, grad_a W_ab = dW/dr(r) * r_ab / r, pairs from
+:class:`sphkit.neighbors.NeighborList` (``start``, ``index``), periods ``px, py`` (0: none).
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+from sphkit.interfaces import Kernel
+from sphkit.jit import jit, prange
+from sphkit.neighbors import min_image
+
+
+class KernelOps(NamedTuple):
+    """Jitted W(r, h) and dW/dr(r, h) of one kernel, and its support in units of h."""
+
+    w: object
+    dwdr: object
+    support: float
+
+
+@functools.cache
+def kernel_ops(kernel: type[Kernel]) -> KernelOps:
+    """W and dW/dr for a kernel class, compiled on first call (memoised per class)."""
+    f, df, sigma = kernel.f, kernel.df, float(kernel.sigma2d)
+
+    @jit
+    def w(r, h):
+        return sigma / (h * h) * f(r / h)
+
+    @jit
+    def dwdr(r, h):
+        return sigma / (h * h * h) * df(r / h)
+
+    return KernelOps(w, dwdr, float(kernel.support))
+
+
+@functools.cache
+def summation_loops(kernel: type[Kernel]):
+    """``(shepard_sum, density_sum)`` loops: sum_b W_ab (with self) and sum_b m_b W_ab."""
+    ops = kernel_ops(kernel)
+    w = ops.w
+    support = ops.support
+
+    @jit(parallel=True)
+    def density_sum(pos, m, start, index, h, px, py, out):
+        rc = support * h
+        w0 = w(0.0, h)
+        for i in prange(pos.shape[0]):
+            acc = m[i] * w0
+            for k in range(start[i], start[i + 1]):
+                j = index[k]
+                dx = min_image(pos[i, 0] - pos[j, 0], px)
+                dy = min_image(pos[i, 1] - pos[j, 1], py)
+                r = math.sqrt(dx * dx + dy * dy)
+                if r < rc:
+                    acc += m[j] * w(r, h)
+            out[i] = acc
+
+    return density_sum
+
+
+@functools.cache
+def velocity_gradient_loop(kernel: type[Kernel]):
+    """Velocity gradient (eqs. 19-20) and |D| = sqrt(D:D) (eqs. 13-14) per particle.
+
+    (grad u)_a = sum_b (m_b / rho_b) (u_b - u_a) (x) grad_a W_ab, for rows in ``rows``;
+    neighbours of every kind contribute with the velocity in ``vel`` (walls: their
+    extrapolated velocity). Writes ``grad[a] = [du/dx, du/dy, dv/dx, dv/dy]`` and
+    ``dnorm[a]``.
+    """
+    ops = kernel_ops(kernel)
+    dwdr = ops.dwdr
+    support = ops.support
+
+    @jit(parallel=True)
+    def velocity_gradient(rows, pos, vel, rho, m, start, index, h, px, py, grad, dnorm):
+        rc = support * h
+        for t in prange(rows.shape[0]):
+            i = rows[t]
+            g0 = 0.0
+            g1 = 0.0
+            g2 = 0.0
+            g3 = 0.0
+            for k in range(start[i], start[i + 1]):
+                j = index[k]
+                dx = min_image(pos[i, 0] - pos[j, 0], px)
+                dy = min_image(pos[i, 1] - pos[j, 1], py)
+                r = math.sqrt(dx * dx + dy * dy)
+                if r < rc and r > 0.0:
+                    fw = m[j] / rho[j] * dwdr(r, h) / r
+                    du = vel[j, 0] - vel[i, 0]
+                    dv = vel[j, 1] - vel[i, 1]
+                    g0 += fw * du * dx
+                    g1 += fw * du * dy
+                    g2 += fw * dv * dx
+                    g3 += fw * dv * dy
+            grad[i, 0] = g0
+            grad[i, 1] = g1
+            grad[i, 2] = g2
+            grad[i, 3] = g3
+            d01 = 0.5 * (g1 + g2)
+            dnorm[i] = math.sqrt(g0 * g0 + g3 * g3 + 2.0 * d01 * d01)
+
+    return velocity_gradient
+
+
+def particle_volume(m: np.ndarray, rho: np.ndarray) -> np.ndarray:
+    """m / rho, m^3 per m (2D: m^2)."""
+    return m / rho

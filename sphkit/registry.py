@@ -1,0 +1,259 @@
+"""The plugin registry: entry-point discovery (group ``sphkit``), lookup by name, clear errors.
+
+Discovery is a chain of small functions (find entry points, drop blocked ones, load each,
+remember failures) so each can be tested with fake entry points. Built-in plugins load
+through exactly the same path as third-party ones.
+
+Environment:
+  ``SPHKIT_DISABLE_PLUGIN_AUTOLOAD=1``  load no entry points (add modules by hand or with
+                                       ``SPHKIT_PLUGINS=mod1,mod2``)
+  ``SPHKIT_BLOCK_PLUGINS=a,b``          skip entry points by name, or single plugins as
+                                       ``kind:name`` (e.g. ``rheology:cross``)
+"""
+
+from __future__ import annotations
+
+import importlib
+import inspect
+import os
+import re
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
+from importlib.metadata import EntryPoint, entry_points
+from types import ModuleType
+
+import pluggy
+from pydantic import BaseModel
+
+from sphkit import hookspecs
+from sphkit.errors import PluginError, did_you_mean
+from sphkit.interfaces import (
+    KINDS,
+    Body,
+    Boundary,
+    Kernel,
+    Plugin,
+    Rheology,
+    Scene,
+    Scheme,
+)
+
+GROUP = "sphkit"
+BASES: dict[str, type[Plugin]] = {
+    "kernel": Kernel,
+    "rheology": Rheology,
+    "scheme": Scheme,
+    "boundary": Boundary,
+    "body": Body,
+    "scene": Scene,
+}
+_NAME = re.compile(r"^[a-z][a-z0-9_]*$")
+
+
+@dataclass(frozen=True)
+class Source:
+    """Where a plugin came from: entry-point name, distribution and version."""
+
+    entry_point: str
+    distribution: str
+    version: str
+
+
+@dataclass(frozen=True)
+class Entry:
+    """One registered plugin."""
+
+    kind: str
+    name: str
+    cls: type[Plugin]
+    source: Source
+
+
+@dataclass(frozen=True)
+class LoadFailure:
+    """An entry point that could not be loaded, kept so lookups can explain themselves."""
+
+    entry_point: str
+    error: str
+
+
+def find_entry_points(group: str = GROUP) -> list[EntryPoint]:
+    """All installed entry points of the sphkit group."""
+    return list(entry_points(group=group))
+
+
+def blocked_names(env: Mapping[str, str] = os.environ) -> set[str]:
+    """The entry-point names and ``kind:name`` plugins blocked by ``SPHKIT_BLOCK_PLUGINS``."""
+    raw = env.get("SPHKIT_BLOCK_PLUGINS", "")
+    return {item.strip() for item in raw.split(",") if item.strip()}
+
+
+def autoload_disabled(env: Mapping[str, str] = os.environ) -> bool:
+    """True when ``SPHKIT_DISABLE_PLUGIN_AUTOLOAD`` is set to a non-empty value."""
+    return bool(env.get("SPHKIT_DISABLE_PLUGIN_AUTOLOAD", ""))
+
+
+def drop_blocked(eps: Iterable[EntryPoint], blocked: set[str]) -> list[EntryPoint]:
+    """Entry points whose name is not blocked."""
+    return [ep for ep in eps if ep.name not in blocked]
+
+
+def source_of(ep: EntryPoint) -> Source:
+    """Distribution name and version of an entry point (``?`` when unknown)."""
+    dist = getattr(ep, "dist", None)
+    if dist is None:
+        return Source(ep.name, "?", "?")
+    return Source(ep.name, dist.metadata["Name"] or "?", dist.version or "?")
+
+
+class Registry:
+    """Plugin classes by kind and name.
+
+    Hooks receive the registry and call :meth:`add`. A class may be passed wherever a name is
+    accepted (:meth:`get`), so a notebook can use a plugin that is not installed.
+    """
+
+    def __init__(self, blocked: Iterable[str] = ()) -> None:
+        self._entries: dict[str, dict[str, Entry]] = {k: {} for k in KINDS}
+        self._failures: list[LoadFailure] = []
+        self._blocked = set(blocked)
+        self._current = Source("<direct>", "?", "?")
+        self._pm = pluggy.PluginManager(hookspecs.PROJECT)
+        self._pm.add_hookspecs(hookspecs)
+
+    # -- building ----------------------------------------------------------------------------
+    def add(self, cls: type[Plugin]) -> None:
+        """Register a plugin class after checking its shape; duplicates are errors."""
+        check_plugin_class(cls)
+        if f"{cls.kind}:{cls.name}" in self._blocked:
+            return
+        existing = self._entries[cls.kind].get(cls.name)
+        if existing is not None and existing.cls is not cls:
+            raise PluginError(
+                f"duplicate {cls.kind} plugin name {cls.name!r}: registered by "
+                f"{_describe(existing.source, existing.cls)} and again by "
+                f"{_describe(self._current, cls)}; rename one of them or block one with "
+                f"SPHKIT_BLOCK_PLUGINS={cls.kind}:{cls.name}"
+            )
+        self._entries[cls.kind][cls.name] = Entry(cls.kind, cls.name, cls, self._current)
+
+    def load_module(self, module: ModuleType | str, source: Source | None = None) -> None:
+        """Register the hook implementations of a module and run them against this registry."""
+        if isinstance(module, str):
+            module = importlib.import_module(module)
+        name = source.entry_point if source else module.__name__
+        if self._pm.is_registered(module):
+            return
+        self._pm.register(module, name=name)
+        self._current = source or Source(name, "?", "?")
+        try:
+            for hook_name in hookspecs.HOOKS_BY_KIND.values():
+                for impl in getattr(self._pm.hook, hook_name).get_hookimpls():
+                    if impl.plugin is module:
+                        impl.function(registry=self)
+        finally:
+            self._current = Source("<direct>", "?", "?")
+
+    def load_entry_points(self, eps: Iterable[EntryPoint]) -> None:
+        """Load each entry point; a failure is remembered, not raised."""
+        for ep in eps:
+            try:
+                module = ep.load()
+            except Exception as exc:  # noqa: BLE001 - any import error is reported later
+                self._failures.append(LoadFailure(ep.name, f"{type(exc).__name__}: {exc}"))
+                continue
+            try:
+                self.load_module(module, source_of(ep))
+            except PluginError:
+                raise
+            except Exception as exc:  # noqa: BLE001
+                self._failures.append(LoadFailure(ep.name, f"{type(exc).__name__}: {exc}"))
+
+    # -- lookup ------------------------------------------------------------------------------
+    def get(self, kind: str, name: str | type[Plugin]) -> type[Plugin]:
+        """The plugin class of ``kind`` called ``name`` (or ``name`` itself if it is a class)."""
+        if kind not in KINDS:
+            raise PluginError(f"unknown plugin kind {kind!r}; kinds are {', '.join(KINDS)}")
+        if isinstance(name, type):
+            check_plugin_class(name)
+            if name.kind != kind:
+                raise PluginError(f"{name.__name__} is a {name.kind} plugin, not a {kind}")
+            return name
+        try:
+            return self._entries[kind][name].cls
+        except KeyError:
+            raise PluginError(self._unknown_message(kind, name)) from None
+
+    def names(self, kind: str) -> list[str]:
+        """Registered names of a kind, sorted."""
+        return sorted(self._entries[kind])
+
+    def entries(self) -> list[Entry]:
+        """Every registered plugin, by kind then name."""
+        return [self._entries[k][n] for k in KINDS for n in sorted(self._entries[k])]
+
+    @property
+    def failures(self) -> list[LoadFailure]:
+        return list(self._failures)
+
+    def _unknown_message(self, kind: str, name: str) -> str:
+        known = self.names(kind)
+        msg = (f"unknown {kind} plugin {name!r}.{did_you_mean(name, known)} "
+               f"Registered {kind} plugins: {', '.join(known) or '(none)'}.")
+        if self._failures:
+            fails = "; ".join(f"{f.entry_point}: {f.error}" for f in self._failures)
+            msg += f" Entry points that failed to load: {fails}."
+        if f"{kind}:{name}" in self._blocked:
+            msg += f" It is blocked by SPHKIT_BLOCK_PLUGINS ({kind}:{name})."
+        return msg
+
+
+def _describe(source: Source, cls: type) -> str:
+    return f"{cls.__module__}.{cls.__qualname__} (entry point {source.entry_point!r}, " \
+           f"distribution {source.distribution})"
+
+
+def check_plugin_class(cls: type) -> None:
+    """Reject a class that is not a well-formed plugin, with the reason."""
+    if not isinstance(cls, type) or not issubclass(cls, Plugin):
+        raise PluginError(f"{cls!r} is not a sphkit plugin class (subclass one of "
+                          f"sphkit.interfaces.{', '.join(b.__name__ for b in BASES.values())})")
+    if cls.kind not in BASES or not issubclass(cls, BASES[cls.kind]):
+        raise PluginError(f"{cls.__qualname__}: kind {cls.kind!r} must be one of {KINDS}")
+    if not isinstance(cls.name, str) or not _NAME.match(cls.name):
+        raise PluginError(f"{cls.__qualname__}: name {cls.name!r} must be lower_snake_case")
+    opts = cls.Options
+    if not (isinstance(opts, type) and issubclass(opts, BaseModel)):
+        raise PluginError(f"{cls.kind} plugin {cls.name!r}: Options must be a pydantic model")
+    if opts.model_config.get("extra") != "forbid":
+        raise PluginError(f"{cls.kind} plugin {cls.name!r}: Options must forbid extra keys "
+                          "(subclass sphkit.interfaces.Options)")
+    if cls.kind == "kernel":
+        for attr in ("f", "df"):
+            if not callable(getattr(cls, attr, None)):
+                raise PluginError(f"kernel plugin {cls.name!r}: {attr} must be a jitted function")
+    if cls.kind == "rheology":
+        sig = inspect.signature(cls.viscosity)
+        if any(p.kind is p.VAR_KEYWORD for p in sig.parameters.values()):
+            raise PluginError(f"rheology plugin {cls.name!r}: viscosity takes no **kwargs")
+
+
+def build_registry(env: Mapping[str, str] = os.environ) -> Registry:
+    """A registry loaded the way the environment says (autoload, block list, extra modules)."""
+    blocked = blocked_names(env)
+    reg = Registry(blocked=blocked)
+    if not autoload_disabled(env):
+        reg.load_entry_points(drop_blocked(find_entry_points(), blocked))
+    for mod in filter(None, (m.strip() for m in env.get("SPHKIT_PLUGINS", "").split(","))):
+        reg.load_module(mod)
+    return reg
+
+
+_DEFAULT: dict[str, Registry] = {}
+
+
+def get_registry(refresh: bool = False) -> Registry:
+    """The registry built from the current environment, built once per process and reused."""
+    if refresh or "default" not in _DEFAULT:
+        _DEFAULT["default"] = build_registry()
+    return _DEFAULT["default"]
