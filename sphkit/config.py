@@ -41,6 +41,9 @@ class RunConfig(_Strict):
         None, description="blow-up bound on particle speed, m/s (default: the scheme's)")
     output: str | None = Field(None, description="netCDF path (default: <config stem>.nc)")
     progress: bool = Field(True, description="show a progress bar")
+    neighbor_skin: float = Field(
+        0.1, ge=0.0, le=1.0,
+        description="Verlet skin of the neighbour list as a fraction of the kernel support")
 
 
 class PluginChoice(BaseModel):
@@ -347,7 +350,7 @@ def format_validation_error(exc: ValidationError, prefix: str, model: type[BaseM
         dotted = ".".join([prefix, *loc] if prefix else loc) or prefix
         field_desc = _field_description(model, loc)
         if err["type"] == "extra_forbidden":
-            valid = list(model.model_fields)
+            valid = [f.alias or name for name, f in model.model_fields.items()]
             lines.append(f"unknown key {dotted!r}{owner}.{did_you_mean(loc[-1], valid)} "
                          f"Valid keys: {', '.join(valid) or '(none)'}.")
         elif err["type"] == "missing":
@@ -361,7 +364,8 @@ def format_validation_error(exc: ValidationError, prefix: str, model: type[BaseM
 def _field_description(model: type[BaseModel], loc: list[str]) -> str:
     if not loc:
         return ""
-    info = model.model_fields.get(loc[0])
+    by_key = {f.alias or name: f for name, f in model.model_fields.items()}
+    info = by_key.get(loc[0]) or model.model_fields.get(loc[0])
     if info is None or not info.description:
         return ""
     return f" ({loc[0]}: {info.description})"

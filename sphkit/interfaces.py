@@ -202,6 +202,17 @@ class SceneContext:
     wall_layers: int
     h_over_dx: float
     materials: tuple[str, ...]
+    densities: dict[str, float] = field(default_factory=dict)  # kg/m^3 by material
+    gravity: tuple[float, float] = (0.0, -9.81)  # m/s^2
+
+    def density(self, material: str) -> float:
+        """Reference density (kg/m^3) of a material the config defines."""
+        from sphkit.errors import ConfigError
+
+        if material not in self.densities:
+            raise ConfigError(f"scene material {material!r} is not defined by any "
+                              f"[[materials]] table; defined: {', '.join(self.materials)}")
+        return self.densities[material]
 
 
 class Scene(Plugin):

@@ -73,19 +73,21 @@ def summation_loops(kernel: type[Kernel]):
 
 @functools.cache
 def velocity_gradient_loop(kernel: type[Kernel]):
-    """Velocity gradient (eqs. 19-20) and |D| = sqrt(D:D) (eqs. 13-14) per particle.
+    """Velocity gradient (eqs. 19-20) and the shear rate sqrt(2 D:D) per particle.
 
     (grad u)_a = sum_b (m_b / rho_b) (u_b - u_a) (x) grad_a W_ab, for rows in ``rows``;
-    neighbours of every kind contribute with the velocity in ``vel`` (walls: their
-    extrapolated velocity). Writes ``grad[a] = [du/dx, du/dy, dv/dx, dv/dy]`` and
-    ``dnorm[a]``.
+    fluid neighbours contribute ``vel``, other particles ``vwall`` (walls: the velocity the
+    boundary plugin extrapolates for viscous terms). Writes
+    ``grad[a] = [du/dx, du/dy, dv/dx, dv/dy]`` and ``shear[a]`` = sqrt(2 D:D) (1/s), which is
+    du/dy in simple shear; the reference paper's |D| = sqrt(D:D) is shear / sqrt(2).
     """
     ops = kernel_ops(kernel)
     dwdr = ops.dwdr
     support = ops.support
 
     @jit(parallel=True)
-    def velocity_gradient(rows, pos, vel, rho, m, start, index, h, px, py, grad, dnorm):
+    def velocity_gradient(rows, pos, vel, vwall, kind, rho, m, start, index, h, px, py, grad,
+                          shear):
         rc = support * h
         for t in prange(rows.shape[0]):
             i = rows[t]
@@ -100,8 +102,12 @@ def velocity_gradient_loop(kernel: type[Kernel]):
                 r = math.sqrt(dx * dx + dy * dy)
                 if r < rc and r > 0.0:
                     fw = m[j] / rho[j] * dwdr(r, h) / r
-                    du = vel[j, 0] - vel[i, 0]
-                    dv = vel[j, 1] - vel[i, 1]
+                    if kind[j] == 0:
+                        du = vel[j, 0] - vel[i, 0]
+                        dv = vel[j, 1] - vel[i, 1]
+                    else:
+                        du = vwall[j, 0] - vel[i, 0]
+                        dv = vwall[j, 1] - vel[i, 1]
                     g0 += fw * du * dx
                     g1 += fw * du * dy
                     g2 += fw * dv * dx
@@ -111,7 +117,7 @@ def velocity_gradient_loop(kernel: type[Kernel]):
             grad[i, 2] = g2
             grad[i, 3] = g3
             d01 = 0.5 * (g1 + g2)
-            dnorm[i] = math.sqrt(g0 * g0 + g3 * g3 + 2.0 * d01 * d01)
+            shear[i] = math.sqrt(2.0 * (g0 * g0 + g3 * g3 + 2.0 * d01 * d01))
 
     return velocity_gradient
 

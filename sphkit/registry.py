@@ -144,6 +144,8 @@ class Registry:
         name = source.entry_point if source else module.__name__
         if self._pm.is_registered(module):
             return
+        if self._pm.has_plugin(name):
+            name = f"{name}#{id(module)}"
         self._pm.register(module, name=name)
         self._current = source or Source(name, "?", "?")
         try:

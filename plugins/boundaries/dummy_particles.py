@@ -1,0 +1,51 @@
+"""Fixed layers of wall (dummy) particles whose pressure and velocity are extrapolated from
+the fluid each step (Adami, Hu & Adams 2012), as in the reference paper's edge + dummy rows."""
+
+import math
+from typing import ClassVar, Literal
+
+from pydantic import Field
+
+from sphkit.interfaces import Boundary, Options
+from sphkit.particles import WALL
+from sphkit_plugins.boundaries._loops import adami_loop
+
+
+class DummyOptions(Options):
+    layers: int | None = Field(
+        None, ge=1, le=8,
+        description="rows of wall particles (default: enough to cover the kernel support)")
+    slip: Literal["no_slip", "free_slip"] = Field(
+        "no_slip", description="wall condition for the viscous terms")
+
+
+class DummyParticles(Boundary):
+    """Wall particles with p_w = (sum p_f W + g . sum rho_f r_wf W) / sum W and, for no-slip,
+    v_w = -(sum v_f W) / sum W (static walls), so the viscous terms see zero velocity at the
+    wall surface."""
+
+    name = "dummy_particles"
+    description = "fixed wall layers, pressure and velocity extrapolated from the fluid"
+    citation = "Adami, Hu & Adams (2012), J. Comput. Phys. 231:7057-7075"
+    Options = DummyOptions
+    wall_density = "extrapolated"
+    fields: ClassVar[tuple[str, ...]] = ("vel_wall",)
+
+    @classmethod
+    def wall_layers(cls, options: DummyOptions, support_over_dx: float) -> int:
+        return options.layers or max(1, math.ceil(support_over_dx - 1e-9))
+
+    def __init__(self, options, sim):
+        super().__init__(options, sim)
+        self.vwall = sim.particles.add_field("vel_wall", (2,))
+        self._loop = adami_loop(sim.kernel, options.slip == "no_slip")
+
+    def update(self) -> None:
+        sim = self.sim
+        ps = sim.particles
+        walls = ps.indices(WALL)
+        if len(walls) == 0:
+            return
+        nb = sim.neighbors
+        self._loop(walls, ps.pos, ps.vel, ps.rho, ps.p, ps.kind, ps.material, nb.start,
+                   nb.index, sim.h, nb.px, nb.py, sim.gravity[0], sim.gravity[1], ps.vel_wall)

@@ -1,0 +1,125 @@
+"""A scene assembled from primitives: fluid blocks and walls from rectangles, polygons and
+open boxes, listed in the config."""
+
+import math
+from typing import Annotated, Literal
+
+import numpy as np
+from pydantic import Field, model_validator
+
+from sphkit.diagnostics import FrontPosition, KineticEnergy
+from sphkit.interfaces import Block, Options, Scene, SceneContext, SceneSetup
+from sphkit.lattice import box_walls, distance_to_polygon, fill_polygon, lattice, remove_overlaps
+
+
+class Rectangle(Options):
+    shape: Literal["rectangle"]
+    x0: float = Field(description="left edge, m")
+    y0: float = Field(description="bottom edge, m")
+    x1: float = Field(description="right edge, m")
+    y1: float = Field(description="top edge, m")
+    material: str = Field("", description="material (fluid blocks only)")
+
+    @model_validator(mode="after")
+    def _ordered(self):
+        if not (self.x1 > self.x0 and self.y1 > self.y0):
+            raise ValueError(f"rectangle needs x1 > x0 and y1 > y0; got x0={self.x0}, "
+                             f"x1={self.x1}, y0={self.y0}, y1={self.y1}")
+        return self
+
+    def points(self, dx: float) -> np.ndarray:
+        return lattice(self.x0, self.y0, self.x1, self.y1, dx)
+
+    def vertices(self) -> np.ndarray:
+        return np.array([[self.x0, self.y0], [self.x1, self.y0], [self.x1, self.y1],
+                         [self.x0, self.y1]])
+
+
+class Polygon(Options):
+    shape: Literal["polygon"]
+    vertices: list[tuple[float, float]] = Field(min_length=3, description="(x, y) corners, m")
+    material: str = Field("", description="material (fluid blocks only)")
+
+    def points(self, dx: float) -> np.ndarray:
+        return fill_polygon(np.array(self.vertices), dx)
+
+    def verts(self) -> np.ndarray:
+        return np.array(self.vertices)
+
+
+class Box(Options):
+    shape: Literal["box"]
+    x0: float = Field(description="inner left edge, m")
+    y0: float = Field(description="inner bottom edge, m")
+    x1: float = Field(description="inner right edge, m")
+    y1: float = Field(description="inner top edge, m")
+    sides: list[Literal["left", "right", "bottom", "top"]] = Field(
+        ["left", "bottom", "right"], description="which sides have walls")
+
+
+Fluid = Annotated[Rectangle | Polygon, Field(discriminator="shape")]
+Wall = Annotated[Rectangle | Polygon | Box, Field(discriminator="shape")]
+
+
+class GeometryOptions(Options):
+    dx: float = Field(gt=0, allow_inf_nan=False, description="particle spacing, m")
+    fluids: list[Fluid] = Field(min_length=1, description="fluid blocks")
+    walls: list[Wall] = Field(default_factory=list, description="solid walls")
+    velocity_scale: float | None = Field(
+        None, gt=0, description="velocity scale, m/s (default sqrt(2 g H) of the fluid height)")
+
+    @model_validator(mode="after")
+    def _materials(self):
+        for i, f in enumerate(self.fluids):
+            if not f.material:
+                raise ValueError(f"fluids[{i}] needs material = <name of a [[materials]] table>")
+        return self
+
+
+class Geometry(Scene):
+    """Fluid blocks and walls from primitives. Solid rectangles and polygons keep the
+    particle rows within ``layers`` x dx of their surface; fluid overlapping a wall is
+    removed."""
+
+    name = "geometry"
+    description = "fluid and walls from rectangles, polygons and open boxes"
+    citation = "sphkit"
+    Options = GeometryOptions
+
+    @classmethod
+    def build(cls, options: GeometryOptions, ctx: SceneContext) -> SceneSetup:
+        dx = options.dx
+        depth = ctx.wall_layers * dx
+        wall_pts = []
+        for w in options.walls:
+            if isinstance(w, Box):
+                wall_pts.append(box_walls(w.x0, w.y0, w.x1, w.y1, dx, ctx.wall_layers,
+                                          tuple(w.sides)))
+            else:
+                verts = w.vertices() if isinstance(w, Rectangle) else w.verts()
+                pts = w.points(dx)
+                wall_pts.append(pts[distance_to_polygon(pts, verts) < depth])
+        walls = np.concatenate(wall_pts) if wall_pts else np.zeros((0, 2))
+        blocks = []
+        fluid_all = []
+        for f in options.fluids:
+            pts = remove_overlaps(f.points(dx), walls, dx)
+            blocks.append(Block(pts, "fluid", f.material))
+            fluid_all.append(pts)
+        blocks.append(Block(walls, "wall"))
+        allpts = np.concatenate([*fluid_all, walls])
+        lo = allpts.min(axis=0) - 2 * dx
+        hi = allpts.max(axis=0) + 2 * dx
+        span = hi - lo
+        fl = np.concatenate(fluid_all)
+        height = float(fl[:, 1].max() - fl[:, 1].min()) if len(fl) else dx
+        g = max(abs(ctx.gravity[1]), 1e-12)
+        return SceneSetup(
+            blocks=blocks,
+            domain=((lo[0] - span[0], hi[0] + span[0]), (lo[1] - span[1], hi[1] + 2 * span[1])),
+            dx=dx,
+            velocity_scale=options.velocity_scale or math.sqrt(2 * g * height),
+            length_scale=height,
+            probes=[FrontPosition("front", "m", "largest x reached by fluid", dx=dx),
+                    KineticEnergy("kinetic_energy", "J m-1", "fluid kinetic energy")],
+        )

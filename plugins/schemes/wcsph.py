@@ -1,0 +1,239 @@
+"""Weakly-compressible SPH: Tait equation of state, continuity density, physical viscous
+term in the Shao-Lo form with per-particle viscosity, optional Monaghan artificial viscosity
+and delta-SPH, kick-drift-kick (one force evaluation per step) or two-stage symplectic."""
+
+from __future__ import annotations
+
+import math
+from typing import Literal
+
+import numpy as np
+from pydantic import Field
+
+from sphkit.interfaces import Needs, Options, Scheme, Stage
+from sphkit.particles import FLUID, WALL
+from sphkit_plugins.schemes._wcsph_loops import (
+    force_loop,
+    shift_gradient_loop,
+    tait_density,
+    tait_pressure,
+)
+
+
+class WCSPHOptions(Options):
+    sound_speed: float | None = Field(
+        None, gt=0, description="artificial sound speed c0, m/s (default: "
+        "sound_speed_factor x the scene's velocity scale)")
+    sound_speed_factor: float = Field(
+        10.0, ge=1.0, description="c0 over the scene's velocity scale (Mach ~ 1/factor)")
+    gamma: float = Field(7.0, ge=1.0, le=10.0, description="Tait exponent")
+    background_pressure: float = Field(0.0, description="added to the Tait pressure, Pa")
+    cfl: float = Field(0.25, gt=0, le=1.0,
+                       description="acoustic CFL factor: dt <= cfl h / (c0 + u_max)")
+    viscous_factor: float = Field(0.125, gt=0, le=1.0,
+                                  description="dt <= viscous_factor h^2 rho / mu_max")
+    force_factor: float = Field(0.25, gt=0, le=1.0,
+                                description="dt <= force_factor sqrt(h / |a|_max)")
+    artificial_viscosity: float = Field(
+        0.0, ge=0.0, le=1.0, description="Monaghan alpha (0: off)")
+    delta: float = Field(0.0, ge=0.0, le=1.0,
+                         description="delta-SPH density diffusion coefficient (0: off; 0.1 usual)")
+    shifting: float = Field(
+        0.0, ge=0.0, le=10.0,
+        description="particle shifting coefficient A of Lind et al. (2012), 0: off, 2: usual; "
+        "for flows without a free surface (it pushes surface particles outward)")
+    integrator: Literal["kdk", "symplectic"] = Field(
+        "kdk", description="kdk: kick-drift-kick, one force evaluation per step; "
+        "symplectic: two-stage position-Verlet with two evaluations per step")
+
+
+class WCSPH(Scheme):
+    """Weakly-compressible SPH with the Tait equation p = B((rho/rho0)^gamma - 1),
+    B = rho0 c0^2 / gamma."""
+
+    name = "wcsph"
+    description = "weakly-compressible SPH (Tait EOS, continuity, Shao-Lo viscosity)"
+    citation = "Monaghan (1994), J. Comput. Phys. 110:399-406; Morris et al. (1997)"
+    Options = WCSPHOptions
+    supported_boundaries = ("dummy_particles", "dynamic")
+
+    @classmethod
+    def _terms(cls, options: WCSPHOptions, needs: Needs) -> tuple[str, ...]:
+        terms = ["continuity", "pressure_gradient", "gravity"]
+        if needs.viscous:
+            terms.append("viscous_shao_lo")
+        if options.artificial_viscosity > 0:
+            terms.append("artificial_viscosity")
+        if options.delta > 0:
+            terms.append("delta_sph")
+        return tuple(terms)
+
+    @classmethod
+    def stages(cls, options: WCSPHOptions, needs: Needs) -> list[Stage]:
+        evals = 1 if options.integrator == "kdk" else 2
+        st = [Stage("neighbour list", ("verlet_list",), "rebuilt when a particle moves skin/2"),
+              Stage("equation of state", ("tait",))]
+        if needs.walls:
+            st.append(Stage("wall update", ("boundary plugin",)))
+        if needs.strain_rate:
+            st.append(Stage("strain rate and viscosity", ("velocity_gradient", "rheology")))
+        st.append(Stage("forces", cls._terms(options, needs), f"{evals} evaluation(s) per step"))
+        st.append(Stage("integrate", (options.integrator,)))
+        if options.shifting > 0:
+            st.append(Stage("particle shifting", ("lind_2012",)))
+        return st
+
+    @classmethod
+    def fields(cls, options: WCSPHOptions, needs: Needs) -> tuple[str, ...]:
+        extra = ("vel_half", "rho_half") if options.integrator == "kdk" else (
+            "pos_start", "vel_start", "rho_start")
+        return ("acc", "drho", *extra)
+
+    def __init__(self, options: WCSPHOptions, sim) -> None:
+        super().__init__(options, sim)
+        ps = sim.particles
+        needs = sim.needs
+        setup = sim.setup
+        self.c0 = float(options.sound_speed or options.sound_speed_factor * setup.velocity_scale)
+        self.B = sim.rho0 * self.c0**2 / options.gamma
+        self.wall_continuity = sim.boundary.wall_density == "continuity"
+        for name in self.fields(options, needs):
+            shape = (2,) if name in ("acc", "vel_half", "pos_start", "vel_start") else ()
+            ps.add_field(name, shape)
+        self._forces = force_loop(sim.kernel, needs.viscous, options.artificial_viscosity > 0,
+                                  options.delta > 0, self.wall_continuity)
+        self._mu_dummy = np.zeros(1)
+        self.eta2 = (0.1 * sim.h) ** 2
+        self._shift = shift_gradient_loop(sim.kernel) if options.shifting > 0 else None
+        self.evaluations = 0
+
+    # -- pieces ------------------------------------------------------------------------------
+    def _eos(self) -> None:
+        ps = self.sim.particles
+        tait_pressure(ps.rho, ps.p, ps.material, ps.kind, self.sim.rho0, self.B,
+                      self.options.gamma, self.options.background_pressure,
+                      self.wall_continuity)
+
+    def _evaluate(self) -> None:
+        sim = self.sim
+        ps = sim.particles
+        self._eos()
+        vwall = ps.vel
+        if sim.needs.walls:
+            sim.boundary.update()
+            if not self.wall_continuity:
+                tait_density(ps.indices(WALL), ps.rho, ps.p, ps.material, sim.rho0, self.B,
+                             self.options.gamma, self.options.background_pressure)
+            vwall = ps.fields.get("vel_wall", ps.vel)
+        if sim.viscosity is not None:
+            sim.viscosity.update(vwall)
+        mu = ps.mu if sim.needs.viscous else self._mu_dummy
+        nb = sim.neighbors
+        self._forces(ps.pos, ps.vel, vwall, ps.rho, ps.p, ps.m, mu, ps.kind, nb.start, nb.index,
+                     sim.h, nb.px, nb.py, self.eta2, self.options.artificial_viscosity, self.c0,
+                     self.options.delta, sim.gravity[0], sim.gravity[1], ps.acc, ps.drho)
+        self.evaluations += 1
+
+    # -- Scheme API --------------------------------------------------------------------------
+    def initialise(self) -> None:
+        """Densities from the scene's initial (gauge) pressure, then the first forces; the
+        background pressure is added on top by the equation of state."""
+        sim = self.sim
+        ps = sim.particles
+        fluid = ps.indices(FLUID)
+        tait_density(fluid, ps.rho, ps.p, ps.material, sim.rho0, self.B, self.options.gamma,
+                     0.0)
+        self._evaluate()
+
+    def time_step(self) -> float:
+        sim = self.sim
+        ps = sim.particles
+        fluid = ps.indices(FLUID)
+        h = sim.h
+        vmax = float(np.sqrt(np.max(np.einsum("ij,ij->i", ps.vel[fluid], ps.vel[fluid]))))
+        amax = float(np.sqrt(np.max(np.einsum("ij,ij->i", ps.acc[fluid], ps.acc[fluid]))))
+        dt = self.options.cfl * h / (self.c0 + vmax)
+        if amax > 0:
+            dt = min(dt, self.options.force_factor * math.sqrt(h / amax))
+        if sim.viscosity is not None:
+            nu = sim.viscosity.max_kinematic()
+            if nu > 0:
+                dt = min(dt, self.options.viscous_factor * h * h / nu)
+        return dt
+
+    def step(self, dt: float) -> None:
+        if self.options.integrator == "kdk":
+            self._step_kdk(dt)
+        else:
+            self._step_symplectic(dt)
+        if self._shift is not None:
+            self._apply_shifting(dt)
+
+    def _apply_shifting(self, dt: float) -> None:
+        """dr = -A h |u| dt grad C (Lind et al. 2012), capped at 0.1 h per step."""
+        sim = self.sim
+        ps = sim.particles
+        nb = sim.neighbors
+        fluid = ps.indices(FLUID)
+        grad = np.empty((len(fluid), 2))
+        self._shift(fluid, ps.pos, ps.rho, ps.m, nb.start, nb.index, sim.h, nb.px, nb.py,
+                    sim.dx, grad)
+        speed = np.sqrt(np.einsum("ij,ij->i", ps.vel[fluid], ps.vel[fluid]))
+        dr = -(self.options.shifting * sim.h * dt * speed)[:, None] * grad
+        size = np.sqrt(np.einsum("ij,ij->i", dr, dr))
+        cap = 0.1 * sim.h
+        dr *= np.minimum(1.0, cap / np.maximum(size, 1e-300))[:, None]
+        ps.pos[fluid] += dr
+        nb.wrap(ps.pos)
+
+    def _step_kdk(self, dt: float) -> None:
+        sim = self.sim
+        ps = sim.particles
+        half = 0.5 * dt
+        np.multiply(ps.acc, half, out=ps.vel_half)
+        ps.vel_half += ps.vel
+        np.multiply(ps.drho, half, out=ps.rho_half)
+        ps.rho_half += ps.rho
+        ps.pos += dt * ps.vel_half  # walls: vel = acc = 0, so they stay
+        ps.vel += dt * ps.acc  # predicted v_{n+1} for the velocity-dependent terms
+        ps.rho += dt * ps.drho
+        sim.neighbors.wrap(ps.pos)
+        sim.neighbors.update(ps)
+        self._evaluate()
+        np.multiply(ps.acc, half, out=ps.vel)
+        ps.vel += ps.vel_half
+        np.multiply(ps.drho, half, out=ps.rho)
+        ps.rho += ps.rho_half
+        self._eos()
+
+    def _step_symplectic(self, dt: float) -> None:
+        sim = self.sim
+        ps = sim.particles
+        half = 0.5 * dt
+        ps.pos_start[:] = ps.pos
+        ps.vel_start[:] = ps.vel
+        ps.rho_start[:] = ps.rho
+        ps.pos += half * ps.vel
+        ps.vel += half * ps.acc
+        ps.rho += half * ps.drho
+        sim.neighbors.wrap(ps.pos)
+        sim.neighbors.update(ps)
+        self._evaluate()
+        rho_half = ps.rho.copy()
+        ps.vel[:] = ps.vel_start + dt * ps.acc
+        eps = -(ps.drho / rho_half) * dt
+        ps.rho[:] = ps.rho_start * (2.0 - eps) / (2.0 + eps)
+        ps.pos += half * ps.vel
+        sim.neighbors.wrap(ps.pos)
+        sim.neighbors.update(ps)
+        self._evaluate()
+
+    def speed_limit(self) -> float:
+        return self.c0
+
+    def diagnostics(self) -> dict[str, float]:
+        ps = self.sim.particles
+        fluid = ps.indices(FLUID)
+        rho0 = self.sim.rho0[ps.material[fluid]]
+        return {"density_error": float(np.max(np.abs(ps.rho[fluid] - rho0) / rho0)),
+                "sound_speed": self.c0}

@@ -1,0 +1,156 @@
+"""The run's netCDF4 file, written frame by frame and flushed, so a crash loses at most the
+frame in flight; the file opens straight into xarray.
+
+Layout: dims ``time`` (frames) and ``particle``; coords ``time`` (s), ``particle`` (id),
+``kind`` and ``material`` (names); per-frame data vars ``x``, ``y``, ``u``, ``v``, ``p``,
+``rho`` (and ``mu``, ``shear_rate`` where the scene has them) and scheme diagnostics on
+``time``; probe series on their own dim ``probe_time`` (vector probes add a point dim named
+``<probe>_point``). Attributes: CF units, the resolved config as JSON, versions, status.
+"""
+
+from __future__ import annotations
+
+import json
+import time as _time
+from importlib.metadata import PackageNotFoundError, version
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import netCDF4
+import numpy as np
+
+if TYPE_CHECKING:  # pragma: no cover
+    from sphkit.assembly import Simulation
+
+FRAME_VARS = {
+    "x": ("pos", 0, "m", "x position"),
+    "y": ("pos", 1, "m", "y position"),
+    "u": ("vel", 0, "m s-1", "x velocity"),
+    "v": ("vel", 1, "m s-1", "y velocity"),
+    "p": ("p", None, "Pa", "pressure"),
+    "rho": ("rho", None, "kg m-3", "density"),
+    "mu": ("mu", None, "Pa s", "apparent dynamic viscosity"),
+    "shear_rate": ("shear_rate", None, "s-1", "shear rate sqrt(2 D:D)"),
+}
+
+
+def _version(dist: str) -> str:
+    try:
+        return version(dist)
+    except PackageNotFoundError:
+        return "unknown"
+
+
+def plugin_versions(sim: Simulation) -> dict[str, str]:
+    """Version of the distribution of each plugin the run used."""
+    from sphkit.registry import get_registry
+
+    used = {("scene", sim.config.scene.name), ("scheme", sim.config.scheme.name),
+            ("kernel", sim.config.kernel.name), ("boundary", sim.config.boundary.name)}
+    used |= {("rheology", m.rheology.name) for m in sim.config.materials}
+    out = {}
+    for e in get_registry().entries():
+        if (e.kind, e.name) in used:
+            out[f"{e.kind}:{e.name}"] = f"{e.source.distribution} {e.source.version}"
+    return out
+
+
+class RunWriter:
+    """Creates the file, appends frames and probe samples, records the run's status."""
+
+    def __init__(self, path: str | Path, sim: Simulation) -> None:
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self.sim = sim
+        self._t0 = _time.perf_counter()
+        ds = netCDF4.Dataset(self.path, "w", format="NETCDF4")
+        self.ds = ds
+        ps = sim.particles
+        n = len(ps)
+        ds.createDimension("time", None)
+        ds.createDimension("particle", n)
+        ds.createDimension("probe_time", None)
+        t = ds.createVariable("time", "f8", ("time",))
+        t.units, t.long_name, t.standard_name = "s", "simulated time", "time"
+        pid = ds.createVariable("particle", "i8", ("particle",))
+        pid.long_name = "particle id"
+        pid[:] = np.arange(n)
+        for name in ("kind", "material"):
+            var = ds.createVariable(name, str, ("particle",))
+            var[:] = np.asarray(sim.initial_names[name], dtype=object)
+        self.frame_vars = [k for k, (field, _, _, _) in FRAME_VARS.items() if ps.has(field)]
+        for k in self.frame_vars:
+            _, _, units, long = FRAME_VARS[k]
+            var = ds.createVariable(k, "f8", ("time", "particle"), chunksizes=(1, n))
+            var.units, var.long_name = units, long
+            var.coordinates = "kind material"
+        pt = ds.createVariable("probe_time", "f8", ("probe_time",))
+        pt.units, pt.long_name = "s", "time of probe samples"
+        self.probes = sim.setup.probes
+        for pr in self.probes:
+            dims: tuple[str, ...] = ("probe_time",)
+            if pr.points is not None:
+                pts = np.asarray(pr.points, dtype=float)
+                dim = f"{pr.name}_point"
+                ds.createDimension(dim, len(pts))
+                dims = ("probe_time", dim)
+                if pts.ndim == 1:
+                    c = ds.createVariable(f"{pr.name}_x", "f8", (dim,))
+                    c[:] = pts
+                    c.units = pr.point_units
+                else:
+                    for ax, label in enumerate("xy"):
+                        c = ds.createVariable(f"{pr.name}_{label}", "f8", (dim,))
+                        c[:] = pts[:, ax]
+                        c.units = pr.point_units
+            var = ds.createVariable(pr.name, "f8", dims, fill_value=np.nan)
+            var.units, var.long_name = pr.units, pr.long_name
+        self.diag_names: list[str] | None = None
+        cfg = sim.config
+        ds.Conventions = "CF-1.8"
+        ds.title = f"sphkit run of scene {cfg.scene.name} with scheme {cfg.scheme.name}"
+        ds.config = cfg.to_json()
+        ds.sphkit_version = _version("sphkit")
+        ds.plugin_versions = json.dumps(plugin_versions(sim), sort_keys=True)
+        ds.h = sim.h
+        ds.dx = sim.dx
+        ds.status = "running"
+        ds.scene_attrs = json.dumps(sim.setup.attrs, sort_keys=True, default=float)
+        ds.sync()
+
+    def write_frame(self, sim: Simulation, diagnostics: dict[str, float]) -> None:
+        """Append one frame (all particles in id order) and flush it to disk."""
+        ds = self.ds
+        k = len(ds.dimensions["time"])
+        ps = sim.particles
+        order = ps._id_order()
+        ds["time"][k] = sim.t
+        for name in self.frame_vars:
+            field, col, _, _ = FRAME_VARS[name]
+            arr = ps.fields[field]
+            ds[name][k, :] = arr[order] if col is None else arr[order, col]
+        if self.diag_names is None:
+            self.diag_names = sorted(diagnostics)
+            for d in self.diag_names:
+                var = ds.createVariable(d, "f8", ("time",), fill_value=np.nan)
+                var.long_name = f"scheme diagnostic {d}"
+        for d in self.diag_names:
+            ds[d][k] = diagnostics.get(d, np.nan)
+        ds.sync()
+
+    def write_probes(self, sim: Simulation) -> None:
+        """Append one sample of every probe."""
+        ds = self.ds
+        k = len(ds.dimensions["probe_time"])
+        ds["probe_time"][k] = sim.t
+        for pr in self.probes:
+            ds[pr.name][k, ...] = pr(sim)
+
+    def close(self, status: str, **attrs: float | int | str) -> None:
+        """Record the final status and run statistics, then close the file."""
+        ds = self.ds
+        ds.status = status
+        ds.wall_time = _time.perf_counter() - self._t0
+        for k, v in attrs.items():
+            setattr(ds, k, v)
+        ds.close()

@@ -1,0 +1,59 @@
+"""The viscosity stage shared by every scheme: shear rate (only when some material's
+rheology needs it) and per-particle apparent viscosity from each material's rheology."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from sphkit.operators import velocity_gradient_loop
+from sphkit.particles import FLUID
+
+if TYPE_CHECKING:  # pragma: no cover
+    from sphkit.assembly import Simulation
+
+
+class ViscosityStage:
+    """Keeps ``mu`` (Pa s) up to date on fluid particles; walls borrow the fluid's mu in the
+    viscous pair terms. Allocates ``shear_rate`` (1/s) only if a rheology needs it."""
+
+    def __init__(self, sim: Simulation) -> None:
+        self.sim = sim
+        ps = sim.particles
+        self.mu = ps.add_field("mu")
+        self._variable: list[tuple[int, object, object]] = []
+        for k, mat in enumerate(sim.config.materials):
+            const = mat.rheology.cls.constant_viscosity(mat.rheology.options)
+            if const is None:
+                self._variable.append((k, mat.rheology.cls, mat.rheology.options))
+            else:
+                self.mu[ps.material == k] = const
+        self.mu[ps.kind != FLUID] = 0.0
+        self.needs_strain_rate = bool(self._variable)
+        if self.needs_strain_rate:
+            ps.add_field("shear_rate")
+            ps.add_field("grad_v", (4,))
+            self._gradient = velocity_gradient_loop(sim.kernel)
+
+    def update(self, vwall: np.ndarray) -> None:
+        """Recompute shear rate and mu from the current velocities (``vwall`` for walls)."""
+        if not self.needs_strain_rate:
+            return
+        sim = self.sim
+        ps = sim.particles
+        nb = sim.neighbors
+        fluid = ps.indices(FLUID)
+        self._gradient(fluid, ps.pos, ps.vel, vwall, ps.kind, ps.rho, ps.m, nb.start, nb.index,
+                       sim.h, nb.px, nb.py, ps.grad_v, ps.shear_rate)
+        for k, cls, params in self._variable:
+            rows = fluid[ps.material[fluid] == k]
+            ps.mu[rows] = cls.viscosity(ps.shear_rate[rows], params)
+
+    def max_kinematic(self) -> float:
+        """Largest mu / rho over fluid particles (m^2/s)."""
+        ps = self.sim.particles
+        fluid = ps.indices(FLUID)
+        if len(fluid) == 0:
+            return 0.0
+        return float(np.max(ps.mu[fluid] / ps.rho[fluid]))

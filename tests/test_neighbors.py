@@ -1,0 +1,75 @@
+"""Neighbour search against scipy's k-d tree, with and without periodicity."""
+
+import numpy as np
+import pytest
+from scipy.spatial import cKDTree
+
+from sphkit.errors import ConfigError
+from sphkit.neighbors import NeighborList
+from sphkit.particles import ParticleSet
+
+
+def particle_set(pos):
+    n = len(pos)
+    return ParticleSet(pos, np.zeros(n), np.zeros(n), np.ones(n), np.ones(n))
+
+
+def pair_set(nl, ps):
+    ids = ps.id
+    out = set()
+    for i in range(len(ps)):
+        for j in nl.index[nl.start[i]:nl.start[i + 1]]:
+            out.add((int(ids[i]), int(ids[j])))
+    return out
+
+
+def reference_pairs(pos, rc, boxsize=None):
+    tree = cKDTree(pos, boxsize=boxsize)
+    pairs = tree.query_pairs(rc)
+    return {(i, j) for i, j in pairs} | {(j, i) for i, j in pairs}
+
+
+@pytest.mark.parametrize("periodic", [(None, None), ((0.0, 1.0), None), ((0.0, 1.0), (0.0, 1.0))])
+def test_pairs_match_kdtree(periodic):
+    rng = np.random.default_rng(1)
+    pos = rng.random((3000, 2))
+    ps = particle_set(pos.copy())
+    nl = NeighborList(0.05, 0.01, periodic)
+    nl.build(ps)
+    box = None
+    if periodic[0] is not None:
+        box = [1.0, 1.0 if periodic[1] is not None else 1e6]
+    assert pair_set(nl, ps) == reference_pairs(pos, 0.06, box)
+
+
+def test_build_sorts_particles_in_place_and_keeps_ids():
+    rng = np.random.default_rng(2)
+    pos = rng.random((500, 2))
+    ps = particle_set(pos.copy())
+    arr = ps.pos
+    NeighborList(0.1, 0.0).build(ps)
+    assert ps.pos is arr  # references stay valid
+    np.testing.assert_array_equal(ps.in_id_order("pos"), pos)
+
+
+def test_rebuild_only_after_half_skin():
+    rng = np.random.default_rng(3)
+    ps = particle_set(rng.random((400, 2)))
+    nl = NeighborList(0.05, 0.02)
+    nl.build(ps)
+    ps.pos[0, 0] += 0.009
+    assert not nl.update(ps)
+    ps.pos[0, 0] += 0.002
+    assert nl.update(ps)
+
+
+def test_periodic_domain_too_small_is_a_config_error():
+    with pytest.raises(ConfigError, match="shorter than three neighbour cut-offs"):
+        NeighborList(0.2, 0.05, ((0.0, 0.5), None))
+
+
+def test_wrap_moves_positions_into_the_period():
+    nl = NeighborList(0.05, 0.0, ((0.0, 1.0), None))
+    pos = np.array([[1.2, 3.0], [-0.1, 0.0]])
+    nl.wrap(pos)
+    np.testing.assert_allclose(pos, [[0.2, 3.0], [0.9, 0.0]])
