@@ -1,0 +1,143 @@
+"""Body-force-driven plane Poiseuille flow, periodic in x: the channel-flow verification scene.
+
+The driving acceleration is the config's gravity: ``gravity = [F, 0.0]`` drives the fluid
+along x with F (m/s^2). Walls of the boundary plugin's layer count lie below y = 0 and above
+y = L; the fluid starts at rest and tends to the steady profile of its rheology
+(:func:`sphkit.analytic.channel_flow` with G = rho F and half-width L/2; for a Newtonian fluid
+the start-up is :func:`sphkit.analytic.poiseuille_newtonian_transient`).
+
+With ``top = "free_surface"`` there is no upper wall: the fluid is a layer of depth L on a
+wall, e.g. on an incline (``gravity = [g sin(theta), -g cos(theta)]``), whose steady profile
+is the lower half of a channel of half-width L (the free surface carries no shear, like the
+centreline).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Literal
+
+import numpy as np
+from pydantic import Field, model_validator
+
+from sphkit.diagnostics import KineticEnergy, MaxSpeed
+from sphkit.errors import ConfigError
+from sphkit.interfaces import Block, Options, Scene, SceneContext, SceneSetup
+from sphkit.lattice import lattice
+from sphkit_plugins.scenes._probes import VelocityProfile
+
+#: relative tolerance for "a length is a whole number of particle spacings"
+_WHOLE = 1e-6
+
+
+def whole_spacings(length: float, dx: float, what: str) -> int:
+    """``length / dx`` as an int, or ValueError naming ``what`` if it is not a whole number."""
+    n = length / dx
+    k = int(round(n))
+    if k < 1 or abs(n - k) > _WHOLE * max(1.0, n):
+        raise ValueError(f"{what} = {length!r} m is not a whole number of particle spacings "
+                         f"dx = {dx!r} m ({n:.6g} spacings); choose dx = {what} / N, e.g. "
+                         f"dx = {length / max(k, 1)!r}")
+    return k
+
+
+def periodic_length(length: float | None, dx: float, wall_layers: int) -> tuple[float, int]:
+    """The periodic length (m) and its number of columns: ``length`` or, by default,
+    (4 wall_layers + 4) dx (at least three neighbour cut-offs)."""
+    if length is None:
+        cols = 4 * wall_layers + 4
+        return cols * dx, cols
+    return length, whole_spacings(length, dx, "length")
+
+
+class PoiseuilleOptions(Options):
+    width: float = Field(1.0e-3, gt=0, allow_inf_nan=False,
+                         description="distance L between the walls (or layer depth with "
+                                     "top = 'free_surface'), m")
+    dx: float = Field(5.0e-5, gt=0, allow_inf_nan=False, description="particle spacing, m")
+    length: float | None = Field(
+        None, gt=0, allow_inf_nan=False,
+        description="periodic length along x, m (a whole number of dx; default "
+                    "(4 layers + 4) dx, enough for the neighbour search)")
+    top: Literal["wall", "free_surface"] = Field(
+        "wall", description="'wall': closed channel (walls at y = 0 and y = L); "
+                            "'free_surface': a layer of depth L on a wall")
+    material: str = Field("fluid", description="material of the fluid")
+    velocity_scale: float | None = Field(
+        None, gt=0, allow_inf_nan=False,
+        description="velocity scale for the weakly-compressible sound speed, m/s (default "
+                    "sqrt(|F| L), an upper bound of a low-Reynolds channel flow)")
+    bins: int | None = Field(
+        None, ge=1, description="bins of the velocity-profile probe across the channel "
+                                "(default: one per particle row)")
+
+    @model_validator(mode="after")
+    def _fits(self):
+        rows = whole_spacings(self.width, self.dx, "width")
+        if rows < 4:
+            raise ValueError(f"dx = {self.dx} m leaves {rows} particle rows across "
+                             f"width = {self.width} m; at least 4 are needed")
+        if self.length is not None:
+            whole_spacings(self.length, self.dx, "length")
+        return self
+
+
+def _velocity_scale(given: float | None, speed: float, scene: str) -> float:
+    if given is not None:
+        return given
+    if speed > 0:
+        return speed
+    raise ConfigError(f"scene {scene!r}: nothing drives the flow (zero body force and wall "
+                      "speed), so set scene.velocity_scale (m/s) to size the sound speed")
+
+
+class Poiseuille(Scene):
+    """Fluid [0, length) x [0, L] at rest between walls at y = 0 and y = L (or on a wall, with
+    a free surface at y = L), periodic in x, driven by the body force gravity[0] (m/s^2).
+    Probes: ``velocity_profile`` (u in bins of y, m/s), ``kinetic_energy`` (J/m) and
+    ``max_speed`` (m/s)."""
+
+    name = "poiseuille"
+    description = "plane Poiseuille flow driven by a body force, periodic in x"
+    citation = "Morris, Fox & Zhu (1997), J. Comput. Phys. 136:214-226"
+    Options = PoiseuilleOptions
+
+    @classmethod
+    def build(cls, options: PoiseuilleOptions, ctx: SceneContext) -> SceneSetup:
+        o = options
+        dx, L = o.dx, o.width
+        F, gy = ctx.gravity
+        free = o.top == "free_surface"
+        if free and not gy < 0:
+            raise ConfigError(f"gravity = {list(ctx.gravity)}: scene 'poiseuille' with top = "
+                              "'free_surface' needs a downward gravity component (gravity[1] "
+                              "< 0) to hold the layer on its wall")
+        length, _ = periodic_length(o.length, dx, ctx.wall_layers)
+        t = ctx.wall_layers * dx
+        fluid = lattice(0.0, 0.0, length, L, dx)
+        walls = [lattice(0.0, -t, length, 0.0, dx)]
+        if not free:
+            walls.append(lattice(0.0, L, length, L + t, dx))
+        rho = ctx.density(o.material)
+        # hydrostatic start (zero when gravity has no y component); the free surface is y = L
+        pressure = rho * abs(gy) * (L - fluid[:, 1]) if gy != 0 else None
+        rows = int(round(L / dx))
+        bins = o.bins or rows
+        probes = [
+            VelocityProfile("velocity_profile", "m s-1", "x velocity averaged across x",
+                            y0=0.0, y1=L, bins=bins, x_label=0.5 * length),
+            KineticEnergy("kinetic_energy", "J m-1", "fluid kinetic energy per unit width"),
+            MaxSpeed("max_speed", "m s-1", "largest fluid particle speed"),
+        ]
+        scale = _velocity_scale(o.velocity_scale, math.sqrt(abs(F) * L), cls.name)
+        top = L + (4.0 * L + 10 * dx if free else t + dx)
+        return SceneSetup(
+            blocks=[Block(fluid, "fluid", o.material, pressure=pressure),
+                    Block(np.concatenate(walls), "wall")],
+            domain=((-length, 2.0 * length), (-t - dx, top)),
+            dx=dx, velocity_scale=scale, length_scale=L,
+            periodic=((0.0, length), None),
+            probes=probes,
+            attrs={"width": L, "length": length, "body_force": F, "top": o.top,
+                   "density": rho, "rows": rows},
+        )
