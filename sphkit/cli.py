@@ -1,4 +1,4 @@
-"""The ``sphkit`` command: run, plan, plugins."""
+"""The ``sphkit`` command: run, plan, plugins, compare, plot."""
 
 from __future__ import annotations
 
@@ -46,6 +46,47 @@ def _cmd_plugins(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_compare(args: argparse.Namespace) -> int:
+    from sphkit.compare import compare, completed_mask
+    from sphkit.study import load_study
+
+    study = load_study(args.study, overrides=args.set or None, output=args.output,
+                       processes=args.processes, scheduler=args.scheduler)
+    ds = compare(study, plots=False if args.no_plots else None,
+                 progress=(lambda _line: None) if args.quiet else print)
+    if args.quiet:
+        print(ds.attrs["summary"])
+    return 0 if completed_mask(ds).all() else 1
+
+
+def _cmd_plot(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from sphkit.compare import format_metrics, open_metrics, open_study
+    from sphkit.errors import ConfigError
+
+    path = Path(args.dataset)
+    if not path.is_file():
+        raise ConfigError(f"study dataset {str(path)!r} does not exist")
+    try:
+        from sphkit.plotting import plot_study
+    except ImportError:
+        raise SphkitError("sphkit plot needs matplotlib: pip install 'sphkit[plot]'") from None
+    ds = open_study(path)
+    if "case" not in ds.dims:
+        raise ConfigError(f"{str(path)!r} is not a study dataset (no case dimension); "
+                          "sphkit plot redraws the output of sphkit compare")
+    met = open_metrics(path)
+    out_dir = Path(args.output_dir) if args.output_dir else path.parent
+    files = plot_study(ds, met, directory=out_dir, stem=path.stem, times=args.times,
+                       probes=args.probe)
+    print(ds.attrs.get("summary", ""))
+    if met is not None:
+        print(format_metrics(met))
+    print(f"wrote {len(files)} plots: " + ", ".join(str(f) for f in files))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="sphkit", description=__doc__)
     sub = p.add_subparsers(dest="command", required=True)
@@ -62,6 +103,28 @@ def build_parser() -> argparse.ArgumentParser:
     pl.set_defaults(func=_cmd_plan)
     pg = sub.add_parser("plugins", help="list every registered plugin")
     pg.set_defaults(func=_cmd_plugins)
+    c = sub.add_parser("compare", help="run a study: cases side by side, metrics, plots")
+    c.add_argument("study", help="study file (TOML, YAML or JSON) naming a base config")
+    c.add_argument("-o", "--output", help="study netCDF path (default: output or <study>.nc)")
+    c.add_argument("--set", action="append", metavar="KEY=VALUE",
+                   help="override a config field in every case (repeatable)")
+    c.add_argument("--processes", type=int, metavar="N",
+                   help="local worker processes (default: processes or the number of cores; "
+                        "0: one after another in this process)")
+    c.add_argument("--scheduler", metavar="ADDRESS",
+                   help="run on a dask.distributed cluster, e.g. tcp://host:8786")
+    c.add_argument("--no-plots", action="store_true", help="write no PNG plots")
+    c.add_argument("-q", "--quiet", action="store_true",
+                   help="print only the summary line (no per-case lines or tables)")
+    c.set_defaults(func=_cmd_compare)
+    pt = sub.add_parser("plot", help="redraw the plots of a saved study dataset")
+    pt.add_argument("dataset", help="the study's netCDF file (written by sphkit compare)")
+    pt.add_argument("--times", type=float, nargs="+", metavar="T",
+                    help="probe times (s) at which vector probes are drawn")
+    pt.add_argument("--probe", action="append",
+                    help="draw only this probe variable (repeatable)")
+    pt.add_argument("-d", "--output-dir", help="directory of the PNGs (default: the dataset's)")
+    pt.set_defaults(func=_cmd_plot)
     return p
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import sys
 import time as _time
 from pathlib import Path
@@ -12,6 +13,7 @@ import xarray as xr
 from sphkit.assembly import Simulation, assemble
 from sphkit.config import Config
 from sphkit.errors import InstabilityError
+from sphkit.jit import jit
 from sphkit.output import RunWriter
 from sphkit.particles import FLUID
 from sphkit.registry import Registry
@@ -28,9 +30,29 @@ def default_output(config: Config) -> Path:
     return Path(f"{config.scene.name}.nc")
 
 
+@jit
+def _first_bad(pos, vel, rho, p, kind, limit2, x0, x1, y0, y1):
+    """(0, -1) if the state is sound, else (code, row) of the first problem found:
+    1 not finite, 2 too fast (fluid), 3 outside the domain (fluid)."""
+    for i in range(pos.shape[0]):
+        s = pos[i, 0] + pos[i, 1] + vel[i, 0] + vel[i, 1] + rho[i] + p[i]
+        if not math.isfinite(s):
+            return 1, i
+        if kind[i] == 0:
+            if vel[i, 0] * vel[i, 0] + vel[i, 1] * vel[i, 1] > limit2:
+                return 2, i
+            if pos[i, 0] < x0 or pos[i, 0] > x1 or pos[i, 1] < y0 or pos[i, 1] > y1:
+                return 3, i
+    return 0, -1
+
+
 def check_state(sim: Simulation, speed_limit: float) -> None:
     """Raise InstabilityError naming step, time, particle and quantity if the state is bad."""
     ps = sim.particles
+    (x0, x1), (y0, y1) = sim.setup.domain
+    code, _ = _first_bad(ps.pos, ps.vel, ps.rho, ps.p, ps.kind, speed_limit**2, x0, x1, y0, y1)
+    if code == 0:
+        return
     for field, label in CHECKED:
         arr = ps.fields[field]
         ok = np.isfinite(arr)

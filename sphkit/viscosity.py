@@ -7,6 +7,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from sphkit.jit import jit
 from sphkit.operators import velocity_gradient_loop
 from sphkit.particles import FLUID
 
@@ -53,7 +54,15 @@ class ViscosityStage:
     def max_kinematic(self) -> float:
         """Largest mu / rho over fluid particles (m^2/s)."""
         ps = self.sim.particles
-        fluid = ps.indices(FLUID)
-        if len(fluid) == 0:
-            return 0.0
-        return float(np.max(ps.mu[fluid] / ps.rho[fluid]))
+        return _max_kinematic(ps.mu, ps.rho, ps.kind)
+
+
+@jit
+def _max_kinematic(mu, rho, kind):
+    out = 0.0
+    for i in range(mu.shape[0]):
+        if kind[i] == 0:
+            nu = mu[i] / rho[i]
+            if nu > out:
+                out = nu
+    return out

@@ -7,6 +7,8 @@ does not need is not in the compiled loop at all.
 import functools
 import math
 
+import numpy as np
+
 from sphkit.jit import jit, prange
 from sphkit.neighbors import min_image
 from sphkit.operators import kernel_ops
@@ -30,7 +32,14 @@ def force_loop(kernel, viscous, artificial, delta_sph, wall_continuity):
     def forces(pos, vel, vwall, rho, p, m, mu, kind, start, index, h, px, py, eta2, alpha,
                c0, delta, gx, gy, acc, drho):
         rc = support * h
-        for i in prange(pos.shape[0]):
+        n = pos.shape[0]
+        # per-particle quotients once, not once per pair
+        vol = np.empty(n)
+        prho2 = np.empty(n)
+        for i in prange(n):
+            vol[i] = m[i] / rho[i]
+            prho2[i] = p[i] / (rho[i] * rho[i])
+        for i in prange(n):
             ki = kind[i]
             acc[i, 0] = 0.0
             acc[i, 1] = 0.0
@@ -41,7 +50,7 @@ def force_loop(kernel, viscous, artificial, delta_sph, wall_continuity):
             ay = 0.0
             dr = 0.0
             rhoi = rho[i]
-            pri = p[i] / (rhoi * rhoi)
+            pri = prho2[i]
             for k in range(start[i], start[i + 1]):
                 j = index[k]
                 dx = min_image(pos[i, 0] - pos[j, 0], px)
@@ -56,13 +65,13 @@ def force_loop(kernel, viscous, artificial, delta_sph, wall_continuity):
                 uxij = vel[i, 0] - vel[j, 0]
                 uyij = vel[i, 1] - vel[j, 1]
                 rhoj = rho[j]
-                volj = m[j] / rhoj
-                dr += rhoi * volj * (uxij * gwx + uyij * gwy)
+                volj = vol[j]
+                dr += volj * (uxij * gwx + uyij * gwy)
                 if delta_sph and ki == 0 and kind[j] == 0:
-                    dr += delta * h * c0 * 2.0 * (rhoj - rhoi) * (-fr) * volj
+                    dr += delta * h * c0 * 2.0 * (rhoj - rhoi) * (-fr) * volj / rhoi
                 if ki != 0:
                     continue
-                coef = pri + p[j] / (rhoj * rhoj)
+                coef = pri + prho2[j]
                 if artificial:
                     vr = uxij * dx + uyij * dy
                     if vr < 0.0:
@@ -86,7 +95,7 @@ def force_loop(kernel, viscous, artificial, delta_sph, wall_continuity):
             if ki == 0:
                 acc[i, 0] = ax + gx
                 acc[i, 1] = ay + gy
-            drho[i] = dr
+            drho[i] = rhoi * dr
 
     return forces
 
@@ -94,10 +103,17 @@ def force_loop(kernel, viscous, artificial, delta_sph, wall_continuity):
 @jit(parallel=True)
 def tait_pressure(rho, p, material, kind, rho0, B, gamma, pb, wall_continuity):
     """p = B ((rho / rho0)^gamma - 1) + pb for fluid (and walls integrated by continuity)."""
+    seven = gamma == 7.0
     for i in prange(rho.shape[0]):
         if kind[i] == 0 or (wall_continuity and kind[i] == 1):
             k = material[i]
-            p[i] = B[k] * ((rho[i] / rho0[k]) ** gamma - 1.0) + pb
+            x = rho[i] / rho0[k]
+            if seven:
+                x2 = x * x
+                xg = x2 * x2 * x2 * x
+            else:
+                xg = x**gamma
+            p[i] = B[k] * (xg - 1.0) + pb
 
 
 @jit(parallel=True)
@@ -145,3 +161,19 @@ def shift_gradient_loop(kernel):
             out[t, 1] = gy
 
     return shift_gradient
+
+
+@jit
+def max_speed_and_acceleration(vel, acc, kind):
+    """(max |u|, max |a|) over fluid particles, one pass."""
+    v2 = 0.0
+    a2 = 0.0
+    for i in range(vel.shape[0]):
+        if kind[i] == 0:
+            s = vel[i, 0] * vel[i, 0] + vel[i, 1] * vel[i, 1]
+            t = acc[i, 0] * acc[i, 0] + acc[i, 1] * acc[i, 1]
+            if s > v2:
+                v2 = s
+            if t > a2:
+                a2 = t
+    return math.sqrt(v2), math.sqrt(a2)

@@ -14,6 +14,7 @@ from sphkit.interfaces import Needs, Options, Scheme, Stage
 from sphkit.particles import FLUID, WALL
 from sphkit_plugins.schemes._wcsph_loops import (
     force_loop,
+    max_speed_and_acceleration,
     shift_gradient_loop,
     tait_density,
     tait_pressure,
@@ -148,10 +149,8 @@ class WCSPH(Scheme):
     def time_step(self) -> float:
         sim = self.sim
         ps = sim.particles
-        fluid = ps.indices(FLUID)
         h = sim.h
-        vmax = float(np.sqrt(np.max(np.einsum("ij,ij->i", ps.vel[fluid], ps.vel[fluid]))))
-        amax = float(np.sqrt(np.max(np.einsum("ij,ij->i", ps.acc[fluid], ps.acc[fluid]))))
+        vmax, amax = max_speed_and_acceleration(ps.vel, ps.acc, ps.kind)
         dt = self.options.cfl * h / (self.c0 + vmax)
         if amax > 0:
             dt = min(dt, self.options.force_factor * math.sqrt(h / amax))

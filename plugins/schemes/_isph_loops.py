@@ -1,0 +1,365 @@
+"""Jitted loops of the three-step incompressible scheme (arrays and scalars only).
+
+Every pair loop is in gather form (iteration i writes only row i) over the Verlet CSR pair
+list of :class:`sphkit.neighbors.NeighborList`, so ``prange`` is race-free, and each is built
+per kernel by a memoised factory (the kernel's ``w`` / ``dwdr`` are inlined by numba).
+Conventions as in :mod:`sphkit.operators`: r_ab = r_a - r_b, grad_a W_ab = dW/dr r_ab / r,
+and ``fr = dW/dr / r`` (<= 0), so r_ab . grad_a W_ab = fr r^2.
+
+Equation numbers refer to REFERENCE.md.
+"""
+
+import functools
+import math
+
+import numpy as np
+
+from sphkit.jit import jit, prange
+from sphkit.neighbors import min_image
+from sphkit.operators import kernel_ops
+
+#: row types of the pressure Poisson system
+NO_ROW, LAPLACE_ROW, EXTRAPOLATION_ROW = 0, 1, 2
+
+
+@functools.cache
+def viscous_loop(kernel):
+    """Shao-Lo viscous acceleration, eq. (21), for the particles in ``rows``:
+
+    a_a = sum_b 4 m_b (mu_a + mu_b) (r_ab . grad_a W_ab) / ((rho_a + rho_b)^2 (r_ab^2 + eta^2))
+          (u_a - u_b)
+
+    Wall neighbours (kind != 0) take mu_b = mu_a and the velocity ``vwall`` (the boundary
+    plugin's no-slip/free-slip velocity). Writes ``acc[a]`` for a in rows.
+    """
+    ops = kernel_ops(kernel)
+    dwdr = ops.dwdr
+    support = ops.support
+
+    @jit(parallel=True)
+    def viscous(rows, pos, vel, vwall, rho, m, mu, kind, start, index, h, px, py, eta2, acc):
+        rc2 = (support * h) ** 2
+        for t in prange(rows.shape[0]):
+            i = rows[t]
+            ax = 0.0
+            ay = 0.0
+            rhoi = rho[i]
+            mui = mu[i]
+            for k in range(start[i], start[i + 1]):
+                j = index[k]
+                dx = min_image(pos[i, 0] - pos[j, 0], px)
+                dy = min_image(pos[i, 1] - pos[j, 1], py)
+                r2 = dx * dx + dy * dy
+                if r2 >= rc2 or r2 == 0.0:
+                    continue
+                r = math.sqrt(r2)
+                fr = dwdr(r, h) / r
+                if kind[j] == 0:
+                    vjx = vel[j, 0]
+                    vjy = vel[j, 1]
+                    muj = mu[j]
+                else:
+                    vjx = vwall[j, 0]
+                    vjy = vwall[j, 1]
+                    muj = mui
+                rs = rhoi + rho[j]
+                f = 4.0 * m[j] * (mui + muj) * fr * r2 / (rs * rs * (r2 + eta2))
+                ax += f * (vel[i, 0] - vjx)
+                ay += f * (vel[i, 1] - vjy)
+            acc[i, 0] = ax
+            acc[i, 1] = ay
+
+    return viscous
+
+
+@functools.cache
+def number_density_loop(kernel):
+    """Per particle (every kind): the number density sigma_a = sum_b W_ab (self included,
+    1/m^2) and the divergence of position div r_a = -sum_b (m_b / rho_b) r_ab . grad_a W_ab
+    (2 inside a 2D fluid of full kernel support, about 1.2 on a free surface), and the
+    number of fluid neighbours within the support ``nfluid``.
+
+    Summation density is rho_a = m_a sigma_a (the number-density form of Hu & Adams 2006,
+    identical to sum_b m_b W_ab for equal masses and sound across density jumps).
+    """
+    ops = kernel_ops(kernel)
+    w = ops.w
+    dwdr = ops.dwdr
+    support = ops.support
+
+    @jit(parallel=True)
+    def number_density(pos, rho, m, kind, start, index, h, px, py, sigma, divr, nfluid):
+        rc2 = (support * h) ** 2
+        w0 = w(0.0, h)
+        for i in prange(pos.shape[0]):
+            s = w0
+            d = 0.0
+            c = 0
+            for k in range(start[i], start[i + 1]):
+                j = index[k]
+                dx = min_image(pos[i, 0] - pos[j, 0], px)
+                dy = min_image(pos[i, 1] - pos[j, 1], py)
+                r2 = dx * dx + dy * dy
+                if r2 >= rc2:
+                    continue
+                r = math.sqrt(r2)
+                s += w(r, h)
+                if kind[j] == 0:
+                    c += 1
+                if r > 0.0:
+                    d -= m[j] / rho[j] * dwdr(r, h) * r
+            sigma[i] = s
+            divr[i] = d
+            nfluid[i] = c
+
+    return number_density
+
+
+@functools.cache
+def continuity_loop(kernel):
+    """Rate of density change, eqs. (31)-(32), in the form
+    drho_a/dt = rho_a sum_b (m_b / rho_b) (u_a - u_b) . grad_a W_ab for a in ``rows``
+    (neighbours of every kind with their own velocity: static walls have u = 0)."""
+    ops = kernel_ops(kernel)
+    dwdr = ops.dwdr
+    support = ops.support
+
+    @jit(parallel=True)
+    def continuity(rows, pos, vel, rho, m, start, index, h, px, py, drho):
+        rc2 = (support * h) ** 2
+        for t in prange(rows.shape[0]):
+            i = rows[t]
+            acc = 0.0
+            for k in range(start[i], start[i + 1]):
+                j = index[k]
+                dx = min_image(pos[i, 0] - pos[j, 0], px)
+                dy = min_image(pos[i, 1] - pos[j, 1], py)
+                r2 = dx * dx + dy * dy
+                if r2 >= rc2 or r2 == 0.0:
+                    continue
+                r = math.sqrt(r2)
+                fr = dwdr(r, h) / r
+                acc += m[j] / rho[j] * fr * ((vel[i, 0] - vel[j, 0]) * dx
+                                             + (vel[i, 1] - vel[j, 1]) * dy)
+            drho[i] = rho[i] * acc
+
+    return continuity
+
+
+@functools.cache
+def ppe_loops(kernel):
+    """``(fill, compact)``: the pressure Poisson matrix straight from the pair list.
+
+    Unknowns are numbered 0..n-1; ``rowpart[r]`` is the particle that owns unknown r and
+    ``col[b]`` the unknown whose value particle b takes (-1: b has the fixed pressure
+    ``pfix[b]``, e.g. 0 on the free surface; a dummy wall particle may share its edge
+    particle's unknown). ``rowtype[a]`` selects the equation of a's row:
+
+    * LAPLACE_ROW, the Shao-Lo Laplacian (38) with the source (37):
+      sum_b c_ab (p_a - p_b) = src_a,  c_ab = 8 m_b |r_ab . grad_a W_ab| /
+      ((rho_a + rho_b)^2 (r_ab^2 + eta^2)) >= 0, i.e. -div(grad p / rho)_a = src_a with
+      src_a = (rho*_a - rho_0) / (rho_0 dt^2).
+    * EXTRAPOLATION_ROW (walls), Adami et al. (2012) as an implicit equation:
+      p_w - sum_f W_wf p_f / sum_f W_wf = (g . sum_f rho_f r_wf W_wf) / sum_f W_wf over fluid
+      neighbours f (a wall without fluid neighbours gets p_w = 0).
+
+    ``fill`` writes row r into the padded slice [pstart[r], pstart[r+1]) of ``pcols`` /
+    ``pvals`` with the diagonal first and repeated columns merged, its length into
+    ``rowlen``, its right-hand side into ``rhs`` and its diagonal into ``diag``;
+    ``compact`` copies the rows into CSR arrays given ``indptr`` = cumsum(rowlen).
+    """
+    ops = kernel_ops(kernel)
+    w = ops.w
+    dwdr = ops.dwdr
+    support = ops.support
+
+    @jit(parallel=True)
+    def fill(rowpart, rowtype, col, pfix, src, pos, rho, m, kind, start, index, h, px, py,
+             eta2, gx, gy, pstart, pcols, pvals, rowlen, rhs, diag):
+        rc2 = (support * h) ** 2
+        for r in prange(rowpart.shape[0]):
+            a = rowpart[r]
+            base = pstart[r]
+            pcols[base] = r
+            n = 1
+            d = 0.0
+            b_r = 0.0
+            if rowtype[a] == 1:
+                rhoa = rho[a]
+                b_r = src[a]
+                for k in range(start[a], start[a + 1]):
+                    j = index[k]
+                    dx = min_image(pos[a, 0] - pos[j, 0], px)
+                    dy = min_image(pos[a, 1] - pos[j, 1], py)
+                    r2 = dx * dx + dy * dy
+                    if r2 >= rc2 or r2 == 0.0:
+                        continue
+                    rr = math.sqrt(r2)
+                    rs = rhoa + rho[j]
+                    c = -8.0 * m[j] * dwdr(rr, h) * rr / (rs * rs * (r2 + eta2))
+                    cj = col[j]
+                    if cj == r:
+                        continue  # an alias of this unknown: p_a - p_a = 0
+                    d += c
+                    if cj < 0:
+                        b_r += c * pfix[j]
+                        continue
+                    found = False
+                    for q in range(base + 1, base + n):
+                        if pcols[q] == cj:
+                            pvals[q] -= c
+                            found = True
+                            break
+                    if not found:
+                        pcols[base + n] = cj
+                        pvals[base + n] = -c
+                        n += 1
+            elif rowtype[a] == 2:
+                sw = 0.0
+                for k in range(start[a], start[a + 1]):
+                    j = index[k]
+                    if kind[j] != 0:
+                        continue
+                    dx = min_image(pos[a, 0] - pos[j, 0], px)
+                    dy = min_image(pos[a, 1] - pos[j, 1], py)
+                    r2 = dx * dx + dy * dy
+                    if r2 >= rc2:
+                        continue
+                    sw += w(math.sqrt(r2), h)
+                d = 1.0
+                if sw > 0.0:
+                    for k in range(start[a], start[a + 1]):
+                        j = index[k]
+                        if kind[j] != 0:
+                            continue
+                        dx = min_image(pos[a, 0] - pos[j, 0], px)
+                        dy = min_image(pos[a, 1] - pos[j, 1], py)
+                        r2 = dx * dx + dy * dy
+                        if r2 >= rc2:
+                            continue
+                        c = w(math.sqrt(r2), h) / sw
+                        b_r += c * rho[j] * (gx * dx + gy * dy)
+                        cj = col[j]
+                        if cj < 0:
+                            b_r += c * pfix[j]
+                            continue
+                        found = False
+                        for q in range(base + 1, base + n):
+                            if pcols[q] == cj:
+                                pvals[q] -= c
+                                found = True
+                                break
+                        if not found:
+                            pcols[base + n] = cj
+                            pvals[base + n] = -c
+                            n += 1
+            else:
+                d = 1.0
+            pvals[base] = d
+            rowlen[r] = n
+            rhs[r] = b_r
+            diag[r] = d
+
+    @jit(parallel=True)
+    def compact(pstart, pcols, pvals, indptr, indices, data):
+        for r in prange(indptr.shape[0] - 1):
+            s = pstart[r]
+            o = indptr[r]
+            for q in range(indptr[r + 1] - o):
+                indices[o + q] = pcols[s + q]
+                data[o + q] = pvals[s + q]
+
+    return fill, compact
+
+
+@functools.cache
+def pressure_gradient_loop(kernel):
+    """(grad p / rho)_a for a in ``rows``, eq. (40) without -dt:
+
+    sum_b m_b (p_a / rho_a^2 + p_b / rho_b^2) grad_a W_ab,
+
+    and, for a free-surface particle when ``mirror`` is set (eqs. 49-51: a mirror of each
+    neighbour b across a, with p = -p_b, doubles b's term while p_a = 0),
+    2 sum_b m_b (p_b / rho_b^2) grad_a W_ab. Neighbours of every kind count.
+    """
+    ops = kernel_ops(kernel)
+    dwdr = ops.dwdr
+    support = ops.support
+
+    @jit(parallel=True)
+    def pressure_gradient(rows, surface, mirror, pos, rho, p, m, start, index, h, px, py,
+                          out):
+        rc2 = (support * h) ** 2
+        for t in prange(rows.shape[0]):
+            i = rows[t]
+            double = mirror and surface[i]
+            pri = 0.0 if double else p[i] / (rho[i] * rho[i])
+            gx = 0.0
+            gy = 0.0
+            for k in range(start[i], start[i + 1]):
+                j = index[k]
+                dx = min_image(pos[i, 0] - pos[j, 0], px)
+                dy = min_image(pos[i, 1] - pos[j, 1], py)
+                r2 = dx * dx + dy * dy
+                if r2 >= rc2 or r2 == 0.0:
+                    continue
+                r = math.sqrt(r2)
+                f = m[j] * (pri + p[j] / (rho[j] * rho[j])) * dwdr(r, h) / r
+                gx += f * dx
+                gy += f * dy
+            if double:
+                gx *= 2.0
+                gy *= 2.0
+            out[i, 0] = gx
+            out[i, 1] = gy
+
+    return pressure_gradient
+
+
+@jit(parallel=True)
+def _jacobi_sweep(indptr, indices, data, diag, rhs, x, xnew):
+    """One Jacobi sweep x_new = D^-1 (b - (A - D) x); returns ||D (x_new - x)||^2, which is
+    the squared residual ||b - A x||^2 of the incoming x."""
+    n = indptr.shape[0] - 1
+    res = np.empty(n)
+    for r in prange(n):
+        acc = rhs[r]
+        for q in range(indptr[r] + 1, indptr[r + 1]):  # the diagonal is stored first
+            acc -= data[q] * x[indices[q]]
+        xn = acc / diag[r]
+        xnew[r] = xn
+        e = diag[r] * (xn - x[r])
+        res[r] = e * e
+    return res.sum()
+
+
+@jit
+def jacobi_solve(indptr, indices, data, diag, rhs, x, tol, maxiter):
+    """The paper's explicit iteration (39), P_a = (src_a + sum_b c_ab P_b) / sum_b c_ab, i.e.
+    Jacobi on the assembled system. Iterates in place on ``x`` until ||b - A x|| <= tol ||b||
+    or ``maxiter`` sweeps; returns (sweeps, relative residual of the returned x)."""
+    bnorm = math.sqrt((rhs * rhs).sum())
+    if bnorm == 0.0:
+        bnorm = 1.0
+    xnew = np.empty_like(x)
+    it = 0
+    rel = math.inf
+    while it < maxiter:
+        rel = math.sqrt(_jacobi_sweep(indptr, indices, data, diag, rhs, x, xnew)) / bnorm
+        if rel <= tol:
+            break  # x (before this sweep) already meets the tolerance
+        x[:] = xnew
+        it += 1
+    if it == maxiter:
+        rel = math.sqrt(_jacobi_sweep(indptr, indices, data, diag, rhs, x, xnew)) / bnorm
+    return it, rel
+
+
+@jit(parallel=True)
+def max_norm(v, rows):
+    """Largest |v_i| over the given rows of an (n, 2) array."""
+    out = np.zeros(rows.shape[0])
+    for t in prange(rows.shape[0]):
+        i = rows[t]
+        out[t] = math.sqrt(v[i, 0] * v[i, 0] + v[i, 1] * v[i, 1])
+    return out.max() if rows.shape[0] else 0.0

@@ -1,0 +1,148 @@
+"""The pressure Poisson system of isph_three_step: assembly into CSR and its solvers.
+
+Assembly goes straight from the neighbour pair list into CSR in two jitted passes (rows into
+a padded buffer sized from the pair list, then a compaction), with int32 indices so that
+scipy.sparse wraps the arrays without a copy; the buffers are kept and grown, never rebuilt
+per step. Solvers: scipy's preconditioned Krylov methods, a sparse direct solve, and the
+paper's explicit Jacobi iteration (eq. 39). Every solve reports its iterations and the true
+relative residual ||b - A x|| / ||b||, computed after the solve.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from sphkit.errors import ConfigError
+from sphkit_plugins.schemes._isph_loops import jacobi_solve, ppe_loops
+
+
+@dataclass
+class SolveResult:
+    """What one PPE solve did: iterations (Krylov iterations or Jacobi sweeps; 1 for a
+    direct solve), the true relative residual, whether it met the tolerance, seconds spent
+    building the preconditioner and solving."""
+
+    iterations: int
+    residual: float
+    converged: bool
+    setup_time: float
+    solve_time: float
+
+
+class PressureSystem:
+    """Assembles and solves the PPE for one simulation (buffers persist across steps)."""
+
+    def __init__(self, kernel, options) -> None:
+        self.options = options
+        self._fill, self._compact = ppe_loops(kernel)
+        self._pcols = np.zeros(0, dtype=np.int32)
+        self._pvals = np.zeros(0)
+        self._indices = np.zeros(0, dtype=np.int32)
+        self._data = np.zeros(0)
+        if options.preconditioner == "amg":
+            try:
+                import pyamg  # noqa: F401
+            except ImportError:
+                raise ConfigError(
+                    "scheme.ppe.preconditioner = 'amg' needs the pyamg package, which is not "
+                    "installed (pip install pyamg); allowed without it: jacobi, ilu, none"
+                ) from None
+        self.matrix: sp.csr_matrix | None = None
+        self.rhs: np.ndarray | None = None
+        self.diag: np.ndarray | None = None
+
+    # -- assembly ----------------------------------------------------------------------------
+    def assemble(self, rowpart, rowtype, col, pfix, src, pos, rho, m, kind, start, index, h,
+                 px, py, eta2, gx, gy) -> sp.csr_matrix:
+        """Build the matrix and right-hand side for the unknowns owned by ``rowpart``."""
+        n = len(rowpart)
+        counts = (start[rowpart + 1] - start[rowpart] + 1).astype(np.int64)
+        pstart = np.zeros(n + 1, dtype=np.int64)
+        np.cumsum(counts, out=pstart[1:])
+        size = int(pstart[-1])
+        if len(self._pcols) < size:
+            grow = int(size * 1.25) + 16
+            self._pcols = np.zeros(grow, dtype=np.int32)
+            self._pvals = np.zeros(grow)
+        rowlen = np.empty(n, dtype=np.int64)
+        rhs = np.empty(n)
+        diag = np.empty(n)
+        self._fill(rowpart, rowtype, col, pfix, src, pos, rho, m, kind, start, index, h, px,
+                   py, eta2, gx, gy, pstart, self._pcols, self._pvals, rowlen, rhs, diag)
+        indptr = np.zeros(n + 1, dtype=np.int32)
+        np.cumsum(rowlen, out=indptr[1:])
+        nnz = int(indptr[-1])
+        if len(self._indices) < nnz:
+            grow = int(nnz * 1.25) + 16
+            self._indices = np.zeros(grow, dtype=np.int32)
+            self._data = np.zeros(grow)
+        indices = self._indices[:nnz]
+        data = self._data[:nnz]
+        self._compact(pstart, self._pcols, self._pvals, indptr, indices, data)
+        A = sp.csr_matrix((data, indices, indptr), shape=(n, n), copy=False)
+        self.matrix, self.rhs, self.diag = A, rhs, diag
+        return A
+
+    # -- solvers -----------------------------------------------------------------------------
+    def _preconditioner(self, A: sp.csr_matrix, diag: np.ndarray):
+        kind = self.options.preconditioner
+        if kind == "none":
+            return None
+        if kind == "jacobi":
+            return sp.dia_matrix((1.0 / diag, [0]), shape=A.shape)
+        if kind == "ilu":
+            ilu = spla.spilu(A.tocsc(), drop_tol=self.options.ilu_drop_tolerance,
+                             fill_factor=self.options.ilu_fill_factor)
+            return spla.LinearOperator(A.shape, ilu.solve)
+        import pyamg
+
+        ml = pyamg.smoothed_aggregation_solver(A, symmetry="nonsymmetric", max_coarse=200)
+        return ml.aspreconditioner(cycle="V")
+
+    def solve(self, x: np.ndarray) -> SolveResult:
+        """Solve the assembled system in place on ``x`` (the warm start on entry)."""
+        o = self.options
+        A, b, diag = self.matrix, self.rhs, self.diag
+        bnorm = float(np.linalg.norm(b))
+        if bnorm == 0.0:
+            x[:] = 0.0
+            return SolveResult(0, 0.0, True, 0.0, 0.0)
+        if not o.warm_start:
+            x[:] = 0.0
+        t0 = time.perf_counter()
+        setup = 0.0
+        if o.solver == "jacobi":
+            it, _ = jacobi_solve(A.indptr, A.indices, A.data, diag, b, x, o.tolerance,
+                                 o.max_iterations)
+        elif o.solver == "direct":
+            x[:] = spla.spsolve(A.tocsc(), b, permc_spec="COLAMD")
+            it = 1
+        else:
+            M = self._preconditioner(A, diag)
+            setup = time.perf_counter() - t0
+            count = [0]
+
+            def cb(_):
+                count[0] += 1
+
+            kw = dict(rtol=o.tolerance, atol=0.0, maxiter=o.max_iterations, M=M, callback=cb)
+            if o.solver == "cg":
+                sol, _ = spla.cg(A, b, x0=x, **kw)
+            elif o.solver == "bicgstab":
+                sol, _ = spla.bicgstab(A, b, x0=x, **kw)
+            else:
+                sol, _ = spla.gmres(A, b, x0=x, restart=o.gmres_restart,
+                                    callback_type="pr_norm", **kw)
+            x[:] = sol
+            it = count[0]
+        t1 = time.perf_counter()
+        res = float(np.linalg.norm(b - A @ x)) / bnorm
+        ok = bool(np.isfinite(res) and res <= o.tolerance * (1.0 + 1e-6))
+        if o.solver == "direct":
+            ok = bool(np.isfinite(res))
+        return SolveResult(int(it), res, ok, setup, t1 - t0 - setup)

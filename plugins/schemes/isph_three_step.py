@@ -1,0 +1,504 @@
+"""Explicit three-step incompressible SPH, the reference paper's scheme (section 2.5).
+
+1. u* = u_t + g dt.
+2. From u*: strain rate and viscosity (the viscosity stage and each material's rheology),
+   Shao-Lo viscous acceleration (21), u** = u* + a_visc dt, x* = x_t + u** dt.
+3. rho* at x*, the pressure Poisson equation (37) with the Shao-Lo Laplacian (38) and p = 0 on
+   free-surface particles, u_{t+1} = u** - dt (grad p / rho*)  (40)-(42),
+   x_{t+1} = x_t + dt/2 (u_{t+1} + u_t)  (43)-(44).
+Time step (45)-(47): dt = alpha min(h / u_max, h^2 rho / mu_max), plus sqrt(h / |g|) so that a
+fluid starting at rest gets a finite step. See docs/schemes/isph.md.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+import warnings
+from typing import TYPE_CHECKING, Literal
+
+import numpy as np
+from pydantic import Field
+
+from sphkit.errors import ConfigError, SolverError
+from sphkit.interfaces import Needs, Options, Scheme, Stage
+from sphkit.particles import FLUID, WALL
+from sphkit_plugins.schemes._isph_loops import (
+    EXTRAPOLATION_ROW,
+    LAPLACE_ROW,
+    continuity_loop,
+    max_norm,
+    number_density_loop,
+    pressure_gradient_loop,
+    viscous_loop,
+)
+
+if TYPE_CHECKING:  # pragma: no cover
+    from sphkit_plugins.schemes._isph_ppe import SolveResult
+
+TIMERS = ("neighbours", "viscosity", "density", "assembly", "solve", "correction")
+
+DYNAMIC_WHY = (
+    "boundary.name = 'dynamic': isph_three_step cannot use dynamic boundary particles. Their "
+    "wall pressure comes from the wall density (continuity equation) through a weakly-"
+    "compressible equation of state; isph_three_step has no equation of state (pressure is "
+    "the solution of the Poisson equation), and giving the walls one would bring back the "
+    "acoustic time-step limit (dt ~ h / c0) that an incompressible scheme exists to avoid, "
+    "while walls solved in the Poisson equation without an equation of state are what "
+    "boundary.name = 'dummy_particles' with scheme.wall_pressure = 'ppe' already does. Use "
+    "boundary.name = 'dummy_particles'.")
+
+
+class PPEOptions(Options):
+    solver: Literal["bicgstab", "cg", "gmres", "direct", "jacobi"] = Field(
+        "bicgstab", description="bicgstab, cg, gmres (scipy, preconditioned), direct "
+        "(sparse LU) or jacobi (the paper's explicit iteration, eq. 39)")
+    preconditioner: Literal["jacobi", "ilu", "amg", "none"] = Field(
+        "jacobi", description="preconditioner of the Krylov solvers (amg needs pyamg)")
+    tolerance: float = Field(1e-6, gt=0, lt=1,
+                             description="relative residual ||b - Ax|| / ||b|| to reach")
+    max_iterations: int = Field(
+        1000, ge=1, description="iteration cap (Krylov iterations, Jacobi sweeps)")
+    fail_residual: float = Field(
+        1e-2, gt=0, description="a solve whose relative residual exceeds this stops the run "
+        "with a SolverError; between tolerance and this bound it is reported and the run goes "
+        "on")
+    warm_start: bool = Field(True, description="start from the last step's pressure")
+    gmres_restart: int = Field(30, ge=2, description="restart length of gmres")
+    ilu_drop_tolerance: float = Field(1e-4, gt=0, description="drop tolerance of ilu")
+    ilu_fill_factor: float = Field(10.0, ge=1, description="fill factor of ilu")
+
+
+class FreeSurfaceOptions(Options):
+    method: Literal["density", "divergence", "both"] = Field(
+        "density", description="flag free-surface particles by the density ratio (48), by "
+        "the divergence of position, or by either")
+    density_ratio: float = Field(
+        0.95, gt=0, lt=1, description="beta_f of (48): free surface where the summation "
+        "density is below beta_f times its full-support value")
+    divergence: float = Field(
+        1.5, gt=0, lt=2, description="free surface where div r is below this (2 in the bulk "
+        "of a 2D fluid)")
+    gradient: Literal["mirror", "plain"] = Field(
+        "mirror", description="pressure gradient of a surface particle: mirror (eqs. 49-51, "
+        "its neighbours' terms doubled) or plain (eq. 40 with p = 0)")
+
+
+class ISPHOptions(Options):
+    alpha: float = Field(0.25, gt=0, lt=1,
+                         description="time-step safety factor of eq. 45, 0 < alpha < 1")
+    density: Literal["summation", "continuity"] = Field(
+        "summation", description="rho* at x*: kernel summation, or the continuity "
+        "equation (31) carried from step to step")
+    wall_pressure: Literal["extrapolated", "ppe"] = Field(
+        "extrapolated", description="extrapolated: wall rows of the PPE are the Adami (2012) "
+        "extrapolation (hydrostatic term included); ppe: the paper's edge particles are "
+        "solved in the PPE and dummy particles copy their edge particle's pressure")
+    eta: float = Field(0.1, gt=0, le=1, description="eta / h of eqs. 21 and 38")
+    ppe: PPEOptions = Field(default_factory=PPEOptions,
+                            description="pressure Poisson solver")
+    free_surface: FreeSurfaceOptions = Field(default_factory=FreeSurfaceOptions,
+                                             description="free-surface detection")
+    max_dt: float | None = Field(None, gt=0, description="upper bound on the step, s")
+    speed_limit_factor: float = Field(
+        10.0, gt=1, description="blow-up bound: this times the scene's velocity scale, m/s")
+
+
+def lattice_number_density(kernel, h_over_dx: float) -> float:
+    """sum_b W_ab dx^2 over an infinite square lattice (self included): the full-support
+    summation density over rho_0 of a particle of mass rho_0 dx^2 (1.0034 for the cubic
+    spline at h = 1.5 dx)."""
+    f = kernel.f
+    n = int(math.ceil(kernel.support * h_over_dx)) + 1
+    s = 0.0
+    for i in range(-n, n + 1):
+        for j in range(-n, n + 1):
+            q = math.hypot(i, j) / h_over_dx
+            if q < kernel.support:
+                s += f(q)
+    return kernel.sigma2d / h_over_dx**2 * s
+
+
+class ISPHThreeStep(Scheme):
+    """Explicit three-step ISPH: body force, viscous step, then pressure projection from the
+    Poisson equation solved as a sparse linear system."""
+
+    name = "isph_three_step"
+    description = "explicit three-step incompressible SPH (Shao-Lo PPE, sparse solvers)"
+    citation = ("Shao & Lo (2003), Adv. Water Resour. 26:787-800; the reference paper's "
+                "section 2.5 (REFERENCE.md)")
+    Options = ISPHOptions
+
+    @classmethod
+    def stages(cls, options: ISPHOptions, needs: Needs) -> list[Stage]:
+        st = [Stage("neighbour list", ("verlet_list",), "checked at x_t and at x*"),
+              Stage("body force", ("gravity",), "u* = u_t + g dt")]
+        if needs.walls:
+            st.append(Stage("wall velocity", ("boundary plugin",)))
+        if needs.strain_rate:
+            st.append(Stage("strain rate and viscosity", ("velocity_gradient", "rheology")))
+        if needs.viscous:
+            st.append(Stage("viscous step", ("viscous_shao_lo",), "u** = u* + a dt, x*"))
+        else:
+            st.append(Stage("predictor", (), "u** = u*, x* = x_t + u** dt"))
+        st.append(Stage("density", (options.density, "free_surface_" +
+                                    options.free_surface.method)))
+        ppe_terms = ["laplacian_shao_lo", f"{options.ppe.solver}"]
+        if options.ppe.solver in ("bicgstab", "cg", "gmres"):
+            ppe_terms.append(f"precond_{options.ppe.preconditioner}")
+        if needs.walls:
+            ppe_terms.append(f"walls_{options.wall_pressure}")
+        st.append(Stage("pressure Poisson equation", tuple(ppe_terms)))
+        st.append(Stage("projection", ("pressure_gradient", options.free_surface.gradient),
+                        "u_{t+1}, x_{t+1} = x_t + dt (u_{t+1} + u_t) / 2"))
+        return st
+
+    @classmethod
+    def fields(cls, options: ISPHOptions, needs: Needs) -> tuple[str, ...]:
+        return ("pos_t", "vel_t", "acc", "grad_p", "number_density", "div_r",
+                "free_surface")
+
+    # -- construction ------------------------------------------------------------------------
+    def __init__(self, options: ISPHOptions, sim) -> None:
+        super().__init__(options, sim)
+        needs = sim.needs
+        if needs.walls and sim.config.boundary.name != "dummy_particles":
+            if sim.config.boundary.name == "dynamic":
+                raise ConfigError(DYNAMIC_WHY)
+            raise ConfigError(
+                f"boundary.name = {sim.config.boundary.name!r}: isph_three_step works with "
+                "the boundary dummy_particles only")
+        if needs.bodies:
+            raise ConfigError("isph_three_step does not move rigid bodies yet; use scheme "
+                              "wcsph for scenes with [[bodies]]")
+        ps = sim.particles
+        for name in ("pos_t", "vel_t", "acc", "grad_p"):
+            ps.add_field(name, (2,))
+        ps.add_field("number_density")
+        ps.add_field("div_r")
+        ps.add_field("free_surface", dtype=np.bool_, fill=False)
+        ps.add_field("n_fluid", dtype=np.int64, fill=0)
+        self.eta2 = (options.eta * sim.h) ** 2
+        self.c_lattice = lattice_number_density(sim.kernel, sim.config.kernel.h_over_dx)
+        self._viscous = viscous_loop(sim.kernel) if needs.viscous else None
+        self._numdens = number_density_loop(sim.kernel)
+        self._continuity = continuity_loop(sim.kernel) if options.density == "continuity" \
+            else None
+        self._gradient = pressure_gradient_loop(sim.kernel)
+        from sphkit_plugins.schemes._isph_ppe import PressureSystem  # scipy.sparse: lazily
+
+        self.ppe = PressureSystem(sim.kernel, options.ppe)
+        self._wall_mode = options.wall_pressure if needs.walls else None
+        if self._wall_mode == "ppe":
+            self._setup_edges()
+        self.timers = dict.fromkeys(TIMERS, 0.0)
+        self.history: list[tuple] = []  # per step: step, t, dt, iterations, residual, n_surface
+        self._frame: list[SolveResult] = []
+        self._unconverged = 0
+        self.last: SolveResult | None = None
+        self.n_surface = 0
+        self.dt_last = math.nan
+
+    def _setup_edges(self) -> None:
+        """Edge/dummy split of the paper's walls; stored as particle ids (reorder-proof)."""
+        from sphkit_plugins.schemes._isph_walls import split_edges
+
+        ps = self.sim.particles
+        walls = ps.indices(WALL)
+        fluid = ps.indices(FLUID)
+        is_edge, edge_of = split_edges(ps.pos[walls], ps.pos[fluid], self.sim.dx)
+        eid = ps.add_field("edge_id", dtype=np.int64, fill=-1)
+        eid[walls] = ps.id[walls[edge_of]]
+        ps.add_field("is_edge", dtype=np.bool_, fill=False)[walls] = is_edge
+
+    # -- helpers -----------------------------------------------------------------------------
+    def _rows_of_ids(self, ids: np.ndarray) -> np.ndarray:
+        ps = self.sim.particles
+        key = ps.version
+        if getattr(self, "_inv_key", None) != key:
+            inv = np.empty(len(ps), dtype=np.int64)
+            inv[ps.id] = np.arange(len(ps))
+            self._inv, self._inv_key = inv, key
+        return self._inv[ids]
+
+    def _rho_ref(self, rows: np.ndarray) -> np.ndarray:
+        """The density a particle of ``rows`` has at rest with full kernel support."""
+        ps = self.sim.particles
+        rho0 = ps.m[rows] / self.sim.dx**2
+        return rho0 * self.c_lattice if self.options.density == "summation" else rho0
+
+    def _set_wall_density(self) -> None:
+        ps = self.sim.particles
+        walls = ps.indices(WALL)
+        if len(walls):
+            ps.rho[walls] = self._rho_ref(walls)
+
+    def _tick(self, name: str, t0: float) -> float:
+        t1 = time.perf_counter()
+        self.timers[name] += t1 - t0
+        return t1
+
+    # -- Scheme API --------------------------------------------------------------------------
+    def initialise(self) -> None:
+        """Reference densities on fluid and walls; the scene's initial pressure is the first
+        PPE's starting guess."""
+        sim = self.sim
+        ps = sim.particles
+        fluid = ps.indices(FLUID)
+        ps.rho[fluid] = self._rho_ref(fluid)
+        self._set_wall_density()
+        self._density_pass()
+        self._flag_surface()
+
+    def time_step(self) -> float:
+        """dt = alpha min(h / u_max, h^2 rho / mu_max, sqrt(h / |g|)) (eqs. 45-47)."""
+        sim = self.sim
+        ps = sim.particles
+        h = sim.h
+        fluid = ps.indices(FLUID)
+        vmax = max_norm(ps.vel, fluid)
+        dt = math.inf
+        if vmax > 0:
+            dt = h / vmax
+        g = float(np.hypot(*sim.gravity))
+        if g > 0:
+            dt = min(dt, math.sqrt(h / g))
+        if sim.viscosity is not None:
+            nu = sim.viscosity.max_kinematic()
+            if nu > 0:
+                dt = min(dt, h * h / nu)
+        dt *= self.options.alpha
+        if self.options.max_dt is not None:
+            dt = min(dt, self.options.max_dt)
+        if not math.isfinite(dt):
+            dt = self.options.alpha * h / max(sim.setup.velocity_scale, 1e-12)
+        return dt
+
+    def speed_limit(self) -> float:
+        return self.options.speed_limit_factor * max(self.sim.setup.velocity_scale, 1e-12)
+
+    def step(self, dt: float) -> None:
+        sim = self.sim
+        ps = sim.particles
+        nb = sim.neighbors
+        t0 = time.perf_counter()
+        nb.update(ps)
+        t0 = self._tick("neighbours", t0)
+        fluid = ps.indices(FLUID)
+        ps.pos_t[:] = ps.pos
+        ps.vel_t[:] = ps.vel
+        # 1. body force
+        ps.vel[fluid] += dt * sim.gravity
+        # 2. viscosity from u*, u** and x*
+        vwall = ps.vel
+        if sim.needs.walls:
+            sim.boundary.update()
+            vwall = ps.vel_wall
+            self._set_wall_density()
+        if sim.viscosity is not None:
+            sim.viscosity.update(vwall)
+        if self._viscous is not None:
+            self._viscous(fluid, ps.pos, ps.vel, vwall, ps.rho, ps.m, ps.mu, ps.kind, nb.start,
+                          nb.index, sim.h, nb.px, nb.py, self.eta2, ps.acc)
+            ps.vel[fluid] += dt * ps.acc[fluid]
+        if self._continuity is not None:
+            drho = np.zeros(len(ps))
+            self._continuity(fluid, ps.pos, ps.vel, ps.rho, ps.m, nb.start, nb.index, sim.h,
+                             nb.px, nb.py, drho)
+            ps.rho[fluid] += dt * drho[fluid]
+        ps.pos[fluid] += dt * ps.vel[fluid]
+        nb.wrap(ps.pos)
+        t0 = self._tick("viscosity", t0)
+        # 3. density at x*, PPE, projection
+        nb.update(ps)
+        t0 = self._tick("neighbours", t0)
+        fluid = ps.indices(FLUID)
+        self._density_pass()
+        self._flag_surface()
+        t0 = self._tick("density", t0)
+        self._pressure(dt)
+        t0 = time.perf_counter()
+        self._gradient(fluid, ps.free_surface, self.options.free_surface.gradient == "mirror",
+                       ps.pos, ps.rho, ps.p, ps.m, nb.start, nb.index, sim.h, nb.px, nb.py,
+                       ps.grad_p)
+        ps.vel[fluid] -= dt * ps.grad_p[fluid]
+        ps.pos[fluid] = ps.pos_t[fluid] + (0.5 * dt) * (ps.vel[fluid] + ps.vel_t[fluid])
+        nb.wrap(ps.pos)
+        if self._continuity is not None:
+            self._continuity_after(dt, fluid)
+        self._tick("correction", t0)
+        self.dt_last = dt
+
+    def _continuity_after(self, dt: float, fluid: np.ndarray) -> None:
+        """rho_{t+1} = rho* + dt rho sum V (u_p)_ab . grad W: the correction's compression."""
+        sim = self.sim
+        ps = sim.particles
+        nb = sim.neighbors
+        up = np.zeros_like(ps.vel)
+        up[fluid] = -dt * ps.grad_p[fluid]
+        drho = np.zeros(len(ps))
+        self._continuity(fluid, ps.pos, up, ps.rho, ps.m, nb.start, nb.index, sim.h, nb.px,
+                         nb.py, drho)
+        ps.rho[fluid] += dt * drho[fluid]
+
+    def _density_pass(self) -> None:
+        sim = self.sim
+        ps = sim.particles
+        nb = sim.neighbors
+        self._numdens(ps.pos, ps.rho, ps.m, ps.kind, nb.start, nb.index, sim.h, nb.px, nb.py,
+                      ps.number_density, ps.div_r, ps.n_fluid)
+        if self.options.density == "summation":
+            fluid = ps.indices(FLUID)
+            ps.rho[fluid] = ps.m[fluid] * ps.number_density[fluid]
+
+    def _flag_surface(self) -> None:
+        ps = self.sim.particles
+        o = self.options.free_surface
+        fluid = ps.indices(FLUID)
+        surf = np.zeros(len(fluid), dtype=bool)
+        if o.method in ("density", "both"):
+            full = ps.m[fluid] / self.sim.dx**2 * self.c_lattice
+            surf |= ps.m[fluid] * ps.number_density[fluid] < o.density_ratio * full
+        if o.method in ("divergence", "both"):
+            surf |= ps.div_r[fluid] < o.divergence
+        ps.free_surface[:] = False
+        ps.free_surface[fluid] = surf
+        self.n_surface = int(surf.sum())
+
+    # -- the pressure Poisson equation -------------------------------------------------------
+    def _pressure(self, dt: float) -> None:
+        sim = self.sim
+        ps = sim.particles
+        nb = sim.neighbors
+        t0 = time.perf_counter()
+        n = len(ps)
+        fluid = ps.indices(FLUID)
+        walls = ps.indices(WALL)
+        col = np.full(n, -1, dtype=np.int64)
+        rowtype = np.zeros(n, dtype=np.int8)
+        pfix = np.zeros(n)
+        interior = fluid[~ps.free_surface[fluid]]
+        pinned = -1
+        if len(interior) == len(fluid) and len(fluid):
+            # no free surface: the pressure level is free; pin one particle at its last value
+            pinned = int(fluid[np.argmin(ps.id[fluid])])
+            pfix[pinned] = ps.p[pinned]
+            interior = interior[interior != pinned]
+        rowtype[interior] = LAPLACE_ROW
+        owners = [interior]
+        dummies = edge_rows = None
+        if self._wall_mode == "extrapolated":
+            wet = walls[ps.n_fluid[walls] > 0]
+            rowtype[wet] = EXTRAPOLATION_ROW
+            owners.append(wet)
+        elif self._wall_mode == "ppe":
+            # edge particles take part where their kernel support is full (walls and fluid);
+            # above the water line they are free-surface particles (p = 0) like the fluid's
+            beta = self.options.free_surface.density_ratio
+            full = ps.number_density[walls] * sim.dx**2 >= beta * self.c_lattice
+            edges = walls[ps.is_edge[walls] & (ps.n_fluid[walls] > 0) & full]
+            rowtype[edges] = LAPLACE_ROW
+            owners.append(edges)
+            dummies = walls[~ps.is_edge[walls]]
+            edge_rows = self._rows_of_ids(ps.edge_id[dummies])
+        rowpart = np.sort(np.concatenate(owners)) if len(owners) > 1 else owners[0]
+        col[rowpart] = np.arange(len(rowpart))
+        if dummies is not None:
+            col[dummies] = col[edge_rows]
+        src = np.zeros(n)
+        laplace = rowpart[rowtype[rowpart] == LAPLACE_ROW]
+        ref = self._rho_ref(laplace)
+        if self._wall_mode == "ppe":
+            # edge particles: summation density at x* (they have no continuity of their own)
+            rho_star = np.where(ps.kind[laplace] == FLUID, ps.rho[laplace],
+                                ps.m[laplace] * ps.number_density[laplace])
+            ref = np.where(ps.kind[laplace] == FLUID, ref,
+                           ps.m[laplace] / sim.dx**2 * self.c_lattice)
+        else:
+            rho_star = ps.rho[laplace]
+        src[laplace] = (rho_star - ref) / (ref * dt * dt)
+        if pinned >= 0:
+            src[interior] -= src[interior].mean()
+        self.ppe.assemble(rowpart, rowtype, col, pfix, src, ps.pos, ps.rho, ps.m, ps.kind,
+                          nb.start, nb.index, sim.h, nb.px, nb.py, self.eta2,
+                          float(sim.gravity[0]), float(sim.gravity[1]))
+        t0 = self._tick("assembly", t0)
+        x = ps.p[rowpart].copy()
+        res = self.ppe.solve(x)
+        self._tick("solve", t0)
+        ps.p[fluid] = 0.0
+        if len(walls):
+            ps.p[walls] = 0.0
+        ps.p[rowpart] = x
+        if pinned >= 0:
+            ps.p[pinned] = pfix[pinned]
+        if dummies is not None and len(dummies):
+            ps.p[dummies] = np.where(col[edge_rows] >= 0, ps.p[edge_rows], 0.0)
+        self._record(res, dt)
+
+    def _record(self, res: SolveResult, dt: float) -> None:
+        sim = self.sim
+        o = self.options.ppe
+        self.last = res
+        self._frame.append(res)
+        self.history.append((sim.step + 1, sim.t + dt, dt, res.iterations, res.residual,
+                             self.n_surface))
+        if not np.isfinite(res.residual) or res.residual > o.fail_residual:
+            raise SolverError(
+                f"pressure Poisson solve failed at step {sim.step + 1}, t = {sim.t + dt:.6g} s: "
+                f"relative residual {res.residual:.3g} after {res.iterations} iterations of "
+                f"{o.solver} (tolerance {o.tolerance:g}, failure bound scheme.ppe."
+                f"fail_residual = {o.fail_residual:g}). Raise scheme.ppe.max_iterations "
+                f"(now {o.max_iterations}), use a stronger preconditioner or solver "
+                "(scheme.ppe.solver = 'direct'), or reduce scheme.alpha.")
+        if not res.converged:
+            self._unconverged += 1
+            if self._unconverged == 1 or self._unconverged % 100 == 0:
+                warnings.warn(
+                    f"isph_three_step: PPE not converged at step {sim.step + 1} (t = "
+                    f"{sim.t + dt:.6g} s): {res.iterations} iterations, relative residual "
+                    f"{res.residual:.3g} > tolerance {o.tolerance:g} "
+                    f"({self._unconverged} such steps so far)", RuntimeWarning, stacklevel=2)
+
+    # -- output ------------------------------------------------------------------------------
+    def density_error(self) -> float:
+        """max |rho - rho_0| / rho_0 over fluid particles (summation: over particles not on
+        the free surface, measured at the current positions, relative to the full-support
+        value of the kernel)."""
+        sim = self.sim
+        ps = sim.particles
+        fluid = ps.indices(FLUID)
+        if self.options.density == "continuity":
+            rho0 = self._rho_ref(fluid)
+            return float(np.max(np.abs(ps.rho[fluid] - rho0) / rho0))
+        nb = sim.neighbors
+        sigma = np.empty(len(ps))
+        divr = np.empty(len(ps))
+        nf = np.empty(len(ps), dtype=np.int64)
+        nb.update(ps)
+        fluid = ps.indices(FLUID)
+        self._numdens(ps.pos, ps.rho, ps.m, ps.kind, nb.start, nb.index, sim.h, nb.px, nb.py,
+                      sigma, divr, nf)
+        inner = fluid[~ps.free_surface[fluid]]
+        if len(inner) == 0:
+            return 0.0
+        ratio = sigma[inner] * sim.dx**2 / self.c_lattice
+        return float(np.max(np.abs(ratio - 1.0)))
+
+    def diagnostics(self) -> dict[str, float]:
+        fr = self._frame
+        self._frame = []
+        out = {"free_surface_particles": float(self.n_surface),
+               "density_error": self.density_error(), "dt": float(self.dt_last)}
+        if fr:
+            its = np.array([r.iterations for r in fr], dtype=float)
+            res = np.array([r.residual for r in fr])
+            out.update(ppe_iterations=float(its[-1]), ppe_iterations_mean=float(its.mean()),
+                       ppe_iterations_max=float(its.max()), ppe_residual=float(res[-1]),
+                       ppe_residual_max=float(res.max()),
+                       ppe_unconverged=float(sum(not r.converged for r in fr)))
+        else:
+            out.update(ppe_iterations=math.nan, ppe_iterations_mean=math.nan,
+                       ppe_iterations_max=math.nan, ppe_residual=math.nan,
+                       ppe_residual_max=math.nan, ppe_unconverged=0.0)
+        return out
