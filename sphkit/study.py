@@ -257,7 +257,7 @@ class Study:
     def to_json(self) -> str:
         """The resolved study (absolute paths) as stored in the study dataset's attrs."""
         return json.dumps({
-            "study_file": str(self.path) if self.path else None,
+            "study_file": str(self.path.resolve()) if self.path else None,
             "base": str(self.base),
             "mode": self.spec.mode,
             "vary": {k: [c.values[k] for c in self.cases] for k in self.varied},

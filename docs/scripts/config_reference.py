@@ -55,7 +55,8 @@ def render() -> str:
         "| key | type | default | meaning |",
         "|---|---|---|---|",
         "| `name` | str | 'cubic_spline' | kernel plugin |",
-        "| `h_over_dx` | float | 1.5 | smoothing length h over the particle spacing dx, in [0.5, 4] |",
+        "| `h_over_dx` | float | 1.5 | smoothing length h over the particle spacing dx, "
+        "in [0.5, 4] |",
         "",
         "## [[materials]]",
         "",
