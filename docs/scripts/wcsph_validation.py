@@ -99,7 +99,8 @@ def taylor_green(tmp: Path, dxs: list[float]) -> list[str]:
              "Re = 100, periodic unit square, wendland_c2 h = 1.5 dx, c0 = 10 U, Lind et al. "
              "(2012) shifting with A = 10, no background pressure. Decay rate = least-squares "
              f"slope of log(mean kinetic energy) over t in [0, 1]; exact {exact:.4f} 1/s.", "",
-             "| dx | particles | rate (1/s) | rate / exact | KE(1) / exact |", "|---|---|---|---|---|"]
+             "| dx | particles | rate (1/s) | rate / exact | KE(1) / exact |",
+             "|---|---|---|---|---|"]
     fig, ax = plt.subplots(figsize=(6, 4))
     t_exact = np.linspace(0, 1, 50)
     ax.semilogy(t_exact, 0.25 * np.exp(exact * t_exact), "k-", label="exact")
