@@ -143,7 +143,7 @@ class Simulation:
     scheme: Any = None
     boundary: Any = None
     viscosity: Any = None
-    bodies: list[Any] = field(default_factory=list)
+    body_stage: Any = None
     t: float = 0.0
     step: int = 0
     initial_names: dict[str, np.ndarray] = field(default_factory=dict)
@@ -152,13 +152,18 @@ class Simulation:
 def _particles_from_blocks(config: Config, setup: SceneSetup) -> tuple[ParticleSet, dict]:
     names = config.material_names
     rho0 = np.array([m.density for m in config.materials])
-    pos, kind, mat, vel, p, mat_label = [], [], [], [], [], []
+    pos, kind, mat, vel, p, mat_label, dens, body = [], [], [], [], [], [], [], []
     for b in setup.blocks:
         n = len(b.pos)
         if n == 0:
             continue
         code = {"fluid": FLUID, "wall": WALL, "body": BODY}[b.kind]
         k = names.index(b.material) if b.kind == "fluid" else 0
+        if b.kind == "body" and not (b.density and b.density > 0):
+            raise ConfigError(f"scene {config.scene.name!r}: body block {b.body!r} needs a "
+                              "density > 0 (kg/m^3)")
+        dens.append(np.full(n, b.density if b.kind == "body" else rho0[k]))
+        body.append(np.full(n, b.body if b.kind == "body" else "", dtype=object))
         pos.append(np.asarray(b.pos, dtype=float).reshape(n, 2))
         kind.append(np.full(n, code))
         mat.append(np.full(n, k))
@@ -168,12 +173,14 @@ def _particles_from_blocks(config: Config, setup: SceneSetup) -> tuple[ParticleS
     P = np.concatenate(pos)
     K = np.concatenate(kind)
     M = np.concatenate(mat)
-    dens = rho0[M]
-    ps = ParticleSet(P, K, M, dens * setup.dx**2, dens)
+    D = np.concatenate(dens)
+    # walls and bodies take the fluid's reference density as their density variable
+    ps = ParticleSet(P, K, M, D * setup.dx**2, rho0[M])
     ps.vel[:] = np.concatenate(vel)
     ps.p[:] = np.concatenate(p)
     labels = {"material": np.concatenate(mat_label).astype(str),
-              "kind": np.array(KIND_NAMES, dtype=object)[K].astype(str)}
+              "kind": np.array(KIND_NAMES, dtype=object)[K].astype(str),
+              "body": np.concatenate(body).astype(str)}
     return ps, labels
 
 
@@ -204,6 +211,14 @@ def assemble(config: Config, registry: Registry | None = None) -> Simulation:
         from sphkit.viscosity import ViscosityStage
 
         sim.viscosity = ViscosityStage(sim)
+    if config.bodies:
+        if config.boundary.cls.wall_density != "extrapolated":
+            raise ConfigError(
+                f"boundary.name = {config.boundary.name!r}: rigid bodies need a boundary whose "
+                "wall pressure is extrapolated from the fluid (e.g. dummy_particles)")
+        from sphkit.bodies import BodyStage
+
+        sim.body_stage = BodyStage(sim, labels["body"])
     sim.boundary = config.boundary.cls(config.boundary.options, sim)
     sim.scheme = scheme_cls(config.scheme.options, sim)
     return sim

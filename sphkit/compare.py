@@ -11,6 +11,7 @@ per-particle fields when every case has the same particles and frames. Coordinat
 
 from __future__ import annotations
 
+import contextlib
 import json
 import multiprocessing
 import sys
@@ -131,7 +132,6 @@ def run_cases(study: Study, report: Report | None = None,
         results[job.index] = res
         report(_case_line(res, len(results), total))
 
-    study.cases_dir.mkdir(parents=True, exist_ok=True)
     if sched is not None:
         _run_dask(_jobs(study, None), sched, done)
     elif study.processes == 0:
@@ -146,15 +146,15 @@ def run_cases(study: Study, report: Report | None = None,
     return [results[c.index] for c in study.cases]
 
 
-def _run_local(jobs: list[_Job], processes: int, done: Callable[[_Job, CaseResult], None]
-               ) -> None:
+def _run_local(jobs: list[_Job], processes: int, done: Callable[[_Job, CaseResult], None],
+               fn: Callable[..., CaseResult] = run_case) -> None:
     """A spawn-context process pool (numba and fork do not mix). If a worker dies (e.g. a
     segfault), the pool breaks for every case in it: those are rerun one per fresh process,
     so only the case that kills its process is reported as failed."""
     ctx = multiprocessing.get_context("spawn")
     retry: list[_Job] = []
     with ProcessPoolExecutor(max_workers=processes, mp_context=ctx) as pool:
-        futures = {pool.submit(run_case, *job.args): job for job in jobs}
+        futures = {pool.submit(fn, *job.args): job for job in jobs}
         for fut in as_completed(futures):
             job = futures[fut]
             try:
@@ -166,7 +166,7 @@ def _run_local(jobs: list[_Job], processes: int, done: Callable[[_Job, CaseResul
     for job in sorted(retry, key=lambda j: j.index):
         with ProcessPoolExecutor(max_workers=1, mp_context=ctx) as pool:
             try:
-                done(job, pool.submit(run_case, *job.args).result())
+                done(job, pool.submit(fn, *job.args).result())
             except BrokenProcessPool as exc:
                 done(job, job.failed(f"the worker process died ({exc})"))
 
@@ -258,13 +258,17 @@ def _coord_values(values: list[Any]) -> np.ndarray:
 
 def merge_cases(study: Study, results: Sequence[CaseResult]) -> xr.Dataset:
     """One dataset of every case along ``case``; failed cases hold NaN and their status."""
-    from sphkit.runner import open_run
+    with contextlib.ExitStack() as stack:
+        runs: dict[int, xr.Dataset] = {}
+        for i, res in enumerate(results):
+            if res.ok:  # opened lazily: only what the study keeps is read
+                runs[i] = stack.enter_context(xr.open_dataset(res.path, engine="netcdf4"))
+        return _merge(study, results, runs)
 
+
+def _merge(study: Study, results: Sequence[CaseResult], runs: dict[int, xr.Dataset]
+           ) -> xr.Dataset:
     names = [c.name for c in study.cases]
-    runs: dict[int, xr.Dataset] = {}
-    for i, res in enumerate(results):
-        if res.ok:
-            runs[i] = open_run(res.path)
     n = len(results)
     ok_runs = list(runs.values())
 

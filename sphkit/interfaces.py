@@ -154,14 +154,27 @@ class Boundary(Plugin):
 
 
 class Body(Plugin):
-    """A rigid body made of body particles, moved as one piece."""
+    """A rigid body made of the body particles of one scene block, translated as one piece.
+
+    Options must have a ``body`` field naming the scene's body block it moves. Each step the
+    body stage gives :meth:`advance` the fluid force on the body (N per m of width) and the
+    body returns its velocity (m/s) for the coming step; rotation is not modelled.
+    """
 
     kind = "body"
 
-    def __init__(self, options: Options, sim: Simulation, particles: np.ndarray) -> None:
+    def __init__(self, options: Options, sim: Simulation, mass: float,
+                 centroid: np.ndarray) -> None:
         self.options = options
         self.sim = sim
-        self.particles = particles
+        self.mass = mass  # kg per m of width
+        self.start = np.array(centroid, dtype=float)  # m
+        self.displacement = np.zeros(2)  # m, since t = 0
+        self.velocity = np.zeros(2)  # m/s
+
+    def advance(self, t: float, dt: float, force: np.ndarray) -> np.ndarray:
+        """Velocity over [t, t + dt] given the fluid force at t (N/m); updates the state."""
+        raise NotImplementedError
 
 
 @dataclass
@@ -173,7 +186,8 @@ class Block:
     material: str = ""
     vel: np.ndarray | None = None
     pressure: np.ndarray | None = None
-    body: str = ""
+    body: str = ""  # label of a body block, matched by a [[bodies]] entry's ``body``
+    density: float | None = None  # kg/m^3, for body blocks
 
 
 @dataclass

@@ -70,6 +70,13 @@ class ParticleSet:
             self._index_cache[key] = np.flatnonzero(self.fields["kind"] == kind)
         return self._index_cache[key]
 
+    def solids(self) -> np.ndarray:
+        """Row indices of wall and body particles, cached until the next reordering."""
+        key = ("solid", 0)
+        if key not in self._index_cache:
+            self._index_cache[key] = np.flatnonzero(self.fields["kind"] != FLUID)
+        return self._index_cache[key]
+
     def in_id_order(self, name: str) -> np.ndarray:
         """A field with rows in original particle order."""
         order = self._id_order()

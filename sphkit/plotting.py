@@ -166,7 +166,7 @@ def plot_vector_probe(ds: xr.Dataset, probe: str, refs: Sequence[Reference], pat
             name = str(ds["case"].values[i])
             bold = name in ref_cases
             ax.plot(x, prof, "-" if not pairs else "o-", color="black" if bold else colors[i],
-                    lw=2.2 if bold else 1.4, ms=3, label=name)
+                    lw=2.2 if bold else 1.4, ms=3, label=name + (" (reference)" if bold else ""))
         for r in refs:
             if (r.probe == probe and r.kind == "data" and r.time is not None
                     and abs(r.time - tk) <= 1e-9 + 0.5 * _spacing(ds)):

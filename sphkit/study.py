@@ -710,5 +710,5 @@ def _check_plot(plot: PlotSpec, cases: list[Case], where: str) -> None:
 
 __all__ = ["CaseInfo", "CaseReference", "DataReference", "PlotSpec", "ProbeInfo", "Reference",
            "Study", "StudySpec", "TRANSFORMS", "Case", "case_dir", "dam_break_front", "expand",
-           "load_reference_data", "load_study", "read_csv_table", "references_from_specs", "resolve_transform",
-           "study_from_dict", "value_label"]
+           "load_reference_data", "load_study", "read_csv_table", "references_from_specs",
+           "resolve_transform", "study_from_dict", "value_label"]

@@ -20,7 +20,7 @@ def kernel_values(kernel, r, h):
 
 
 def wcsph_forces(kernel, pos, vel, vwall, rho, p, m, mu, kind, h, alpha, c0, delta, g,
-                 viscous, wall_continuity):
+                 viscous, wall_continuity, material=None):
     """acc and drho exactly as documented in plugins/schemes/_wcsph_loops.force_loop."""
     n = len(pos)
     i, j = pairs(pos, kernel.support * h)
@@ -32,7 +32,8 @@ def wcsph_forces(kernel, pos, vel, vwall, rho, p, m, mu, kind, h, alpha, c0, del
     u = vel[i] - vel[j]
     vol = m[j] / rho[j]
     drho_pair = rho[i] * vol * np.sum(u * gw, axis=1)
-    both_fluid = (kind[i] == 0) & (kind[j] == 0)
+    material = np.zeros(n, dtype=int) if material is None else material
+    both_fluid = (kind[i] == 0) & (kind[j] == 0) & (material[i] == material[j])
     if delta > 0:
         drho_pair += np.where(both_fluid,
                               delta * h * c0 * 2 * (rho[j] - rho[i]) * (-(dw / r)) * vol, 0.0)

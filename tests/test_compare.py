@@ -6,6 +6,7 @@ checked on hand-made case files with known answers (no simulation)."""
 import contextlib
 import io
 import json
+import os
 from pathlib import Path
 
 import numpy as np
@@ -181,6 +182,25 @@ def test_cli_compare_errors_are_one_paragraph_and_run_nothing(tmp_path, capsys, 
     assert not (tmp_path / "bad_cases").exists() and not (tmp_path / "bad.nc").exists()
 
 
+def _crash_or_complete(name, raw, source, output, threads):
+    """A stand-in for run_case (top level, so spawned workers can import it)."""
+    if name == "crash":
+        os._exit(3)  # the worker process dies, as on a segfault
+    return CaseResult(name, output, "completed", 1, 0.0)
+
+
+def test_a_worker_process_that_dies_fails_only_its_own_case(tmp_path):
+    from sphkit.compare import _Job, _run_local
+
+    names = ["a", "crash", "b", "c"]
+    jobs = [_Job(i, n, (n, {}, "", str(tmp_path / f"{n}.nc"), 1)) for i, n in enumerate(names)]
+    got = {}
+    _run_local(jobs, 2, lambda job, res: got.__setitem__(job.name, res), fn=_crash_or_complete)
+    assert sorted(got) == sorted(names)
+    assert got["crash"].status.startswith("failed: the worker process died")
+    assert all(got[n].status == "completed" for n in ("a", "b", "c"))
+
+
 # -- merging and scoring on hand-made runs --------------------------------------------------
 BASE = """
 [run]
@@ -189,6 +209,8 @@ output_interval = 0.5
 [scene]
 name = "dam_break"
 dx = 0.02
+[scheme]
+name = "wcsph"
 [[materials]]
 name = "water"
 density = 1000.0

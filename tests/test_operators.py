@@ -105,10 +105,11 @@ def test_wcsph_force_loop_matches_naive(kernel, viscous, alpha, delta, cont):
     acc = np.zeros((len(ps), 2))
     drho = np.zeros(len(ps))
     loop = force_loop(kernel, viscous, alpha > 0, delta > 0, cont)
-    loop(ps.pos, ps.vel, vwall, ps.rho, ps.p, ps.m, mu, ps.kind, nl.start, nl.index, h, 0.0,
-         0.0, (0.1 * h) ** 2, alpha, 20.0, delta, 0.0, -9.81, acc, drho)
+    material = (ps.pos[:, 0] > 0.12).astype(np.int16)  # two materials side by side
+    loop(ps.pos, ps.vel, vwall, ps.rho, ps.p, ps.m, mu, ps.kind, material, nl.start, nl.index,
+         h, 0.0, 0.0, (0.1 * h) ** 2, alpha, 20.0, delta, 0.0, -9.81, acc, drho)
     a_ref, d_ref = wcsph_forces(kernel, ps.pos, ps.vel, vwall, ps.rho, ps.p, ps.m, mu,
                                 ps.kind, h, alpha, 20.0, delta, np.array([0.0, -9.81]),
-                                viscous, cont)
+                                viscous, cont, material)
     np.testing.assert_allclose(acc, a_ref, rtol=1e-9, atol=1e-9 * np.abs(a_ref).max())
     np.testing.assert_allclose(drho, d_ref, rtol=1e-9, atol=1e-9 * np.abs(d_ref).max())

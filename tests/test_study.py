@@ -168,8 +168,8 @@ def test_a_mistyped_varied_key_is_caught_with_a_suggestion(study):
 
 def test_references_resolve_and_check_probes_and_cases(study):
     st = load_study(study(f'base = "base.toml"\nnames = ["coarse", "fine"]\nreference = [\n'
-                          f'  {{ data = "{KO}", probe = "front", transform = "dam_break_front" }},\n'
-                          f'  {{ case = "fine" }}]\n[vary]\n"scene.dx" = [0.02, 0.01]\n'))
+                          f'{{ data = "{KO}", probe = "front", transform = "dam_break_front" }},\n'
+                          '{ case = "fine" }]\n[vary]\n"scene.dx" = [0.02, 0.01]\n'))
     labels = [r.label for r in st.references]
     # a case reference without a probe compares every probe of the scene
     assert labels == [f"front vs {KO}", "column_height vs case fine", "front vs case fine",
@@ -245,3 +245,8 @@ def test_shipped_example_study_loads(examples):
     assert all(c.raw["run"]["end_time"] == 0.3 for c in st.cases)
     assert [r.label for r in st.references] == ["front vs KO1996", "front vs finest"]
     assert st.references[0].transform == "dam_break_front"
+
+
+def test_the_docs_show_the_example_study_verbatim(examples):
+    docs = (examples.parent / "docs" / "studies.md").read_text()
+    assert "```toml\n" + (examples / "dam_break_study.toml").read_text() + "```" in docs

@@ -63,7 +63,14 @@ def dam_breaks(tmp: Path, fractions: list[int]) -> list[str]:
     ax.legend()
     fig.tight_layout()
     fig.savefig(OUT / "wcsph_dam_break_front.png", dpi=110)
-    lines += ["", "![front](wcsph_dam_break_front.png)", ""]
+    lines += ["", "![front](wcsph_dam_break_front.png)", "",
+              "The bar of the issue (r >= 0.99, NSE >= 0.9 against Koshizuka & Oka) holds at the "
+              "CI resolution L/24 and at L/48, not at L/96. The fronts converge as dx shrinks "
+              "(the gap between successive resolutions halves), towards a front that runs "
+              "ahead of both experiments, as inviscid simulations of this case do (the "
+              "experiments include the gate's opening time and bed friction); the agreement at "
+              "coarse resolution owes part of its quality to numerical dissipation (Monaghan "
+              "alpha = 0.1 scales with h).", ""]
     return lines
 
 

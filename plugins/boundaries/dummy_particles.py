@@ -7,7 +7,6 @@ from typing import ClassVar, Literal
 from pydantic import Field
 
 from sphkit.interfaces import Boundary, Options
-from sphkit.particles import WALL
 from sphkit_plugins.boundaries._loops import adami_loop
 
 
@@ -21,8 +20,9 @@ class DummyOptions(Options):
 
 class DummyParticles(Boundary):
     """Wall particles with p_w = (sum p_f W + g . sum rho_f r_wf W) / sum W and, for no-slip,
-    v_w = -(sum v_f W) / sum W (static walls), so the viscous terms see zero velocity at the
-    wall surface."""
+    v_w = 2 v_prescribed - (sum v_f W) / sum W, so the viscous terms see the wall's own
+    velocity at its surface. Body particles are treated the same way, with their body's
+    velocity (the acceleration term of Adami et al. is left out)."""
 
     name = "dummy_particles"
     description = "fixed wall layers, pressure and velocity extrapolated from the fluid"
@@ -43,7 +43,7 @@ class DummyParticles(Boundary):
     def update(self) -> None:
         sim = self.sim
         ps = sim.particles
-        walls = ps.indices(WALL)
+        walls = ps.solids()  # wall and body particles
         if len(walls) == 0:
             return
         nb = sim.neighbors

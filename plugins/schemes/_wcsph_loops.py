@@ -18,7 +18,9 @@ from sphkit.operators import kernel_ops
 def force_loop(kernel, viscous, artificial, delta_sph, wall_continuity):
     """Continuity, pressure gradient, gravity and the optional terms in one pass.
 
-    drho_a/dt = rho_a sum_b V_b u_ab . grad_a W_ab  [+ delta-SPH (Molteni & Colagrossi 2009)]
+    drho_a/dt = rho_a sum_b V_b u_ab . grad_a W_ab  [+ delta-SPH (Molteni & Colagrossi 2009),
+                between fluid particles of the same material only: across an interface the
+                density jump is physical and must not diffuse]
     du_a/dt = -sum_b m_b (p_a/rho_a^2 + p_b/rho_b^2 [+ Pi_ab]) grad_a W_ab + g
               [+ sum_b 4 m_b (mu_a + mu_b) r_ab . grad_a W_ab u_ab
                  / ((rho_a + rho_b)^2 (r_ab^2 + eta^2))]   (eq. 21, Shao & Lo 2003)
@@ -29,8 +31,8 @@ def force_loop(kernel, viscous, artificial, delta_sph, wall_continuity):
     support = ops.support
 
     @jit(parallel=True)
-    def forces(pos, vel, vwall, rho, p, m, mu, kind, start, index, h, px, py, eta2, alpha,
-               c0, delta, gx, gy, acc, drho):
+    def forces(pos, vel, vwall, rho, p, m, mu, kind, material, start, index, h, px, py, eta2,
+               alpha, c0, delta, gx, gy, acc, drho):
         rc = support * h
         n = pos.shape[0]
         # per-particle quotients once, not once per pair
@@ -67,7 +69,7 @@ def force_loop(kernel, viscous, artificial, delta_sph, wall_continuity):
                 rhoj = rho[j]
                 volj = vol[j]
                 dr += volj * (uxij * gwx + uyij * gwy)
-                if delta_sph and ki == 0 and kind[j] == 0:
+                if delta_sph and ki == 0 and kind[j] == 0 and material[j] == material[i]:
                     dr += delta * h * c0 * 2.0 * (rhoj - rhoi) * (-fr) * volj / rhoi
                 if ki != 0:
                     continue

@@ -94,6 +94,10 @@ class ISPHOptions(Options):
         "extrapolated", description="extrapolated: wall rows of the PPE are the Adami (2012) "
         "extrapolation (hydrostatic term included); ppe: the paper's edge particles are "
         "solved in the PPE and dummy particles copy their edge particle's pressure")
+    density_relaxation: float = Field(
+        1.0, ge=0, le=1, description="continuity density only: the share of the density "
+        "error carried into rho* (1: the paper's (31) and (37) as written; 0: every step "
+        "starts from rho_0, making (37) a velocity-divergence source)")
     eta: float = Field(0.1, gt=0, le=1, description="eta / h of eqs. 21 and 38")
     ppe: PPEOptions = Field(default_factory=PPEOptions,
                             description="pressure Poisson solver")
@@ -174,6 +178,8 @@ class ISPHThreeStep(Scheme):
         ps = sim.particles
         for name in ("pos_t", "vel_t", "acc", "grad_p"):
             ps.add_field(name, (2,))
+        if options.density == "continuity":
+            ps.add_field("rho_t")
         ps.add_field("number_density")
         ps.add_field("div_r")
         ps.add_field("free_surface", dtype=np.bool_, fill=False)
@@ -210,6 +216,7 @@ class ISPHThreeStep(Scheme):
         eid = ps.add_field("edge_id", dtype=np.int64, fill=-1)
         eid[walls] = ps.id[walls[edge_of]]
         ps.add_field("is_edge", dtype=np.bool_, fill=False)[walls] = is_edge
+        ps.add_field("rho_edge")
 
     # -- helpers -----------------------------------------------------------------------------
     def _rows_of_ids(self, ids: np.ndarray) -> np.ndarray:
@@ -287,6 +294,8 @@ class ISPHThreeStep(Scheme):
         fluid = ps.indices(FLUID)
         ps.pos_t[:] = ps.pos
         ps.vel_t[:] = ps.vel
+        if self._continuity is not None:
+            ps.rho_t[:] = ps.rho
         # 1. body force
         ps.vel[fluid] += dt * sim.gravity
         # 2. viscosity from u*, u** and x*
@@ -302,10 +311,7 @@ class ISPHThreeStep(Scheme):
                           nb.index, sim.h, nb.px, nb.py, self.eta2, ps.acc)
             ps.vel[fluid] += dt * ps.acc[fluid]
         if self._continuity is not None:
-            drho = np.zeros(len(ps))
-            self._continuity(fluid, ps.pos, ps.vel, ps.rho, ps.m, nb.start, nb.index, sim.h,
-                             nb.px, nb.py, drho)
-            ps.rho[fluid] += dt * drho[fluid]
+            self._continuity_star(dt, fluid)
         ps.pos[fluid] += dt * ps.vel[fluid]
         nb.wrap(ps.pos)
         t0 = self._tick("viscosity", t0)
@@ -329,17 +335,43 @@ class ISPHThreeStep(Scheme):
         self._tick("correction", t0)
         self.dt_last = dt
 
-    def _continuity_after(self, dt: float, fluid: np.ndarray) -> None:
-        """rho_{t+1} = rho* + dt rho sum V (u_p)_ab . grad W: the correction's compression."""
+    def _continuity_star(self, dt: float, fluid: np.ndarray) -> None:
+        """rho* = rho_0 + relax (rho_t - rho_0) + dt drho/dt(u**) at x_t, eq. (31); edge
+        particles (wall_pressure = 'ppe') start from rho_0 every step (never updated)."""
         sim = self.sim
         ps = sim.particles
         nb = sim.neighbors
-        up = np.zeros_like(ps.vel)
-        up[fluid] = -dt * ps.grad_p[fluid]
+        rows = fluid
+        if self._wall_mode == "ppe":
+            walls = ps.indices(WALL)
+            rows = np.concatenate([fluid, walls[ps.is_edge[walls]]])
         drho = np.zeros(len(ps))
-        self._continuity(fluid, ps.pos, up, ps.rho, ps.m, nb.start, nb.index, sim.h, nb.px,
-                         nb.py, drho)
-        ps.rho[fluid] += dt * drho[fluid]
+        vel = ps.vel
+        if self._wall_mode == "extrapolated":
+            # the wall rows' hydrostatic term already carries the body force into the walls
+            vel = ps.vel.copy()
+            vel[fluid] -= dt * sim.gravity
+        self._continuity(rows, ps.pos, vel, ps.rho, ps.m, nb.start, nb.index, sim.h,
+                         nb.px, nb.py, drho)
+        rho0 = self._rho_ref(rows)
+        relax = self.options.density_relaxation
+        rho_star = rho0 + relax * (ps.rho[rows] - rho0) + dt * drho[rows]
+        ps.rho[fluid] = rho_star[: len(fluid)]
+        if self._wall_mode == "ppe":
+            ps.rho_edge[rows[len(fluid):]] = rho_star[len(fluid):]
+
+    def _continuity_after(self, dt: float, fluid: np.ndarray) -> None:
+        """rho_{t+1} = rho_t + dt drho/dt((u_t + u_{t+1}) / 2): the density follows the
+        velocity that moves the particles (evaluated on the pair list at x*)."""
+        sim = self.sim
+        ps = sim.particles
+        nb = sim.neighbors
+        ubar = np.zeros_like(ps.vel)
+        ubar[fluid] = 0.5 * (ps.vel[fluid] + ps.vel_t[fluid])
+        drho = np.zeros(len(ps))
+        self._continuity(fluid, ps.pos, ubar, ps.rho_t, ps.m, nb.start, nb.index, sim.h,
+                         nb.px, nb.py, drho)
+        ps.rho[fluid] = ps.rho_t[fluid] + dt * drho[fluid]
 
     def _density_pass(self) -> None:
         sim = self.sim
@@ -387,15 +419,15 @@ class ISPHThreeStep(Scheme):
         rowtype[interior] = LAPLACE_ROW
         owners = [interior]
         dummies = edge_rows = None
+        # wall particles take part where they have fluid neighbours and a full kernel support
+        # (walls and fluid); above the water line they are free-surface particles (p = 0)
+        beta = self.options.free_surface.density_ratio
+        full = ps.number_density[walls] * sim.dx**2 >= beta * self.c_lattice
         if self._wall_mode == "extrapolated":
-            wet = walls[ps.n_fluid[walls] > 0]
+            wet = walls[(ps.n_fluid[walls] > 0) & full]
             rowtype[wet] = EXTRAPOLATION_ROW
             owners.append(wet)
         elif self._wall_mode == "ppe":
-            # edge particles take part where their kernel support is full (walls and fluid);
-            # above the water line they are free-surface particles (p = 0) like the fluid's
-            beta = self.options.free_surface.density_ratio
-            full = ps.number_density[walls] * sim.dx**2 >= beta * self.c_lattice
             edges = walls[ps.is_edge[walls] & (ps.n_fluid[walls] > 0) & full]
             rowtype[edges] = LAPLACE_ROW
             owners.append(edges)
@@ -408,14 +440,15 @@ class ISPHThreeStep(Scheme):
         src = np.zeros(n)
         laplace = rowpart[rowtype[rowpart] == LAPLACE_ROW]
         ref = self._rho_ref(laplace)
+        rho_star = ps.rho[laplace]
         if self._wall_mode == "ppe":
-            # edge particles: summation density at x* (they have no continuity of their own)
-            rho_star = np.where(ps.kind[laplace] == FLUID, ps.rho[laplace],
-                                ps.m[laplace] * ps.number_density[laplace])
-            ref = np.where(ps.kind[laplace] == FLUID, ref,
-                           ps.m[laplace] / sim.dx**2 * self.c_lattice)
-        else:
-            rho_star = ps.rho[laplace]
+            # edge particles: their own rho*, summation at x* or continuity from rho_0
+            wall_rows = ps.kind[laplace] != FLUID
+            if self.options.density == "summation":
+                rho_star = np.where(wall_rows, ps.m[laplace] * ps.number_density[laplace],
+                                    rho_star)
+            else:
+                rho_star = np.where(wall_rows, ps.rho_edge[laplace], rho_star)
         src[laplace] = (rho_star - ref) / (ref * dt * dt)
         if pinned >= 0:
             src[interior] -= src[interior].mean()

@@ -11,7 +11,7 @@ import numpy as np
 from pydantic import Field
 
 from sphkit.interfaces import Needs, Options, Scheme, Stage
-from sphkit.particles import FLUID, WALL
+from sphkit.particles import FLUID
 from sphkit_plugins.schemes._wcsph_loops import (
     force_loop,
     max_speed_and_acceleration,
@@ -74,6 +74,8 @@ class WCSPH(Scheme):
         evals = 1 if options.integrator == "kdk" else 2
         st = [Stage("neighbour list", ("verlet_list",), "rebuilt when a particle moves skin/2"),
               Stage("equation of state", ("tait",))]
+        if needs.bodies:
+            st.insert(0, Stage("bodies", ("body plugins", "body_force")))
         if needs.walls:
             st.append(Stage("wall update", ("boundary plugin",)))
         if needs.strain_rate:
@@ -123,16 +125,19 @@ class WCSPH(Scheme):
         if sim.needs.walls:
             sim.boundary.update()
             if not self.wall_continuity:
-                tait_density(ps.indices(WALL), ps.rho, ps.p, ps.material, sim.rho0, self.B,
+                tait_density(ps.solids(), ps.rho, ps.p, ps.material, sim.rho0, self.B,
                              self.options.gamma, self.options.background_pressure)
             vwall = ps.fields.get("vel_wall", ps.vel)
         if sim.viscosity is not None:
             sim.viscosity.update(vwall)
         mu = ps.mu if sim.needs.viscous else self._mu_dummy
         nb = sim.neighbors
-        self._forces(ps.pos, ps.vel, vwall, ps.rho, ps.p, ps.m, mu, ps.kind, nb.start, nb.index,
+        self._forces(ps.pos, ps.vel, vwall, ps.rho, ps.p, ps.m, mu, ps.kind, ps.material,
+                     nb.start, nb.index,
                      sim.h, nb.px, nb.py, self.eta2, self.options.artificial_viscosity, self.c0,
                      self.options.delta, sim.gravity[0], sim.gravity[1], ps.acc, ps.drho)
+        if sim.body_stage is not None:
+            sim.body_stage.forces(vwall, self.eta2)
         self.evaluations += 1
 
     # -- Scheme API --------------------------------------------------------------------------
@@ -161,6 +166,9 @@ class WCSPH(Scheme):
         return dt
 
     def step(self, dt: float) -> None:
+        sim = self.sim
+        if sim.body_stage is not None:  # body velocity over this step, from the last force
+            sim.body_stage.advance(sim.t, dt, sim.body_stage.last_force)
         if self.options.integrator == "kdk":
             self._step_kdk(dt)
         else:

@@ -1,0 +1,55 @@
+"""Shared layout of the landslide scenes: a 45-degree-type slope from the shoreline down to a
+flat bed, water at rest above it, walls under the slope, the bed and the far end."""
+
+import math
+
+import numpy as np
+
+from sphkit.lattice import distance_to_polygon, fill_polygon, inside_polygon, lattice
+
+# Coordinates: still-water level y = depth, flat bed y = 0, the slope meets the still-water
+# level at x = 0 and the bed at x = depth / tan(angle); the channel ends at x = length.
+
+
+def bed_profile(depth: float, angle: float, length: float, beach: float) -> np.ndarray:
+    """Vertices (m) of the solid under the slope and bed, clockwise from the beach top."""
+    run = depth / math.tan(math.radians(angle))
+    top = depth + beach
+    x_beach = -beach / math.tan(math.radians(angle))
+    return np.array([[x_beach, top], [run, 0.0], [length, 0.0], [length, top]])
+
+
+def layout(depth: float, angle: float, length: float, dx: float, layers: int,
+           beach: float = 0.6):
+    """(water, walls) lattice points: water below still level above the bed; wall rows
+    under the slope and bed and at the far end (x = length)."""
+    t = layers * dx
+    run = depth / math.tan(math.radians(angle))
+    x_beach = -beach / math.tan(math.radians(angle))
+    top = depth + beach
+    solid = np.array([[x_beach - t, top], [x_beach, top], [run, 0.0], [length, 0.0],
+                      [length, top], [length + t, top], [length + t, -t], [x_beach - t, -t]])
+    pts = fill_polygon(solid, dx)
+    surface = np.array([[x_beach, top], [run, 0.0], [length, 0.0], [length, top]])
+    d = distance_to_polygon(pts, np.vstack([surface, surface[::-1]]))
+    walls = pts[d < t]
+    water = lattice(x_beach, 0.0, length, depth, dx)
+    fluid_region = np.array([[x_beach, top], [run, 0.0], [length, 0.0], [length, top]])
+    above = inside_polygon(water, np.vstack([fluid_region[:2], [[length, 0.0]],
+                                             [[length, depth + 1.0]], [[x_beach, depth + 1.0]]]))
+    water = water[above]
+    # keep water a lattice step away from wall particles
+    from scipy.spatial import cKDTree
+
+    dist, _ = cKDTree(walls).query(water)
+    water = water[dist > 0.75 * dx]
+    return water, walls
+
+
+def triangle_on_slope(depth: float, angle: float, leg: float, top: float) -> np.ndarray:
+    """Vertices of a right triangle whose hypotenuse lies on the slope and whose upper leg is
+    horizontal at height ``top`` (m), for a slope of ``angle``; leg lengths are ``leg`` along
+    x and ``leg * tan(angle)`` along y (isosceles at 45 degrees)."""
+    tan = math.tan(math.radians(angle))
+    x_top = (depth - top) / tan  # slope point at height top
+    return np.array([[x_top, top], [x_top + leg, top], [x_top + leg, top - leg * tan]])

@@ -1,0 +1,162 @@
+"""The body stage: rigid bodies made of body particles, moved by body plugins.
+
+Body particles act on the fluid like moving wall particles (the boundary plugin sets their
+pressure and viscous velocity; they carry their body's velocity). This stage sums the force
+the fluid exerts on each body, the reaction of the pressure and viscous terms the fluid
+particles feel from the body particles, and asks each body plugin for its new velocity.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from sphkit.diagnostics import Probe
+from sphkit.errors import ConfigError, did_you_mean
+from sphkit.jit import jit, prange
+from sphkit.neighbors import min_image
+from sphkit.operators import kernel_ops
+from sphkit.particles import BODY
+
+if TYPE_CHECKING:  # pragma: no cover
+    from sphkit.assembly import Simulation
+
+
+@functools.cache
+def body_force_loop(kernel, viscous):
+    """Force on each body particle b from fluid particles f (N/m):
+    F_b = -sum_f m_b m_f (p_b/rho_b^2 + p_f/rho_f^2) grad_b W_bf
+          - sum_f m_f 4 m_b (mu_f + mu_f) r_fb . grad_f W_fb (u_f - u_b^visc)
+            / ((rho_f + rho_b)^2 (r^2 + eta^2)),
+    the reaction of the pressure and Shao-Lo viscous terms of the fluid equations."""
+    ops = kernel_ops(kernel)
+    dwdr = ops.dwdr
+    support = ops.support
+
+    @jit(parallel=True)
+    def body_force(rows, pos, vel, vwall, rho, p, m, mu, kind, start, index, h, px, py, eta2,
+                   out):
+        rc = support * h
+        for t in prange(rows.shape[0]):
+            b = rows[t]
+            fx = 0.0
+            fy = 0.0
+            prb = p[b] / (rho[b] * rho[b])
+            for k in range(start[b], start[b + 1]):
+                f = index[k]
+                if kind[f] != 0:
+                    continue
+                dx = min_image(pos[b, 0] - pos[f, 0], px)
+                dy = min_image(pos[b, 1] - pos[f, 1], py)
+                r2 = dx * dx + dy * dy
+                if r2 >= rc * rc or r2 == 0.0:
+                    continue
+                r = math.sqrt(r2)
+                fr = dwdr(r, h) / r
+                c = m[b] * m[f] * (prb + p[f] / (rho[f] * rho[f]))
+                fx -= c * fr * dx
+                fy -= c * fr * dy
+                if viscous:
+                    rs = rho[f] + rho[b]
+                    g = 4.0 * m[b] * 2.0 * mu[f] * fr * r2 / (rs * rs * (r2 + eta2))
+                    fx -= m[f] * g * (vel[f, 0] - vwall[b, 0])
+                    fy -= m[f] * g * (vel[f, 1] - vwall[b, 1])
+            out[t, 0] = fx
+            out[t, 1] = fy
+
+    return body_force
+
+
+_BODY_PROBES = (("displacement_x", "m", "body displacement along x"),
+                ("displacement_y", "m", "body displacement along y"),
+                ("velocity_x", "m s-1", "body velocity along x"),
+                ("velocity_y", "m s-1", "body velocity along y"),
+                ("force_x", "N m-1", "fluid force on the body along x, per m of width"),
+                ("force_y", "N m-1", "fluid force on the body along y, per m of width"))
+
+
+@dataclass
+class _BodyProbe(Probe):
+    index: int = 0
+    quantity: str = ""
+
+    def __call__(self, sim: Simulation) -> float:
+        stage = sim.body_stage
+        body = stage.bodies[self.index]
+        what, axis = self.quantity.rsplit("_", 1)
+        ax = 0 if axis == "x" else 1
+        if what == "displacement":
+            return float(body.displacement[ax])
+        if what == "velocity":
+            return float(body.velocity[ax])
+        return float(stage.last_force[self.index, ax])
+
+
+class BodyStage:
+    """Holds the body plugin instances and moves their particles."""
+
+    def __init__(self, sim: Simulation, labels: np.ndarray) -> None:
+        self.sim = sim
+        ps = sim.particles
+        self.body_index = ps.add_field("body", (), np.int16, -1)
+        known = sorted(set(labels[labels != ""]))
+        self.bodies = []
+        for k, choice in enumerate(sim.config.bodies):
+            label = choice.options.body
+            if label not in known:
+                raise ConfigError(
+                    f"bodies.{k}.body = {label!r}: the scene has no body block of that name."
+                    f"{did_you_mean(label, known)} Scene bodies: {', '.join(known) or '(none)'}")
+            rows = np.flatnonzero(labels[ps.id] == label)
+            self.body_index[rows] = k
+            mass = float(ps.m[rows].sum())
+            centroid = ps.pos[rows].mean(axis=0)
+            self.bodies.append(choice.cls(choice.options, sim, mass, centroid))
+        self._loop = body_force_loop(sim.kernel, sim.needs.viscous)
+        sim.setup.probes.extend(_BodyProbe(f"{b.options.body}_{q}", units, long, k, q)
+                                for k, b in enumerate(self.bodies)
+                                for q, units, long in _BODY_PROBES)
+        self._mu = np.zeros(1)
+        self.last_force = np.zeros((len(self.bodies), 2))
+
+    def forces(self, vwall: np.ndarray, eta2: float) -> np.ndarray:
+        """Fluid force on each body (N/m), shape (n_bodies, 2)."""
+        sim = self.sim
+        ps = sim.particles
+        rows = ps.indices(BODY)
+        out = np.zeros((len(rows), 2))
+        if len(rows):
+            nb = sim.neighbors
+            mu = ps.mu if sim.needs.viscous else self._mu
+            self._loop(rows, ps.pos, ps.vel, vwall, ps.rho, ps.p, ps.m, mu, ps.kind, nb.start,
+                       nb.index, sim.h, nb.px, nb.py, eta2, out)
+        owner = self.body_index[rows]
+        force = np.zeros((len(self.bodies), 2))
+        for axis in range(2):
+            force[:, axis] = np.bincount(owner[owner >= 0], out[owner >= 0, axis],
+                                         minlength=len(self.bodies))
+        self.last_force = force
+        return force
+
+    def advance(self, t: float, dt: float, force: np.ndarray) -> None:
+        """Ask each body for its velocity over [t, t + dt] and give it to its particles."""
+        ps = self.sim.particles
+        rows = ps.indices(BODY)
+        owner = self.body_index[rows]
+        for k, body in enumerate(self.bodies):
+            v = body.advance(t, dt, force[k])
+            ps.vel[rows[owner == k]] = v
+
+    def diagnostics(self) -> dict[str, float]:
+        out = {}
+        for k, body in enumerate(self.bodies):
+            label = body.options.body
+            out[f"{label}_displacement"] = float(np.hypot(*body.displacement))
+            out[f"{label}_speed"] = float(np.hypot(*body.velocity))
+            out[f"{label}_force_x"] = float(self.last_force[k, 0])
+            out[f"{label}_force_y"] = float(self.last_force[k, 1])
+        return out
