@@ -16,6 +16,7 @@ import math
 from typing import NamedTuple
 
 import numpy as np
+from numba.extending import register_jitable
 
 from sphkit.interfaces import Kernel
 from sphkit.jit import jit, prange
@@ -30,16 +31,28 @@ class KernelOps(NamedTuple):
     support: float
 
 
+def _inlinable(fn):
+    """The plain Python function behind ``fn`` (a numba dispatcher or a function),
+    registered so that jitted code can call it.
+
+    Loops capture these in closures instead of dispatchers: numba keys its on-disk cache of a
+    closure by pickling the captured values, and a dispatcher pickles with a per-process id,
+    so closures over dispatchers recompiled in every new process (~5 s per scheme).
+    """
+    return register_jitable(getattr(fn, "py_func", fn))
+
+
 @functools.cache
 def kernel_ops(kernel: type[Kernel]) -> KernelOps:
-    """W and dW/dr for a kernel class, compiled on first call (memoised per class)."""
-    f, df, sigma = kernel.f, kernel.df, float(kernel.sigma2d)
+    """W and dW/dr for a kernel class (memoised per class); callable from Python and from
+    jitted loops, which inline them."""
+    f, df, sigma = _inlinable(kernel.f), _inlinable(kernel.df), float(kernel.sigma2d)
 
-    @jit
+    @register_jitable
     def w(r, h):
         return sigma / (h * h) * f(r / h)
 
-    @jit
+    @register_jitable
     def dwdr(r, h):
         return sigma / (h * h * h) * df(r / h)
 

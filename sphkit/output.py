@@ -78,6 +78,9 @@ class RunWriter:
         for name in ("kind", "material"):
             var = ds.createVariable(name, str, ("particle",))
             var[:] = np.asarray(sim.initial_names[name], dtype=object)
+        mass = ds.createVariable("mass", "f8", ("particle",))
+        mass.units, mass.long_name = "kg m-1", "particle mass per unit width (constant)"
+        mass[:] = ps.in_id_order("m")
         self.frame_vars = [k for k, (field, _, _, _) in FRAME_VARS.items() if ps.has(field)]
         for k in self.frame_vars:
             _, _, units, long = FRAME_VARS[k]

@@ -43,3 +43,14 @@ def test_table_lists_every_case():
     text = metrics.format_table(rows)
     assert text.splitlines()[0].split()[:3] == ["case", "r", "MAE"]
     assert len(text.splitlines()) == 3
+
+
+def test_shipped_reference_data_load_with_their_header_names():
+    from sphkit import data
+
+    ko = data.load("dambreak_front_KO1996_experiment_pysph")
+    assert ko.dtype.names == ("T_t_sqrt_2g_over_L", "Z_z_over_L")
+    assert len(ko) == 9 and ko[0][0] == 0.0 and ko[-1][1] == 3.624
+    for name in data.available():
+        arr = data.load(name)
+        assert np.all(np.isfinite(arr[arr.dtype.names[0]])), name

@@ -363,3 +363,50 @@ def max_norm(v, rows):
         i = rows[t]
         out[t] = math.sqrt(v[i, 0] * v[i, 0] + v[i, 1] * v[i, 1])
     return out.max() if rows.shape[0] else 0.0
+
+
+@functools.cache
+def wall_impact_loop(kernel):
+    """Explicit pressure of wall particles outside the implicit system (walls whose kernel
+    support is not full: near splashes and above the water line), for w in ``rows``:
+
+    p_w = max(0, sum_f W_wf [p_f + rho_f g . r_wf + rho_f max(0, u'_f . n_w) (n_w . r_wf) / dt]
+          / sum_f W_wf),
+
+    Adami's extrapolation plus the Neumann condition dp/dn = rho u' . n / dt of the
+    projection for fluid approaching the wall, u' = u** - g dt (the body force's share is the
+    hydrostatic term); n_w is the wall's unit normal into the wall. Fluid neighbours only.
+    """
+    ops = kernel_ops(kernel)
+    w = ops.w
+    support = ops.support
+
+    @jit(parallel=True)
+    def wall_impact(rows, pos, vel, rho, p, kind, normal, start, index, h, px, py, gx, gy,
+                    dt, out):
+        rc2 = (support * h) ** 2
+        for t in prange(rows.shape[0]):
+            a = rows[t]
+            nx = normal[a, 0]
+            ny = normal[a, 1]
+            sw = 0.0
+            acc = 0.0
+            for k in range(start[a], start[a + 1]):
+                j = index[k]
+                if kind[j] != 0:
+                    continue
+                dx = min_image(pos[a, 0] - pos[j, 0], px)
+                dy = min_image(pos[a, 1] - pos[j, 1], py)
+                r2 = dx * dx + dy * dy
+                if r2 >= rc2:
+                    continue
+                wj = w(math.sqrt(r2), h)
+                un = (vel[j, 0] - gx * dt) * nx + (vel[j, 1] - gy * dt) * ny
+                if un < 0.0:
+                    un = 0.0
+                acc += wj * (p[j] + rho[j] * (gx * dx + gy * dy
+                                              + un * (nx * dx + ny * dy) / dt))
+                sw += wj
+            out[a] = max(0.0, acc / sw) if sw > 0.0 else 0.0
+
+    return wall_impact

@@ -31,6 +31,7 @@ from sphkit_plugins.schemes._isph_loops import (
     number_density_loop,
     pressure_gradient_loop,
     viscous_loop,
+    wall_impact_loop,
 )
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -195,8 +196,9 @@ class ISPHThreeStep(Scheme):
 
         self.ppe = PressureSystem(sim.kernel, options.ppe)
         self._wall_mode = options.wall_pressure if needs.walls else None
-        if self._wall_mode == "ppe":
-            self._setup_edges()
+        if self._wall_mode is not None:
+            self._setup_walls()
+            self._impact = wall_impact_loop(sim.kernel)
         self.timers = dict.fromkeys(TIMERS, 0.0)
         self.history: list[tuple] = []  # per step: step, t, dt, iterations, residual, n_surface
         self._frame: list[SolveResult] = []
@@ -205,17 +207,18 @@ class ISPHThreeStep(Scheme):
         self.n_surface = 0
         self.dt_last = math.nan
 
-    def _setup_edges(self) -> None:
-        """Edge/dummy split of the paper's walls; stored as particle ids (reorder-proof)."""
-        from sphkit_plugins.schemes._isph_walls import split_edges
+    def _setup_walls(self) -> None:
+        """Edge/dummy split of the paper's walls and wall normals; stored per particle (the
+        edge as a particle id), so they follow every reordering."""
+        from sphkit_plugins.schemes._isph_walls import wall_geometry
 
         ps = self.sim.particles
         walls = ps.indices(WALL)
         fluid = ps.indices(FLUID)
-        is_edge, edge_of = split_edges(ps.pos[walls], ps.pos[fluid], self.sim.dx)
-        eid = ps.add_field("edge_id", dtype=np.int64, fill=-1)
-        eid[walls] = ps.id[walls[edge_of]]
-        ps.add_field("is_edge", dtype=np.bool_, fill=False)[walls] = is_edge
+        geo = wall_geometry(ps.pos[walls], ps.pos[fluid], self.sim.dx)
+        ps.add_field("edge_id", dtype=np.int64, fill=-1)[walls] = ps.id[walls[geo.edge_of]]
+        ps.add_field("is_edge", dtype=np.bool_, fill=False)[walls] = geo.is_edge
+        ps.add_field("wall_normal", (2,))[walls] = geo.normal
         ps.add_field("rho_edge")
 
     # -- helpers -----------------------------------------------------------------------------
@@ -254,6 +257,13 @@ class ISPHThreeStep(Scheme):
         fluid = ps.indices(FLUID)
         ps.rho[fluid] = self._rho_ref(fluid)
         self._set_wall_density()
+        vwall = ps.vel
+        if sim.needs.walls:
+            sim.boundary.update()
+            vwall = ps.vel_wall
+            self._set_wall_density()
+        if sim.viscosity is not None:
+            sim.viscosity.update(vwall)  # so that the first time step sees the viscosity
         self._density_pass()
         self._flag_surface()
 
@@ -372,6 +382,10 @@ class ISPHThreeStep(Scheme):
         self._continuity(fluid, ps.pos, ubar, ps.rho_t, ps.m, nb.start, nb.index, sim.h,
                          nb.px, nb.py, drho)
         ps.rho[fluid] = ps.rho_t[fluid] + dt * drho[fluid]
+        # free-surface particles are held at p = 0, not at rho_0: their continuity density
+        # carries no information and would enter the next source if they rejoin the bulk
+        surf = fluid[ps.free_surface[fluid]]
+        ps.rho[surf] = self._rho_ref(surf)
 
     def _density_pass(self) -> None:
         sim = self.sim

@@ -20,7 +20,10 @@ def load(name: str) -> np.ndarray:
     path = files(__name__) / f"{name}.csv"
     if not path.is_file():
         raise SphkitError(f"no reference data {name!r}; available: {', '.join(available())}")
-    return np.genfromtxt(str(path), delimiter=",", comments="#", names=True)
+    lines = path.read_text().splitlines()
+    n_comments = next(i for i, line in enumerate(lines) if not line.startswith("#"))
+    # the first non-comment line is the header row of column names
+    return np.genfromtxt(str(path), delimiter=",", skip_header=n_comments, names=True)
 
 
 def header(name: str) -> str:
