@@ -76,6 +76,9 @@ class HeinrichSlide(Scene):
             probes=[SurfaceElevation("surface", "m", "free-surface elevation above still water",
                                      points=gauges, still_level=o.depth, dx=o.dx,
                                      material=o.water),
+                    SurfaceElevation("water_level", "m", "free-surface height above the flat "
+                                     "bed", points=gauges, still_level=0.0, dx=o.dx,
+                                     material=o.water),
                     KineticEnergy("kinetic_energy", "J m-1", "fluid kinetic energy")],
             attrs={"depth": o.depth, "angle": o.angle, "travel": cls.travel(o),
                    "prism_vertices": tri.tolist()},

@@ -62,6 +62,9 @@ class RzadkiewiczLandslide(Scene):
         probes = [
             SurfaceElevation("surface", "m", "free-surface elevation above still water",
                              points=gauges, still_level=o.depth, dx=o.dx, material=o.water),
+            SurfaceElevation("water_level", "m", "free-surface height above the flat bed "
+                             "(the h of the reference paper's statistics)", points=gauges,
+                             still_level=0.0, dx=o.dx, material=o.water),
             FrontPosition("sand_front", "m", "largest x reached by sand", dx=o.dx,
                           material=o.sand),
             SurfaceElevation("sand_top", "m", "top of the sand body above the bed",

@@ -159,9 +159,12 @@ def ppe_loops(kernel):
       sum_b c_ab (p_a - p_b) = src_a,  c_ab = 8 m_b |r_ab . grad_a W_ab| /
       ((rho_a + rho_b)^2 (r_ab^2 + eta^2)) >= 0, i.e. -div(grad p / rho)_a = src_a with
       src_a = (rho*_a - rho_0) / (rho_0 dt^2).
-    * EXTRAPOLATION_ROW (walls), Adami et al. (2012) as an implicit equation:
-      p_w - sum_f W_wf p_f / sum_f W_wf = (g . sum_f rho_f r_wf W_wf) / sum_f W_wf over fluid
-      neighbours f (a wall without fluid neighbours gets p_w = 0).
+    * EXTRAPOLATION_ROW (walls), Adami et al. (2012) as an implicit equation, with the
+      projection's Neumann condition dp/dn = rho u' . n / dt for fluid approaching the wall:
+      p_w - sum_f W_wf p_f / sum_f W_wf
+        = sum_f W_wf rho_f [g . r_wf + max(0, u'_f . n_w) (n_w . r_wf) / dt] / sum_f W_wf
+      over fluid neighbours f; u' = ``uprime`` (u** less the body force's g dt, which the
+      hydrostatic term carries), n_w = ``normal`` (unit, into the wall), ``inv_dt`` = 1/dt.
 
     ``fill`` writes row r into the padded slice [pstart[r], pstart[r+1]) of ``pcols`` /
     ``pvals`` with the diagonal first and repeated columns merged, its length into
@@ -175,7 +178,7 @@ def ppe_loops(kernel):
 
     @jit(parallel=True)
     def fill(rowpart, rowtype, col, pfix, src, pos, rho, m, kind, start, index, h, px, py,
-             eta2, gx, gy, pstart, pcols, pvals, rowlen, rhs, diag):
+             eta2, gx, gy, uprime, normal, inv_dt, pstart, pcols, pvals, rowlen, rhs, diag):
         rc2 = (support * h) ** 2
         for r in prange(rowpart.shape[0]):
             a = rowpart[r]
@@ -227,6 +230,8 @@ def ppe_loops(kernel):
                         continue
                     sw += w(math.sqrt(r2), h)
                 d = 1.0
+                nx = normal[a, 0]
+                ny = normal[a, 1]
                 if sw > 0.0:
                     for k in range(start[a], start[a + 1]):
                         j = index[k]
@@ -238,7 +243,11 @@ def ppe_loops(kernel):
                         if r2 >= rc2:
                             continue
                         c = w(math.sqrt(r2), h) / sw
-                        b_r += c * rho[j] * (gx * dx + gy * dy)
+                        un = uprime[j, 0] * nx + uprime[j, 1] * ny
+                        if un < 0.0:
+                            un = 0.0
+                        b_r += c * rho[j] * (gx * dx + gy * dy
+                                             + un * (nx * dx + ny * dy) * inv_dt)
                         cj = col[j]
                         if cj < 0:
                             b_r += c * pfix[j]
@@ -410,3 +419,44 @@ def wall_impact_loop(kernel):
             out[a] = max(0.0, acc / sw) if sw > 0.0 else 0.0
 
     return wall_impact
+
+
+@functools.cache
+def wall_average_loop(kernel):
+    """Shepard average of the fluid neighbours' velocity at the walls in ``rows``,
+    v_w = sum_f W_wf v_f / sum_f W_wf (0 without fluid neighbours): the walls' velocity in the
+    continuity equation when the walls' push is carried by the Neumann term of the pressure
+    (wall_pressure = 'extrapolated'), so that walls add no divergence of their own."""
+    ops = kernel_ops(kernel)
+    w = ops.w
+    support = ops.support
+
+    @jit(parallel=True)
+    def wall_average(rows, pos, vel, kind, start, index, h, px, py, out):
+        rc2 = (support * h) ** 2
+        for t in prange(rows.shape[0]):
+            a = rows[t]
+            sw = 0.0
+            sx = 0.0
+            sy = 0.0
+            for k in range(start[a], start[a + 1]):
+                j = index[k]
+                if kind[j] != 0:
+                    continue
+                dx = min_image(pos[a, 0] - pos[j, 0], px)
+                dy = min_image(pos[a, 1] - pos[j, 1], py)
+                r2 = dx * dx + dy * dy
+                if r2 >= rc2:
+                    continue
+                wj = w(math.sqrt(r2), h)
+                sw += wj
+                sx += wj * vel[j, 0]
+                sy += wj * vel[j, 1]
+            if sw > 0.0:
+                out[a, 0] = sx / sw
+                out[a, 1] = sy / sw
+            else:
+                out[a, 0] = 0.0
+                out[a, 1] = 0.0
+
+    return wall_average

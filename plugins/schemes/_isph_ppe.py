@@ -58,7 +58,7 @@ class PressureSystem:
 
     # -- assembly ----------------------------------------------------------------------------
     def assemble(self, rowpart, rowtype, col, pfix, src, pos, rho, m, kind, start, index, h,
-                 px, py, eta2, gx, gy) -> sp.csr_matrix:
+                 px, py, eta2, gx, gy, uprime, normal, dt) -> sp.csr_matrix:
         """Build the matrix and right-hand side for the unknowns owned by ``rowpart``."""
         n = len(rowpart)
         counts = (start[rowpart + 1] - start[rowpart] + 1).astype(np.int64)
@@ -73,7 +73,8 @@ class PressureSystem:
         rhs = np.empty(n)
         diag = np.empty(n)
         self._fill(rowpart, rowtype, col, pfix, src, pos, rho, m, kind, start, index, h, px,
-                   py, eta2, gx, gy, pstart, self._pcols, self._pvals, rowlen, rhs, diag)
+                   py, eta2, gx, gy, uprime, normal, 1.0 / dt, pstart, self._pcols,
+                   self._pvals, rowlen, rhs, diag)
         indptr = np.zeros(n + 1, dtype=np.int32)
         np.cumsum(rowlen, out=indptr[1:])
         nnz = int(indptr[-1])

@@ -437,20 +437,29 @@ class ISPHThreeStep(Scheme):
         # (walls and fluid); above the water line they are free-surface particles (p = 0)
         beta = self.options.free_surface.density_ratio
         full = ps.number_density[walls] * sim.dx**2 >= beta * self.c_lattice
-        if self._wall_mode == "extrapolated":
-            wet = walls[(ps.n_fluid[walls] > 0) & full]
-            rowtype[wet] = EXTRAPOLATION_ROW
-            owners.append(wet)
-        elif self._wall_mode == "ppe":
-            edges = walls[ps.is_edge[walls] & (ps.n_fluid[walls] > 0) & full]
-            rowtype[edges] = LAPLACE_ROW
-            owners.append(edges)
-            dummies = walls[~ps.is_edge[walls]]
-            edge_rows = self._rows_of_ids(ps.edge_id[dummies])
+        if self._wall_mode is not None:
+            wetted = ps.n_fluid[walls] > 0
+            if self._wall_mode == "extrapolated":
+                solved = walls[wetted & full]
+                rowtype[solved] = EXTRAPOLATION_ROW
+                explicit = walls[wetted & ~full]
+            else:
+                edge = ps.is_edge[walls]
+                solved = walls[edge & wetted & full]
+                rowtype[solved] = LAPLACE_ROW
+                explicit = walls[edge & wetted & ~full]
+                dummies = walls[~edge]
+                edge_rows = self._rows_of_ids(ps.edge_id[dummies])
+            owners.append(solved)
+            if len(explicit):
+                self._impact(explicit, ps.pos, ps.vel, ps.rho, ps.p, ps.kind, ps.wall_normal,
+                             nb.start, nb.index, sim.h, nb.px, nb.py, float(sim.gravity[0]),
+                             float(sim.gravity[1]), dt, pfix)
         rowpart = np.sort(np.concatenate(owners)) if len(owners) > 1 else owners[0]
         col[rowpart] = np.arange(len(rowpart))
         if dummies is not None:
             col[dummies] = col[edge_rows]
+            pfix[dummies] = pfix[edge_rows]
         src = np.zeros(n)
         laplace = rowpart[rowtype[rowpart] == LAPLACE_ROW]
         ref = self._rho_ref(laplace)
@@ -473,14 +482,10 @@ class ISPHThreeStep(Scheme):
         x = ps.p[rowpart].copy()
         res = self.ppe.solve(x)
         self._tick("solve", t0)
-        ps.p[fluid] = 0.0
-        if len(walls):
-            ps.p[walls] = 0.0
+        ps.p[:] = pfix
         ps.p[rowpart] = x
-        if pinned >= 0:
-            ps.p[pinned] = pfix[pinned]
         if dummies is not None and len(dummies):
-            ps.p[dummies] = np.where(col[edge_rows] >= 0, ps.p[edge_rows], 0.0)
+            ps.p[dummies] = ps.p[edge_rows]
         self._record(res, dt)
 
     def _record(self, res: SolveResult, dt: float) -> None:

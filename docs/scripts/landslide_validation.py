@@ -1,0 +1,163 @@
+"""Regenerate docs/validation/landslide.md and its figures: the Rzadkiewicz et al. (1997)
+sand slide with four rheologies and with both schemes, the wave features at 0.4 s and 0.8 s,
+a two-resolution check of the Carreau-Yasuda case, and the Heinrich (1992) rigid slide.
+
+    python docs/scripts/landslide_validation.py [--quick]
+
+About 30 minutes on 2 cores (--quick: coarser and shorter, for checking the script).
+"""
+
+from __future__ import annotations
+
+import sys
+import tempfile
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import xarray as xr  # noqa: E402
+
+import sphkit  # noqa: E402
+from sphkit.compare import format_metrics  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[2]
+EX = ROOT / "examples"
+OUT = ROOT / "docs" / "validation"
+
+
+def wave_features(surface: np.ndarray, x: np.ndarray) -> dict[str, float]:
+    """Trough (most negative elevation) and, ahead of it, the crest (largest elevation)."""
+    ok = np.isfinite(surface)
+    xs, eta = x[ok], surface[ok]
+    k = int(np.argmin(eta))
+    ahead = xs > xs[k]
+    j = int(np.argmax(np.where(ahead, eta, -np.inf)))
+    return {"trough": float(eta[k]), "x_trough": float(xs[k]), "crest": float(eta[j]),
+            "x_crest": float(xs[j])}
+
+
+def features_table(ds: xr.Dataset, label: str, times=(0.4, 0.8)) -> list[str]:
+    rows = []
+    for i, case in enumerate(ds.case.values):
+        for t in times:
+            k = int(np.argmin(np.abs(ds.probe_time.values - t)))
+            eta = ds.surface.isel(case=i, probe_time=k).values
+            f = wave_features(eta, ds.surface_x.values)
+            front = float(ds.sand_front.isel(case=i, probe_time=k))
+            rows.append(f"| {label} | {case} | {t:.1f} | {f['trough']:.4f} | {f['x_trough']:.2f} "
+                        f"| {f['crest']:.4f} | {f['x_crest']:.2f} | {front:.3f} |")
+    return rows
+
+
+HEAD = ["| scheme | case | t (s) | trough (m) | trough x (m) | crest (m) | crest x (m) | "
+        "sand front x (m) |", "|---|---|---|---|---|---|---|---|"]
+
+
+def profile_plot(ds: xr.Dataset, name: str, title: str) -> str:
+    fig, axes = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
+    for ax, t in zip(axes, (0.4, 0.8), strict=True):
+        k = int(np.argmin(np.abs(ds.probe_time.values - t)))
+        for i, case in enumerate(ds.case.values):
+            ax.plot(ds.surface_x.values, ds.surface.isel(case=i, probe_time=k).values,
+                    label=str(case))
+        ax.axhline(0.0, color="0.7", lw=0.8)
+        ax.set(ylabel="elevation (m)", title=f"{title}, t = {t} s")
+    axes[-1].set_xlabel("x from the shoreline (m)")
+    axes[0].legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(OUT / name, dpi=110)
+    plt.close(fig)
+    return name
+
+
+def heinrich(tmp: Path, quick: bool) -> list[str]:
+    over = {"scene.dx": 0.04, "scene.length": 3.0} if quick else {}
+    ds = sphkit.run(EX / "heinrich.toml", output=tmp / "heinrich.nc", progress=False,
+                    overrides=over)
+    t = ds.probe_time.values
+    s = np.hypot(ds.prism_displacement_x.values, ds.prism_displacement_y.values)
+    v = np.hypot(ds.prism_velocity_x.values, ds.prism_velocity_y.values)
+    stop = float(t[np.flatnonzero(v > 0)[-1]]) if np.any(v > 0) else float("nan")
+    fig, (a, b) = plt.subplots(2, 1, figsize=(7, 6))
+    a.plot(t, s, label="displacement along the slope (m)")
+    a.plot(t, v, label="speed (m/s)")
+    a.set(xlabel="t (s)")
+    a.legend()
+    for tt in (0.5, 1.0, 2.0):
+        k = int(np.argmin(np.abs(t - tt)))
+        b.plot(ds.surface_x.values, ds.surface.isel(probe_time=k).values, label=f"t = {tt} s")
+    b.set(xlabel="x from the shoreline (m)", ylabel="elevation (m)")
+    b.legend()
+    fig.tight_layout()
+    fig.savefig(OUT / "heinrich.png", dpi=110)
+    plt.close(fig)
+    k5 = int(np.argmin(np.abs(t - 0.5)))
+    f5 = wave_features(ds.surface.isel(probe_time=k5).values, ds.surface_x.values)
+    return ["## Heinrich (1992) rigid slide (examples/heinrich.toml)", "",
+            f"{ds.sizes['particle']} particles, WCSPH, {ds.attrs['steps']} steps in "
+            f"{ds.attrs['wall_time']:.0f} s. The prism (250 kg per m) slides without friction "
+            f"and stops at the foot after {s[-1]:.3f} m at t = {stop:.2f} s; its top speed is "
+            f"{v.max():.3f} m/s. At t = 0.5 s the surface shows a trough of "
+            f"{f5['trough']:.3f} m at x = {f5['x_trough']:.2f} m and a crest of "
+            f"{f5['crest']:.3f} m at x = {f5['x_crest']:.2f} m. No digitised measurement is "
+            "public, so the paper's r = 0.95 / RMSE = 0.0071 m cannot be recomputed here; the "
+            "motion is checked against its own 1-DOF equation in tests/test_bodies.py.", "",
+            "![Heinrich](heinrich.png)", ""]
+
+
+def main() -> None:
+    quick = "--quick" in sys.argv
+    OUT.mkdir(parents=True, exist_ok=True)
+    coarse = {"scene.dx": 0.05} if quick else {}
+    lines = ["# Submarine landslides", "",
+             "Generated by `python docs/scripts/landslide_validation.py`. Rzadkiewicz et al. "
+             "(1997): sand triangle (legs 0.65 m, 1950 kg/m3) on a 45 degree slope in 1.6 m of "
+             "water (examples/landslide.toml). The reference paper's Table 7 gives 800 kg/m3 "
+             "for the sand, which is lighter than water and could not slide down: the "
+             "experiment's 1950 kg/m3 is used. No digitised measurement is public, so the "
+             "cases are compared with each other (statistics of eqs. 53-58 on the water level "
+             "above the bed, against the Carreau-Yasuda case).", ""]
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        studies = [("wcsph", EX / "landslide_rheologies.toml", {**coarse, "scheme": {
+            "name": "wcsph", "artificial_viscosity": 0.05, "delta": 0.1}})]
+        if "isph_three_step" in sphkit.registry.get_registry().names("scheme"):
+            studies.insert(0, ("isph_three_step", EX / "landslide_rheologies.toml",
+                               {**coarse, "scheme": {"name": "isph_three_step"}}))
+        table = [*HEAD]
+        for scheme, path, over in studies:
+            ds = sphkit.compare(path, overrides=over, output=tmp / f"rheo_{scheme}.nc",
+                                progress=False)
+            table += features_table(ds, scheme)
+            png = profile_plot(ds, f"landslide_rheologies_{scheme}.png",
+                               f"four sand rheologies, {scheme}")
+            lines += [f"## Four rheologies with {scheme} (examples/landslide_rheologies.toml)",
+                      "", "```", _metrics_text(ds), "```", "", f"![profiles]({png})", ""]
+        lines += ["## Wave features", "",
+                  "Trough: the lowest free surface; crest: the highest ahead of the trough; sand "
+                  "front: the largest x reached by sand.", "", *table, ""]
+        # two resolutions of the Carreau-Yasuda case
+        conv = [*HEAD]
+        scheme = studies[0][0]
+        for dx in ((0.05, 0.1) if quick else (0.04, 0.02)):
+            ds = sphkit.run(EX / "landslide.toml", output=tmp / f"cy{dx}.nc", progress=False,
+                            overrides={"scene.dx": dx, "scheme": studies[0][2]["scheme"]})
+            ds = ds.expand_dims(case=[f"dx={dx}"])
+            conv += features_table(ds, scheme)
+        lines += ["## Carreau-Yasuda at two resolutions", "", *conv, ""]
+        lines += heinrich(tmp, quick)
+    (OUT / "landslide.md").write_text("\n".join(lines) + "\n")
+    print(f"wrote {OUT / 'landslide.md'}")
+
+
+def _metrics_text(ds: xr.Dataset) -> str:
+    from sphkit.compare import study_metrics
+
+    return format_metrics(study_metrics(ds))
+
+
+if __name__ == "__main__":
+    main()
