@@ -31,6 +31,7 @@ from sphkit_plugins.schemes._isph_loops import (
     number_density_loop,
     pressure_gradient_loop,
     viscous_loop,
+    wall_average_loop,
     wall_impact_loop,
 )
 
@@ -196,9 +197,20 @@ class ISPHThreeStep(Scheme):
 
         self.ppe = PressureSystem(sim.kernel, options.ppe)
         self._wall_mode = options.wall_pressure if needs.walls else None
+        ps.add_field("u_prime", (2,))
+        ps.add_field("wall_normal", (2,))
         if self._wall_mode is not None:
             self._setup_walls()
             self._impact = wall_impact_loop(sim.kernel)
+            self._wall_average = wall_average_loop(sim.kernel)
+            if self._wall_mode == "extrapolated" and options.density == "summation":
+                raise ConfigError(
+                    "scheme.density = 'summation' with scheme.wall_pressure = 'extrapolated': "
+                    "the extrapolated walls push the fluid through the Neumann terms of their "
+                    "pressure rows, and a summation density at x* would count the fluid's "
+                    "approach to the walls a second time; use density = 'continuity' with "
+                    "these walls, or wall_pressure = 'ppe' (the paper's edge particles) with "
+                    "summation")
         self.timers = dict.fromkeys(TIMERS, 0.0)
         self.history: list[tuple] = []  # per step: step, t, dt, iterations, residual, n_surface
         self._frame: list[SolveResult] = []
@@ -218,7 +230,7 @@ class ISPHThreeStep(Scheme):
         geo = wall_geometry(ps.pos[walls], ps.pos[fluid], self.sim.dx)
         ps.add_field("edge_id", dtype=np.int64, fill=-1)[walls] = ps.id[walls[geo.edge_of]]
         ps.add_field("is_edge", dtype=np.bool_, fill=False)[walls] = geo.is_edge
-        ps.add_field("wall_normal", (2,))[walls] = geo.normal
+        ps.wall_normal[walls] = geo.normal
         ps.add_field("rho_edge")
 
     # -- helpers -----------------------------------------------------------------------------
@@ -320,6 +332,8 @@ class ISPHThreeStep(Scheme):
             self._viscous(fluid, ps.pos, ps.vel, vwall, ps.rho, ps.m, ps.mu, ps.kind, nb.start,
                           nb.index, sim.h, nb.px, nb.py, self.eta2, ps.acc)
             ps.vel[fluid] += dt * ps.acc[fluid]
+        # u' = u** - g dt: what the walls' Neumann term sees (the hydrostatic term carries g)
+        ps.u_prime[fluid] = ps.vel[fluid] - dt * sim.gravity
         if self._continuity is not None:
             self._continuity_star(dt, fluid)
         ps.pos[fluid] += dt * ps.vel[fluid]
@@ -358,9 +372,9 @@ class ISPHThreeStep(Scheme):
         drho = np.zeros(len(ps))
         vel = ps.vel
         if self._wall_mode == "extrapolated":
-            # the wall rows' hydrostatic term already carries the body force into the walls
-            vel = ps.vel.copy()
-            vel[fluid] -= dt * sim.gravity
+            # the walls' push is the Neumann term of their pressure rows (hydrostatic and
+            # approach terms), so here the walls are transparent: they move with the fluid
+            vel = self._transparent(ps.u_prime)
         self._continuity(rows, ps.pos, vel, ps.rho, ps.m, nb.start, nb.index, sim.h,
                          nb.px, nb.py, drho)
         rho0 = self._rho_ref(rows)
@@ -378,6 +392,8 @@ class ISPHThreeStep(Scheme):
         nb = sim.neighbors
         ubar = np.zeros_like(ps.vel)
         ubar[fluid] = 0.5 * (ps.vel[fluid] + ps.vel_t[fluid])
+        if self._wall_mode == "extrapolated":
+            ubar = self._transparent(ubar)
         drho = np.zeros(len(ps))
         self._continuity(fluid, ps.pos, ubar, ps.rho_t, ps.m, nb.start, nb.index, sim.h,
                          nb.px, nb.py, drho)
@@ -386,6 +402,18 @@ class ISPHThreeStep(Scheme):
         # carries no information and would enter the next source if they rejoin the bulk
         surf = fluid[ps.free_surface[fluid]]
         ps.rho[surf] = self._rho_ref(surf)
+
+    def _transparent(self, vel: np.ndarray) -> np.ndarray:
+        """A copy of ``vel`` with each wall particle given the Shepard average of its fluid
+        neighbours' velocity."""
+        sim = self.sim
+        ps = sim.particles
+        nb = sim.neighbors
+        out = vel.copy()
+        walls = ps.indices(WALL)
+        self._wall_average(walls, ps.pos, vel, ps.kind, nb.start, nb.index, sim.h, nb.px,
+                           nb.py, out)
+        return out
 
     def _density_pass(self) -> None:
         sim = self.sim
@@ -477,7 +505,8 @@ class ISPHThreeStep(Scheme):
             src[interior] -= src[interior].mean()
         self.ppe.assemble(rowpart, rowtype, col, pfix, src, ps.pos, ps.rho, ps.m, ps.kind,
                           nb.start, nb.index, sim.h, nb.px, nb.py, self.eta2,
-                          float(sim.gravity[0]), float(sim.gravity[1]))
+                          float(sim.gravity[0]), float(sim.gravity[1]), ps.u_prime,
+                          ps.wall_normal, dt)
         t0 = self._tick("assembly", t0)
         x = ps.p[rowpart].copy()
         res = self.ppe.solve(x)
