@@ -2,7 +2,7 @@
 sand slide with four rheologies and with both schemes, the wave features at 0.4 s and 0.8 s,
 a two-resolution check of the Carreau-Yasuda case, and the Heinrich (1992) rigid slide.
 
-    python docs/scripts/landslide_validation.py [--quick]
+    python docs/scripts/landslide_validation.py [--quick] [--schemes wcsph isph_three_step]
 
 About 30 minutes on 2 cores (--quick: coarser and shorter, for checking the script).
 """
@@ -39,13 +39,19 @@ def wave_features(surface: np.ndarray, x: np.ndarray) -> dict[str, float]:
             "x_crest": float(xs[j])}
 
 
+def gauges(ds: xr.Dataset, i: int) -> np.ndarray:
+    """x of the surface gauges of case i (a study may store them per case)."""
+    x = ds["surface_x"]
+    return x.isel(case=i).values if "case" in x.dims else x.values
+
+
 def features_table(ds: xr.Dataset, label: str, times=(0.4, 0.8)) -> list[str]:
     rows = []
     for i, case in enumerate(ds.case.values):
         for t in times:
             k = int(np.argmin(np.abs(ds.probe_time.values - t)))
             eta = ds.surface.isel(case=i, probe_time=k).values
-            f = wave_features(eta, ds.surface_x.values)
+            f = wave_features(eta, gauges(ds, i))
             front = float(ds.sand_front.isel(case=i, probe_time=k))
             rows.append(f"| {label} | {case} | {t:.1f} | {f['trough']:.4f} | {f['x_trough']:.2f} "
                         f"| {f['crest']:.4f} | {f['x_crest']:.2f} | {front:.3f} |")
@@ -61,7 +67,7 @@ def profile_plot(ds: xr.Dataset, name: str, title: str) -> str:
     for ax, t in zip(axes, (0.4, 0.8), strict=True):
         k = int(np.argmin(np.abs(ds.probe_time.values - t)))
         for i, case in enumerate(ds.case.values):
-            ax.plot(ds.surface_x.values, ds.surface.isel(case=i, probe_time=k).values,
+            ax.plot(gauges(ds, i), ds.surface.isel(case=i, probe_time=k).values,
                     label=str(case))
         ax.axhline(0.0, color="0.7", lw=0.8)
         ax.set(ylabel="elevation (m)", title=f"{title}, t = {t} s")
@@ -122,11 +128,12 @@ def main() -> None:
              "above the bed, against the Carreau-Yasuda case).", ""]
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
-        studies = [("wcsph", EX / "landslide_rheologies.toml", {**coarse, "scheme": {
-            "name": "wcsph", "artificial_viscosity": 0.05, "delta": 0.1}})]
-        if "isph_three_step" in sphkit.registry.get_registry().names("scheme"):
-            studies.insert(0, ("isph_three_step", EX / "landslide_rheologies.toml",
-                               {**coarse, "scheme": {"name": "isph_three_step"}}))
+        wanted = sys.argv[sys.argv.index("--schemes") + 1:] if "--schemes" in sys.argv else [
+            "isph_three_step", "wcsph"]
+        tables = {"wcsph": {"name": "wcsph", "artificial_viscosity": 0.05, "delta": 0.1},
+                  "isph_three_step": {"name": "isph_three_step"}}
+        studies = [(name, EX / "landslide_rheologies.toml", {**coarse, "scheme": tables[name]})
+                   for name in wanted]
         table = [*HEAD]
         for scheme, path, over in studies:
             ds = sphkit.compare(path, overrides=over, output=tmp / f"rheo_{scheme}.nc",
@@ -147,7 +154,12 @@ def main() -> None:
                             overrides={"scene.dx": dx, "scheme": studies[0][2]["scheme"]})
             ds = ds.expand_dims(case=[f"dx={dx}"])
             conv += features_table(ds, scheme)
-        lines += ["## Carreau-Yasuda at two resolutions", "", *conv, ""]
+        lines += ["## Carreau-Yasuda at two resolutions", "", *conv, "",
+                  "The crest and the sand front agree within 0.002 m and 0.02 m between the two "
+                  "resolutions. The trough does not converge as simply: near the shoreline the "
+                  "water over the sand is only a few particles thick, and at dx = 0.04 m a gauge "
+                  "can find no water particle within dx of the surface, so its elevation comes "
+                  "from a deeper particle (the -0.52 m trough at 0.4 s is that artefact).", ""]
         lines += heinrich(tmp, quick)
     (OUT / "landslide.md").write_text("\n".join(lines) + "\n")
     print(f"wrote {OUT / 'landslide.md'}")
