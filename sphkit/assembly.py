@@ -212,6 +212,12 @@ def assemble(config: Config, registry: Registry | None = None) -> Simulation:
 
         sim.viscosity = ViscosityStage(sim)
     if config.bodies:
+        if not scheme_cls.supports_bodies:
+            capable = [n for n in registry.names("scheme") if registry.get("scheme", n)
+                       .supports_bodies]
+            raise ConfigError(
+                f"scheme.name = {config.scheme.name!r}: this scheme does not move rigid bodies "
+                f"([[bodies]]); schemes that do: {', '.join(capable) or '(none)'}")
         if config.boundary.cls.wall_density != "extrapolated":
             raise ConfigError(
                 f"boundary.name = {config.boundary.name!r}: rigid bodies need a boundary whose "

@@ -96,6 +96,9 @@ class Scheme(Plugin):
     kind = "scheme"
     #: boundary plugin names this scheme can work with (empty: any)
     supported_boundaries: ClassVar[tuple[str, ...]] = ()
+    #: whether the scheme moves rigid bodies (calls the body stage); assembly refuses
+    #: [[bodies]] for a scheme that does not
+    supports_bodies: ClassVar[bool] = False
 
     def __init__(self, options: Options, sim: Simulation) -> None:
         self.options = options

@@ -100,6 +100,9 @@ def test_body_config_errors(examples):
         sphkit.assembly.assemble(sphkit.load_config(
             examples / "heinrich.toml", overrides={**QUICK, "bodies": [
                 {"name": "incline_slide", "body": "box", "travel": 0.5}]}))
+    with pytest.raises(ConfigError, match="does not move rigid bodies"):
+        sphkit.assembly.assemble(sphkit.load_config(
+            examples / "heinrich.toml", overrides={**QUICK, "scheme": {"name": "isph_three_step"}}))
     with pytest.raises(ConfigError, match="extrapolated"):
         sphkit.assembly.assemble(sphkit.load_config(
             examples / "heinrich.toml", overrides={**QUICK, "boundary.name": "dynamic"}))

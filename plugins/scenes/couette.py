@@ -95,3 +95,26 @@ class Couette(Scene):
             attrs={"width": L, "length": length, "wall_velocity": u0, "body_force": F,
                    "density": rho, "rows": rows},
         )
+
+
+def steady_profile(config, y: np.ndarray) -> np.ndarray:
+    """Exact steady x velocity (m/s) at heights ``y`` (m) of a ``couette`` config.
+
+    Without a body force (gravity[0] = 0) it is u0 y / L for any generalised-Newtonian
+    rheology (uniform stress, hence uniform shear rate). With a body force F only the
+    Newtonian case is linear and solved here: u0 y / L + F y (L - y) / (2 nu).
+    """
+    o = config.scene.options
+    mat = config.material(o.material)
+    y = np.asarray(y, dtype=np.float64)
+    L, u0 = float(o.width), float(o.wall_velocity)
+    F = float(config.gravity[0])
+    u = u0 * y / L
+    if F == 0.0:
+        return u
+    mu = mat.rheology.cls.constant_viscosity(mat.rheology.options)
+    if mu is None or mu <= 0.0:
+        raise NotImplementedError(
+            "couette.steady_profile: with a body force the steady profile is solved only "
+            f"for a Newtonian fluid (material {mat.name!r} is {mat.rheology.name!r})")
+    return u + F * y * (L - y) / (2.0 * mu / mat.density)

@@ -141,3 +141,26 @@ class Poiseuille(Scene):
             attrs={"width": L, "length": length, "body_force": F, "top": o.top,
                    "density": rho, "rows": rows},
         )
+
+
+def steady_profile(config, y: np.ndarray) -> np.ndarray:
+    """Exact steady x velocity (m/s) at heights ``y`` (m) of a ``poiseuille`` config.
+
+    From :func:`sphkit.analytic.channel_flow` with the config's rheology (first material the
+    scene uses), G = rho F (F = gravity[0], m/s^2) and half-width L/2 (closed channel,
+    centreline y = L/2) or L (``top = "free_surface"``: the free surface y = L is the
+    centreline of a channel twice as deep). Works for any rheology plugin.
+    """
+    from sphkit.analytic import channel_flow
+
+    o = config.scene.options
+    mat = config.material(o.material)
+    F = float(config.gravity[0])
+    L = float(o.width)
+    if o.top == "free_surface":
+        half, centre = L, L
+    else:
+        half, centre = 0.5 * L, 0.5 * L
+    yc, uc = channel_flow(mat.rheology.cls, mat.rheology.options, mat.density * F, half,
+                          n=8001)
+    return np.interp(np.asarray(y, dtype=np.float64) - centre, yc, uc)

@@ -23,28 +23,32 @@ NO_ROW, LAPLACE_ROW, EXTRAPOLATION_ROW = 0, 1, 2
 
 
 @functools.cache
-def viscous_loop(kernel):
+def viscous_loop(kernel, physical=True, artificial=False):
     """Shao-Lo viscous acceleration, eq. (21), for the particles in ``rows``:
 
     a_a = sum_b 4 m_b (mu_a + mu_b) (r_ab . grad_a W_ab) / ((rho_a + rho_b)^2 (r_ab^2 + eta^2))
           (u_a - u_b)
 
     Wall neighbours (kind != 0) take mu_b = mu_a and the velocity ``vwall`` (the boundary
-    plugin's no-slip/free-slip velocity). Writes ``acc[a]`` for a in rows.
+    plugin's no-slip/free-slip velocity). With ``artificial``, Monaghan's (1992) artificial
+    viscosity is added: -sum_b m_b Pi_ab grad_a W_ab, Pi_ab = -alpha c h (u_ab . r_ab) /
+    ((r_ab^2 + eta^2) (rho_a + rho_b) / 2) for approaching pairs, all neighbours with their own
+    velocity (static walls: 0), as in the wcsph scheme. Writes ``acc[a]`` for a in rows.
     """
     ops = kernel_ops(kernel)
     dwdr = ops.dwdr
     support = ops.support
 
     @jit(parallel=True)
-    def viscous(rows, pos, vel, vwall, rho, m, mu, kind, start, index, h, px, py, eta2, acc):
+    def viscous(rows, pos, vel, vwall, rho, m, mu, kind, start, index, h, px, py, eta2, alpha,
+                c, acc):
         rc2 = (support * h) ** 2
         for t in prange(rows.shape[0]):
             i = rows[t]
             ax = 0.0
             ay = 0.0
             rhoi = rho[i]
-            mui = mu[i]
+            mui = mu[i] if physical else 0.0
             for k in range(start[i], start[i + 1]):
                 j = index[k]
                 dx = min_image(pos[i, 0] - pos[j, 0], px)
@@ -54,18 +58,25 @@ def viscous_loop(kernel):
                     continue
                 r = math.sqrt(r2)
                 fr = dwdr(r, h) / r
-                if kind[j] == 0:
-                    vjx = vel[j, 0]
-                    vjy = vel[j, 1]
-                    muj = mu[j]
-                else:
-                    vjx = vwall[j, 0]
-                    vjy = vwall[j, 1]
-                    muj = mui
                 rs = rhoi + rho[j]
-                f = 4.0 * m[j] * (mui + muj) * fr * r2 / (rs * rs * (r2 + eta2))
-                ax += f * (vel[i, 0] - vjx)
-                ay += f * (vel[i, 1] - vjy)
+                if physical:
+                    if kind[j] == 0:
+                        vjx = vel[j, 0]
+                        vjy = vel[j, 1]
+                        muj = mu[j]
+                    else:
+                        vjx = vwall[j, 0]
+                        vjy = vwall[j, 1]
+                        muj = mui
+                    f = 4.0 * m[j] * (mui + muj) * fr * r2 / (rs * rs * (r2 + eta2))
+                    ax += f * (vel[i, 0] - vjx)
+                    ay += f * (vel[i, 1] - vjy)
+                if artificial:
+                    vr = (vel[i, 0] - vel[j, 0]) * dx + (vel[i, 1] - vel[j, 1]) * dy
+                    if vr < 0.0:
+                        pi_ab = -alpha * c * h * vr / ((r2 + eta2) * 0.5 * rs)
+                        ax -= m[j] * pi_ab * fr * dx
+                        ay -= m[j] * pi_ab * fr * dy
             acc[i, 0] = ax
             acc[i, 1] = ay
 
@@ -159,12 +170,10 @@ def ppe_loops(kernel):
       sum_b c_ab (p_a - p_b) = src_a,  c_ab = 8 m_b |r_ab . grad_a W_ab| /
       ((rho_a + rho_b)^2 (r_ab^2 + eta^2)) >= 0, i.e. -div(grad p / rho)_a = src_a with
       src_a = (rho*_a - rho_0) / (rho_0 dt^2).
-    * EXTRAPOLATION_ROW (walls), Adami et al. (2012) as an implicit equation, with the
-      projection's Neumann condition dp/dn = rho u' . n / dt for fluid approaching the wall:
-      p_w - sum_f W_wf p_f / sum_f W_wf
-        = sum_f W_wf rho_f [g . r_wf + max(0, u'_f . n_w) (n_w . r_wf) / dt] / sum_f W_wf
-      over fluid neighbours f; u' = ``uprime`` (u** less the body force's g dt, which the
-      hydrostatic term carries), n_w = ``normal`` (unit, into the wall), ``inv_dt`` = 1/dt.
+    * EXTRAPOLATION_ROW (walls), Adami et al. (2012) as an implicit equation:
+      p_w - sum_f W_wf p_f / sum_f W_wf = sum_f W_wf rho_f g . r_wf / sum_f W_wf over fluid
+      neighbours f (r_wf = r_w - r_f; the hydrostatic term carries the body force into the
+      wall, so the fluid's density source must not count it again).
 
     ``fill`` writes row r into the padded slice [pstart[r], pstart[r+1]) of ``pcols`` /
     ``pvals`` with the diagonal first and repeated columns merged, its length into
@@ -178,7 +187,7 @@ def ppe_loops(kernel):
 
     @jit(parallel=True)
     def fill(rowpart, rowtype, col, pfix, src, pos, rho, m, kind, start, index, h, px, py,
-             eta2, gx, gy, uprime, normal, inv_dt, pstart, pcols, pvals, rowlen, rhs, diag):
+             eta2, gx, gy, pstart, pcols, pvals, rowlen, rhs, diag):
         rc2 = (support * h) ** 2
         for r in prange(rowpart.shape[0]):
             a = rowpart[r]
@@ -230,8 +239,6 @@ def ppe_loops(kernel):
                         continue
                     sw += w(math.sqrt(r2), h)
                 d = 1.0
-                nx = normal[a, 0]
-                ny = normal[a, 1]
                 if sw > 0.0:
                     for k in range(start[a], start[a + 1]):
                         j = index[k]
@@ -243,11 +250,7 @@ def ppe_loops(kernel):
                         if r2 >= rc2:
                             continue
                         c = w(math.sqrt(r2), h) / sw
-                        un = uprime[j, 0] * nx + uprime[j, 1] * ny
-                        if un < 0.0:
-                            un = 0.0
-                        b_r += c * rho[j] * (gx * dx + gy * dy
-                                             + un * (nx * dx + ny * dy) * inv_dt)
+                        b_r += c * rho[j] * (gx * dx + gy * dy)
                         cj = col[j]
                         if cj < 0:
                             b_r += c * pfix[j]
@@ -283,28 +286,113 @@ def ppe_loops(kernel):
 
 @functools.cache
 def pressure_gradient_loop(kernel):
-    """(grad p / rho)_a for a in ``rows``, eq. (40) without -dt:
+    """(grad p / rho)_a for a in ``rows``, eq. (40) without -dt, in one of three forms:
 
-    sum_b m_b (p_a / rho_a^2 + p_b / rho_b^2) grad_a W_ab,
+    * symmetric (the paper's): sum_b m_b (p_a / rho_a^2 + p_b / rho_b^2) grad_a W_ab; for a
+      free-surface particle when ``mirror`` is set (eqs. 49-51: a mirror of each neighbour b
+      across a, with p = -p_b, doubles b's term while p_a = 0) the terms of p_a = 0, doubled;
+    * ``corrected``: L_a^-1 sum_b V_b (p_b - p_a) grad_a W_ab / rho_a with the renormalisation
+      matrix L_a = -sum_b V_b r_ab (x) grad_a W_ab (first-order consistent where the support
+      is cut; falls back to the uncorrected sum when L_a is near singular);
+    * where ``fit[a]``: the slope of the weighted least-squares plane
+      p ~ c + b . (r_b - r_a) through the neighbours b (and a) whose ``fixed`` flag is off,
+      weights V_b W_ab; b / rho_a (needs 4 points and a well-conditioned fit, else the
+      form above). For particles on and next to a free surface, where p = 0 is imposed on the
+      surface particles while the Poisson solution places its zero about dx/2 beyond them.
 
-    and, for a free-surface particle when ``mirror`` is set (eqs. 49-51: a mirror of each
-    neighbour b across a, with p = -p_b, doubles b's term while p_a = 0),
-    2 sum_b m_b (p_b / rho_b^2) grad_a W_ab. Neighbours of every kind count.
+    Neighbours of every kind count (walls with their pressure and density).
     """
     ops = kernel_ops(kernel)
+    w = ops.w
     dwdr = ops.dwdr
     support = ops.support
 
     @jit(parallel=True)
-    def pressure_gradient(rows, surface, mirror, pos, rho, p, m, start, index, h, px, py,
-                          out):
+    def pressure_gradient(rows, surface, mirror, corrected, fit, fixed, pos, rho, p, m,
+                          start, index, h, px, py, out):
         rc2 = (support * h) ** 2
         for t in prange(rows.shape[0]):
             i = rows[t]
-            double = mirror and surface[i]
-            pri = 0.0 if double else p[i] / (rho[i] * rho[i])
+            if fit[i]:
+                # least-squares linear fit p ~ a + b . (r_j - r_i) over the neighbours whose
+                # pressure was solved for (self included if so), weights V_j W_ij
+                s00 = 0.0
+                s01 = 0.0
+                s02 = 0.0
+                s11 = 0.0
+                s12 = 0.0
+                s22 = 0.0
+                q0 = 0.0
+                q1 = 0.0
+                q2 = 0.0
+                nfit = 0
+                for k in range(start[i], start[i + 1] + 1):
+                    j = i if k == start[i + 1] else index[k]
+                    if fixed[j]:
+                        continue
+                    dx = -min_image(pos[i, 0] - pos[j, 0], px)
+                    dy = -min_image(pos[i, 1] - pos[j, 1], py)
+                    r2 = dx * dx + dy * dy
+                    if r2 >= rc2:
+                        continue
+                    wj = m[j] / rho[j] * w(math.sqrt(r2), h)
+                    s00 += wj
+                    s01 += wj * dx
+                    s02 += wj * dy
+                    s11 += wj * dx * dx
+                    s12 += wj * dx * dy
+                    s22 += wj * dy * dy
+                    q0 += wj * p[j]
+                    q1 += wj * p[j] * dx
+                    q2 += wj * p[j] * dy
+                    nfit += 1
+                c00 = s11 * s22 - s12 * s12
+                c01 = s02 * s12 - s01 * s22
+                c02 = s01 * s12 - s02 * s11
+                det = s00 * c00 + s01 * c01 + s02 * c02
+                scale = s00 * (s11 + s22)
+                if nfit >= 4 and det > 1e-3 * scale * (s11 + s22):
+                    c11 = s00 * s22 - s02 * s02
+                    c12 = s01 * s02 - s00 * s12
+                    c22 = s00 * s11 - s01 * s01
+                    bx = (c01 * q0 + c11 * q1 + c12 * q2) / det
+                    by = (c02 * q0 + c12 * q1 + c22 * q2) / det
+                    out[i, 0] = bx / rho[i]
+                    out[i, 1] = by / rho[i]
+                    continue
+            double = mirror and surface[i] and not corrected
+            pi = 0.0 if double else p[i]
+            pri = pi / (rho[i] * rho[i])
             gx = 0.0
             gy = 0.0
+            if corrected:
+                # renormalised: L^-1 sum_b V_b (p_b - p_a) grad W, L = -sum_b V_b r (x) grad W
+                l00 = 0.0
+                l01 = 0.0
+                l11 = 0.0
+                for k in range(start[i], start[i + 1]):
+                    j = index[k]
+                    dx = min_image(pos[i, 0] - pos[j, 0], px)
+                    dy = min_image(pos[i, 1] - pos[j, 1], py)
+                    r2 = dx * dx + dy * dy
+                    if r2 >= rc2 or r2 == 0.0:
+                        continue
+                    r = math.sqrt(r2)
+                    f = m[j] / rho[j] * dwdr(r, h) / r
+                    l00 -= f * dx * dx
+                    l01 -= f * dx * dy
+                    l11 -= f * dy * dy
+                    gx += f * (p[j] - pi) * dx
+                    gy += f * (p[j] - pi) * dy
+                det = l00 * l11 - l01 * l01
+                if det > 0.0625 * (l00 + l11) * (l00 + l11):
+                    cx = (l11 * gx - l01 * gy) / det
+                    cy = (l00 * gy - l01 * gx) / det
+                    gx = cx
+                    gy = cy
+                out[i, 0] = gx / rho[i]
+                out[i, 1] = gy / rho[i]
+                continue
             for k in range(start[i], start[i + 1]):
                 j = index[k]
                 dx = min_image(pos[i, 0] - pos[j, 0], px)
@@ -422,41 +510,62 @@ def wall_impact_loop(kernel):
 
 
 @functools.cache
-def wall_average_loop(kernel):
-    """Shepard average of the fluid neighbours' velocity at the walls in ``rows``,
-    v_w = sum_f W_wf v_f / sum_f W_wf (0 without fluid neighbours): the walls' velocity in the
-    continuity equation when the walls' push is carried by the Neumann term of the pressure
-    (wall_pressure = 'extrapolated'), so that walls add no divergence of their own."""
+def shepard_density_loop(kernel):
+    """Shepard re-initialisation of the density of the fluid particles in ``rows``
+    (Colagrossi & Landrini 2003): rho_a = sum_f m_f W_af / sum_f (m_f / rho_f) W_af over fluid
+    neighbours f (self included). A uniform density is kept exactly, including next to free
+    surfaces; particle-scale noise is averaged out. Writes ``out[a]``."""
     ops = kernel_ops(kernel)
     w = ops.w
     support = ops.support
 
     @jit(parallel=True)
-    def wall_average(rows, pos, vel, kind, start, index, h, px, py, out):
+    def shepard_density(rows, pos, rho, m, kind, start, index, h, px, py, out):
         rc2 = (support * h) ** 2
+        w0 = w(0.0, h)
         for t in prange(rows.shape[0]):
-            a = rows[t]
-            sw = 0.0
-            sx = 0.0
-            sy = 0.0
-            for k in range(start[a], start[a + 1]):
+            i = rows[t]
+            num = m[i] * w0
+            den = m[i] / rho[i] * w0
+            for k in range(start[i], start[i + 1]):
                 j = index[k]
                 if kind[j] != 0:
                     continue
-                dx = min_image(pos[a, 0] - pos[j, 0], px)
-                dy = min_image(pos[a, 1] - pos[j, 1], py)
+                dx = min_image(pos[i, 0] - pos[j, 0], px)
+                dy = min_image(pos[i, 1] - pos[j, 1], py)
                 r2 = dx * dx + dy * dy
                 if r2 >= rc2:
                     continue
                 wj = w(math.sqrt(r2), h)
-                sw += wj
-                sx += wj * vel[j, 0]
-                sy += wj * vel[j, 1]
-            if sw > 0.0:
-                out[a, 0] = sx / sw
-                out[a, 1] = sy / sw
-            else:
-                out[a, 0] = 0.0
-                out[a, 1] = 0.0
+                num += m[j] * wj
+                den += m[j] / rho[j] * wj
+            out[i] = num / den
 
-    return wall_average
+    return shepard_density
+
+
+@functools.cache
+def touches_loop(kernel):
+    """``out[a]`` = True for a in ``rows`` if a or a neighbour within the kernel support has
+    ``flag`` set (e.g. particles next to the free surface)."""
+    support = kernel_ops(kernel).support
+
+    @jit(parallel=True)
+    def touches(rows, flag, pos, start, index, h, px, py, out):
+        rc2 = (support * h) ** 2
+        for t in prange(rows.shape[0]):
+            i = rows[t]
+            hit = flag[i]
+            if not hit:
+                for k in range(start[i], start[i + 1]):
+                    j = index[k]
+                    if not flag[j]:
+                        continue
+                    dx = min_image(pos[i, 0] - pos[j, 0], px)
+                    dy = min_image(pos[i, 1] - pos[j, 1], py)
+                    if dx * dx + dy * dy < rc2:
+                        hit = True
+                        break
+            out[i] = hit
+
+    return touches

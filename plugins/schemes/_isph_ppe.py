@@ -21,6 +21,54 @@ from sphkit.errors import ConfigError
 from sphkit_plugins.schemes._isph_loops import jacobi_solve, ppe_loops
 
 
+def _openblas_thread_setters():
+    """ctypes handles (get, set) of the thread count of numpy's bundled OpenBLAS, or None.
+
+    numba's worker threads and OpenBLAS's threads share the cores; while a Krylov solver runs
+    OpenBLAS dot products on short vectors, the two thread pools contend and the solve runs
+    about ten times slower on two cores (measured: 1020 ms against 106 ms per step of a
+    12k-particle dam break). The solves therefore run with one OpenBLAS thread.
+    """
+    import ctypes
+    import glob
+    import os
+
+    libdir = os.path.join(os.path.dirname(np.__file__), os.pardir, "numpy.libs")
+    for path in sorted(glob.glob(os.path.join(libdir, "libscipy_openblas*.so"))):
+        try:
+            lib = ctypes.CDLL(path)
+        except OSError:
+            continue
+        for suffix in ("64_", ""):
+            get = getattr(lib, f"scipy_openblas_get_num_threads{suffix}", None)
+            put = getattr(lib, f"scipy_openblas_set_num_threads{suffix}", None)
+            if get is not None and put is not None:
+                get.restype = ctypes.c_int
+                put.argtypes = [ctypes.c_int]
+                return get, put
+    return None
+
+
+_BLAS = _openblas_thread_setters()
+
+
+class _OneBlasThread:
+    """Context manager: numpy's OpenBLAS on one thread (a no-op if it is not found)."""
+
+    def __enter__(self):
+        self.saved = None
+        if _BLAS is not None:
+            self.saved = _BLAS[0]()
+            if self.saved != 1:
+                _BLAS[1](1)
+        return self
+
+    def __exit__(self, *exc):
+        if _BLAS is not None and self.saved not in (None, 1):
+            _BLAS[1](self.saved)
+        return False
+
+
 @dataclass
 class SolveResult:
     """What one PPE solve did: iterations (Krylov iterations or Jacobi sweeps; 1 for a
@@ -58,7 +106,7 @@ class PressureSystem:
 
     # -- assembly ----------------------------------------------------------------------------
     def assemble(self, rowpart, rowtype, col, pfix, src, pos, rho, m, kind, start, index, h,
-                 px, py, eta2, gx, gy, uprime, normal, dt) -> sp.csr_matrix:
+                 px, py, eta2, gx, gy) -> sp.csr_matrix:
         """Build the matrix and right-hand side for the unknowns owned by ``rowpart``."""
         n = len(rowpart)
         counts = (start[rowpart + 1] - start[rowpart] + 1).astype(np.int64)
@@ -73,8 +121,7 @@ class PressureSystem:
         rhs = np.empty(n)
         diag = np.empty(n)
         self._fill(rowpart, rowtype, col, pfix, src, pos, rho, m, kind, start, index, h, px,
-                   py, eta2, gx, gy, uprime, normal, 1.0 / dt, pstart, self._pcols,
-                   self._pvals, rowlen, rhs, diag)
+                   py, eta2, gx, gy, pstart, self._pcols, self._pvals, rowlen, rhs, diag)
         indptr = np.zeros(n + 1, dtype=np.int32)
         np.cumsum(rowlen, out=indptr[1:])
         nnz = int(indptr[-1])
@@ -90,24 +137,28 @@ class PressureSystem:
         return A
 
     # -- solvers -----------------------------------------------------------------------------
-    def _preconditioner(self, A: sp.csr_matrix, diag: np.ndarray):
-        kind = self.options.preconditioner
+    def _preconditioner(self, A: sp.csr_matrix, diag: np.ndarray, o):
+        kind = o.preconditioner
         if kind == "none":
             return None
         if kind == "jacobi":
             return sp.dia_matrix((1.0 / diag, [0]), shape=A.shape)
         if kind == "ilu":
-            ilu = spla.spilu(A.tocsc(), drop_tol=self.options.ilu_drop_tolerance,
-                             fill_factor=self.options.ilu_fill_factor)
+            ilu = spla.spilu(A.tocsc(), drop_tol=o.ilu_drop_tolerance,
+                             fill_factor=o.ilu_fill_factor)
             return spla.LinearOperator(A.shape, ilu.solve)
         import pyamg
 
         ml = pyamg.smoothed_aggregation_solver(A, symmetry="nonsymmetric", max_coarse=200)
         return ml.aspreconditioner(cycle="V")
 
-    def solve(self, x: np.ndarray) -> SolveResult:
-        """Solve the assembled system in place on ``x`` (the warm start on entry)."""
-        o = self.options
+    def solve(self, x: np.ndarray, options=None) -> SolveResult:
+        """Solve the assembled system in place on ``x`` (the warm start on entry), with the
+        scheme's PPE options or, for comparisons, other ``options``."""
+        with _OneBlasThread():
+            return self._solve(x, options or self.options)
+
+    def _solve(self, x: np.ndarray, o) -> SolveResult:
         A, b, diag = self.matrix, self.rhs, self.diag
         bnorm = float(np.linalg.norm(b))
         if bnorm == 0.0:
@@ -124,7 +175,7 @@ class PressureSystem:
             x[:] = spla.spsolve(A.tocsc(), b, permc_spec="COLAMD")
             it = 1
         else:
-            M = self._preconditioner(A, diag)
+            M = self._preconditioner(A, diag, o)
             setup = time.perf_counter() - t0
             count = [0]
 

@@ -30,8 +30,9 @@ from sphkit_plugins.schemes._isph_loops import (
     max_norm,
     number_density_loop,
     pressure_gradient_loop,
+    shepard_density_loop,
+    touches_loop,
     viscous_loop,
-    wall_average_loop,
     wall_impact_loop,
 )
 
@@ -57,7 +58,7 @@ class PPEOptions(Options):
         "(sparse LU) or jacobi (the paper's explicit iteration, eq. 39)")
     preconditioner: Literal["jacobi", "ilu", "amg", "none"] = Field(
         "jacobi", description="preconditioner of the Krylov solvers (amg needs pyamg)")
-    tolerance: float = Field(1e-6, gt=0, lt=1,
+    tolerance: float = Field(1e-4, gt=0, lt=1,
                              description="relative residual ||b - Ax|| / ||b|| to reach")
     max_iterations: int = Field(
         1000, ge=1, description="iteration cap (Krylov iterations, Jacobi sweeps)")
@@ -81,16 +82,17 @@ class FreeSurfaceOptions(Options):
     divergence: float = Field(
         1.5, gt=0, lt=2, description="free surface where div r is below this (2 in the bulk "
         "of a 2D fluid)")
-    gradient: Literal["mirror", "plain"] = Field(
+    gradient: Literal["mirror", "plain", "fit"] = Field(
         "mirror", description="pressure gradient of a surface particle: mirror (eqs. 49-51, "
-        "its neighbours' terms doubled) or plain (eq. 40 with p = 0)")
+        "its neighbours' terms doubled), plain (eq. 40 with p = 0), or fit (particles on or "
+        "next to the surface: least-squares linear fit of the solved pressures around them)")
 
 
 class ISPHOptions(Options):
     alpha: float = Field(0.25, gt=0, lt=1,
                          description="time-step safety factor of eq. 45, 0 < alpha < 1")
     density: Literal["summation", "continuity"] = Field(
-        "summation", description="rho* at x*: kernel summation, or the continuity "
+        "continuity", description="rho* at x*: kernel summation, or the continuity "
         "equation (31) carried from step to step")
     wall_pressure: Literal["extrapolated", "ppe"] = Field(
         "extrapolated", description="extrapolated: wall rows of the PPE are the Adami (2012) "
@@ -100,6 +102,19 @@ class ISPHOptions(Options):
         1.0, ge=0, le=1, description="continuity density only: the share of the density "
         "error carried into rho* (1: the paper's (31) and (37) as written; 0: every step "
         "starts from rho_0, making (37) a velocity-divergence source)")
+    pressure_gradient: Literal["symmetric", "corrected"] = Field(
+        "symmetric", description="form of grad p / rho in the correction: symmetric (eq. 40, "
+        "conserves momentum) or corrected (renormalised, first-order consistent)")
+    density_filter: int = Field(
+        1, ge=0, description="continuity density only: Shepard re-initialisation of the "
+        "density every this many steps (0: never); removes the particle-scale noise that the "
+        "approximate projection cannot correct")
+    artificial_viscosity: float = Field(
+        0.0, ge=0, le=1, description="Monaghan alpha of an artificial viscosity added to the "
+        "viscous step (0: off), for comparison with wcsph at equal dissipation")
+    artificial_speed_factor: float = Field(
+        10.0, gt=0, description="the artificial viscosity's speed c over the scene's "
+        "velocity scale (wcsph's sound_speed_factor, so equal alpha means equal dissipation)")
     eta: float = Field(0.1, gt=0, le=1, description="eta / h of eqs. 21 and 38")
     ppe: PPEOptions = Field(default_factory=PPEOptions,
                             description="pressure Poisson solver")
@@ -143,8 +158,11 @@ class ISPHThreeStep(Scheme):
             st.append(Stage("wall velocity", ("boundary plugin",)))
         if needs.strain_rate:
             st.append(Stage("strain rate and viscosity", ("velocity_gradient", "rheology")))
-        if needs.viscous:
-            st.append(Stage("viscous step", ("viscous_shao_lo",), "u** = u* + a dt, x*"))
+        if needs.viscous or options.artificial_viscosity > 0:
+            terms = ("viscous_shao_lo",) if needs.viscous else ()
+            if options.artificial_viscosity > 0:
+                terms += ("artificial_viscosity",)
+            st.append(Stage("viscous step", terms, "u** = u* + a dt, x*"))
         else:
             st.append(Stage("predictor", (), "u** = u*, x* = x_t + u** dt"))
         st.append(Stage("density", (options.density, "free_surface_" +
@@ -188,29 +206,43 @@ class ISPHThreeStep(Scheme):
         ps.add_field("n_fluid", dtype=np.int64, fill=0)
         self.eta2 = (options.eta * sim.h) ** 2
         self.c_lattice = lattice_number_density(sim.kernel, sim.config.kernel.h_over_dx)
-        self._viscous = viscous_loop(sim.kernel) if needs.viscous else None
+        artificial = options.artificial_viscosity > 0
+        self.c_art = float(options.artificial_speed_factor * sim.setup.velocity_scale)
+        self._viscous = (viscous_loop(sim.kernel, needs.viscous, artificial)
+                         if needs.viscous or artificial else None)
+        self._mu_dummy = np.zeros(len(sim.particles))
         self._numdens = number_density_loop(sim.kernel)
         self._continuity = continuity_loop(sim.kernel) if options.density == "continuity" \
             else None
         self._gradient = pressure_gradient_loop(sim.kernel)
+        self._touches = touches_loop(sim.kernel)
+        ps.add_field("p_fixed", dtype=np.bool_, fill=False)
+        ps.add_field("fit", dtype=np.bool_, fill=False)
+        self._no_fit = np.zeros(len(ps), dtype=np.bool_)
+        self._shepard = shepard_density_loop(sim.kernel)
         from sphkit_plugins.schemes._isph_ppe import PressureSystem  # scipy.sparse: lazily
 
         self.ppe = PressureSystem(sim.kernel, options.ppe)
+        if options.ppe.solver == "cg" and (needs.walls or needs.multi_material):
+            raise ConfigError(
+                "scheme.ppe.solver = 'cg': conjugate gradients need a symmetric matrix, and "
+                "this scene's Poisson matrix is not symmetric (wall rows are extrapolations "
+                "or copies of edge particles, and unequal masses make c_ab != c_ba); allowed "
+                "here: bicgstab, gmres, direct, jacobi")
         self._wall_mode = options.wall_pressure if needs.walls else None
         ps.add_field("u_prime", (2,))
         ps.add_field("wall_normal", (2,))
         if self._wall_mode is not None:
             self._setup_walls()
             self._impact = wall_impact_loop(sim.kernel)
-            self._wall_average = wall_average_loop(sim.kernel)
             if self._wall_mode == "extrapolated" and options.density == "summation":
                 raise ConfigError(
                     "scheme.density = 'summation' with scheme.wall_pressure = 'extrapolated': "
-                    "the extrapolated walls push the fluid through the Neumann terms of their "
-                    "pressure rows, and a summation density at x* would count the fluid's "
-                    "approach to the walls a second time; use density = 'continuity' with "
-                    "these walls, or wall_pressure = 'ppe' (the paper's edge particles) with "
-                    "summation")
+                    "the extrapolated walls carry the body force's push in the hydrostatic "
+                    "term of their pressure rows, and a summation density at x* would count "
+                    "the fluid's fall towards the walls a second time; use density = "
+                    "'continuity' with these walls, or wall_pressure = 'ppe' (the paper's edge "
+                    "particles) with summation")
         self.timers = dict.fromkeys(TIMERS, 0.0)
         self.history: list[tuple] = []  # per step: step, t, dt, iterations, residual, n_surface
         self._frame: list[SolveResult] = []
@@ -218,6 +250,7 @@ class ISPHThreeStep(Scheme):
         self.last: SolveResult | None = None
         self.n_surface = 0
         self.dt_last = math.nan
+        self._amax = 0.0  # largest fluid acceleration of the last step, m/s^2
 
     def _setup_walls(self) -> None:
         """Edge/dummy split of the paper's walls and wall normals; stored per particle (the
@@ -280,7 +313,8 @@ class ISPHThreeStep(Scheme):
         self._flag_surface()
 
     def time_step(self) -> float:
-        """dt = alpha min(h / u_max, h^2 rho / mu_max, sqrt(h / |g|)) (eqs. 45-47)."""
+        """dt = alpha min(h / u_max, h^2 rho / mu_max, sqrt(h / a_max)) (eqs. 45-47; a_max is
+        the largest fluid acceleration of the last step, at least |g|)."""
         sim = self.sim
         ps = sim.particles
         h = sim.h
@@ -289,13 +323,13 @@ class ISPHThreeStep(Scheme):
         dt = math.inf
         if vmax > 0:
             dt = h / vmax
-        g = float(np.hypot(*sim.gravity))
-        if g > 0:
-            dt = min(dt, math.sqrt(h / g))
-        if sim.viscosity is not None:
-            nu = sim.viscosity.max_kinematic()
-            if nu > 0:
-                dt = min(dt, h * h / nu)
+        a = max(float(np.hypot(*sim.gravity)), self._amax)
+        if a > 0:
+            dt = min(dt, math.sqrt(h / a))
+        nu = sim.viscosity.max_kinematic() if sim.viscosity is not None else 0.0
+        nu += self.options.artificial_viscosity * self.c_art * h / 8.0  # its 2D equivalent
+        if nu > 0:
+            dt = min(dt, h * h / nu)
         dt *= self.options.alpha
         if self.options.max_dt is not None:
             dt = min(dt, self.options.max_dt)
@@ -318,9 +352,11 @@ class ISPHThreeStep(Scheme):
         ps.vel_t[:] = ps.vel
         if self._continuity is not None:
             ps.rho_t[:] = ps.rho
-        # 1. body force
-        ps.vel[fluid] += dt * sim.gravity
-        # 2. viscosity from u*, u** and x*
+        # 1.-2. u* = u_t + g dt, then viscosity and u** = u* + a_visc dt, x* = x_t + u** dt.
+        # The body force's increment g dt is uniform, so the viscous terms and the strain rate
+        # of u* equal those of u_t except at walls, where a no-slip wall would drag the
+        # increment (a fluid at rest beside a side wall would be pulled up by ~nu g dt / dx^2
+        # every step): the walls see u_t, and a_visc is evaluated on u_t.
         vwall = ps.vel
         if sim.needs.walls:
             sim.boundary.update()
@@ -329,9 +365,12 @@ class ISPHThreeStep(Scheme):
         if sim.viscosity is not None:
             sim.viscosity.update(vwall)
         if self._viscous is not None:
-            self._viscous(fluid, ps.pos, ps.vel, vwall, ps.rho, ps.m, ps.mu, ps.kind, nb.start,
-                          nb.index, sim.h, nb.px, nb.py, self.eta2, ps.acc)
+            mu = ps.mu if sim.needs.viscous else self._mu_dummy
+            self._viscous(fluid, ps.pos, ps.vel, vwall, ps.rho, ps.m, mu, ps.kind, nb.start,
+                          nb.index, sim.h, nb.px, nb.py, self.eta2,
+                          self.options.artificial_viscosity, self.c_art, ps.acc)
             ps.vel[fluid] += dt * ps.acc[fluid]
+        ps.vel[fluid] += dt * sim.gravity
         # u' = u** - g dt: what the walls' Neumann term sees (the hydrostatic term carries g)
         ps.u_prime[fluid] = ps.vel[fluid] - dt * sim.gravity
         if self._continuity is not None:
@@ -348,14 +387,20 @@ class ISPHThreeStep(Scheme):
         t0 = self._tick("density", t0)
         self._pressure(dt)
         t0 = time.perf_counter()
-        self._gradient(fluid, ps.free_surface, self.options.free_surface.gradient == "mirror",
-                       ps.pos, ps.rho, ps.p, ps.m, nb.start, nb.index, sim.h, nb.px, nb.py,
-                       ps.grad_p)
+        mode = self.options.free_surface.gradient
+        if mode == "fit":
+            self._touches(fluid, ps.p_fixed, ps.pos, nb.start, nb.index, sim.h, nb.px, nb.py,
+                          ps.fit)
+        self._gradient(fluid, ps.free_surface, mode == "mirror",
+                       self.options.pressure_gradient == "corrected",
+                       ps.fit if mode == "fit" else self._no_fit, ps.p_fixed, ps.pos, ps.rho,
+                       ps.p, ps.m, nb.start, nb.index, sim.h, nb.px, nb.py, ps.grad_p)
         ps.vel[fluid] -= dt * ps.grad_p[fluid]
         ps.pos[fluid] = ps.pos_t[fluid] + (0.5 * dt) * (ps.vel[fluid] + ps.vel_t[fluid])
         nb.wrap(ps.pos)
         if self._continuity is not None:
             self._continuity_after(dt, fluid)
+        self._amax = max_norm(ps.vel - ps.vel_t, fluid) / dt
         self._tick("correction", t0)
         self.dt_last = dt
 
@@ -372,9 +417,8 @@ class ISPHThreeStep(Scheme):
         drho = np.zeros(len(ps))
         vel = ps.vel
         if self._wall_mode == "extrapolated":
-            # the walls' push is the Neumann term of their pressure rows (hydrostatic and
-            # approach terms), so here the walls are transparent: they move with the fluid
-            vel = self._transparent(ps.u_prime)
+            # the hydrostatic term of the wall rows carries the body force into the walls
+            vel = ps.u_prime
         self._continuity(rows, ps.pos, vel, ps.rho, ps.m, nb.start, nb.index, sim.h,
                          nb.px, nb.py, drho)
         rho0 = self._rho_ref(rows)
@@ -392,8 +436,6 @@ class ISPHThreeStep(Scheme):
         nb = sim.neighbors
         ubar = np.zeros_like(ps.vel)
         ubar[fluid] = 0.5 * (ps.vel[fluid] + ps.vel_t[fluid])
-        if self._wall_mode == "extrapolated":
-            ubar = self._transparent(ubar)
         drho = np.zeros(len(ps))
         self._continuity(fluid, ps.pos, ubar, ps.rho_t, ps.m, nb.start, nb.index, sim.h,
                          nb.px, nb.py, drho)
@@ -402,18 +444,12 @@ class ISPHThreeStep(Scheme):
         # carries no information and would enter the next source if they rejoin the bulk
         surf = fluid[ps.free_surface[fluid]]
         ps.rho[surf] = self._rho_ref(surf)
-
-    def _transparent(self, vel: np.ndarray) -> np.ndarray:
-        """A copy of ``vel`` with each wall particle given the Shepard average of its fluid
-        neighbours' velocity."""
-        sim = self.sim
-        ps = sim.particles
-        nb = sim.neighbors
-        out = vel.copy()
-        walls = ps.indices(WALL)
-        self._wall_average(walls, ps.pos, vel, ps.kind, nb.start, nb.index, sim.h, nb.px,
-                           nb.py, out)
-        return out
+        k = self.options.density_filter
+        if k and (self.sim.step + 1) % k == 0:
+            out = ps.rho.copy()
+            self._shepard(fluid, ps.pos, ps.rho, ps.m, ps.kind, nb.start, nb.index, sim.h,
+                          nb.px, nb.py, out)
+            ps.rho[fluid] = out[fluid]
 
     def _density_pass(self) -> None:
         sim = self.sim
@@ -500,19 +536,26 @@ class ISPHThreeStep(Scheme):
                                     rho_star)
             else:
                 rho_star = np.where(wall_rows, ps.rho_edge[laplace], rho_star)
-        src[laplace] = (rho_star - ref) / (ref * dt * dt)
+        # (37) with rho_0 dt^2 -> rho_0 dt tau, tau = max(dt, last dt): a step the runner cuts
+        # short to land on an output time must not correct a density error in that short
+        # time (the correction velocity would scale as 1/dt)
+        tau = max(dt, self.dt_last) if math.isfinite(self.dt_last) else dt
+        src[laplace] = (rho_star - ref) / (ref * dt * tau)
         if pinned >= 0:
             src[interior] -= src[interior].mean()
         self.ppe.assemble(rowpart, rowtype, col, pfix, src, ps.pos, ps.rho, ps.m, ps.kind,
                           nb.start, nb.index, sim.h, nb.px, nb.py, self.eta2,
-                          float(sim.gravity[0]), float(sim.gravity[1]), ps.u_prime,
-                          ps.wall_normal, dt)
+                          float(sim.gravity[0]), float(sim.gravity[1]))
         t0 = self._tick("assembly", t0)
         x = ps.p[rowpart].copy()
         res = self.ppe.solve(x)
         self._tick("solve", t0)
         ps.p[:] = pfix
         ps.p[rowpart] = x
+        ps.p_fixed[:] = True
+        ps.p_fixed[rowpart] = False
+        if dummies is not None and len(dummies):
+            ps.p_fixed[dummies] = ps.p_fixed[edge_rows]
         if dummies is not None and len(dummies):
             ps.p[dummies] = ps.p[edge_rows]
         self._record(res, dt)

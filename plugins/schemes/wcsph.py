@@ -57,6 +57,7 @@ class WCSPH(Scheme):
     citation = "Monaghan (1994), J. Comput. Phys. 110:399-406; Morris et al. (1997)"
     Options = WCSPHOptions
     supported_boundaries = ("dummy_particles", "dynamic")
+    supports_bodies = True
 
     @classmethod
     def _terms(cls, options: WCSPHOptions, needs: Needs) -> tuple[str, ...]:

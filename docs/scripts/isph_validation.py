@@ -1,0 +1,329 @@
+"""Regenerate docs/validation/isph_validation.md (and its figure and JSON): the three-step
+ISPH on the dam break (Koshizuka & Oka 1996, Martin & Moyce 1952; the reference paper's
+Table 4 statistics), against WCSPH at equal resolution (dt, wall time to T = 3, front
+error), the Carreau-Yasuda tank of the paper's Table 6 for 10 s, Newtonian transient
+Poiseuille flow against the Morris series, the PPE solvers on one dam-break step, and the
+option choices of docs/schemes/isph.md measured on the dam break and the tank.
+
+    python docs/scripts/isph_validation.py [--quick]
+
+About 20 minutes on 2 cores (the 10 s tank dominates); --quick: 2 s of tank, no L/56.
+Wall times depend on the machine and its load: the page records them as measured.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+import sphkit  # noqa: E402
+from sphkit import data  # noqa: E402
+from sphkit.analytic import poiseuille_newtonian_transient  # noqa: E402
+from sphkit.validation import KO, MM, dam_break_front, front_statistics  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[2]
+EX = ROOT / "examples"
+OUT = ROOT / "docs" / "validation"
+L = 0.146
+T3 = 3.0 / math.sqrt(2 * 9.81 / L)  # s: T = t sqrt(2 g / L) = 3
+STATS = ("r", "MAE", "RMSE", "NSE", "NRMSE")
+RESULTS: dict = {}
+
+
+def fmt(stats: dict[str, float]) -> str:
+    return " | ".join(f"{stats[k]:.4f}" for k in STATS)
+
+
+def run(example: Path, out: Path, **over):
+    t0 = time.perf_counter()
+    ds = sphkit.run(example, output=out, progress=False,
+                    overrides={"run.progress": False, **over})
+    return ds, time.perf_counter() - t0
+
+
+def dam_break(tmp: Path, example: str, frac: int, **extra):
+    return run(EX / example, tmp / f"{example}{frac}{len(extra)}.nc", **{
+        "scene.dx": L / frac, "run.end_time": T3 * 1.04, "run.output_interval": 0.01,
+        **extra})
+
+
+def dam_breaks(tmp: Path, fractions: list[int]) -> list[str]:
+    lines = ["## Dam break: front against the experiments, ISPH against WCSPH", "",
+             "examples/dam_break_isph.toml (cubic spline, h = 1.5 dx, alpha = 0.25, Monaghan "
+             "artificial viscosity 0.1 as in the WCSPH example) and examples/dam_break.toml "
+             "(WCSPH: wendland_c2, h = 1.3 dx, c0 = 10 sqrt(2 g H), delta-SPH 0.1) at the same "
+             "spacing, to T = t sqrt(2 g / L) = 3 (before the surge reaches the far wall). "
+             "Statistics of eqs. 53-57 (the paper's Table 4) at the experiments' times; "
+             "Z = z / L. Density error: max over fluid particles and output frames of "
+             "|rho - rho_0| / rho_0 (continuity density; WCSPH's is its continuity density "
+             "too).", "",
+             "| scheme | resolution | particles | steps | mean dt (s) | wall s to T = 3 | "
+             "max density error | reference | r | MAE | RMSE | NSE | NRMSE |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    fig, ax = plt.subplots(figsize=(6.4, 4.2))
+    trade = []
+    for frac in fractions:
+        row = {}
+        for scheme, example in (("ISPH", "dam_break_isph.toml"), ("WCSPH", "dam_break.toml")):
+            ds, wall = dam_break(tmp, example, frac)
+            n = ds.sizes["particle"]
+            derr = float(ds.density_error.values[1:].max())
+            row[scheme] = {"particles": n, "steps": int(ds.attrs["steps"]),
+                           "mean_dt": float(ds.attrs["mean_dt"]), "wall_s": wall,
+                           "density_error": derr}
+            for name, ref in (("Koshizuka & Oka", KO), ("Martin & Moyce", MM)):
+                st = front_statistics(ds, ref, t_max=3.0)
+                row[scheme][name] = st
+                lines.append(f"| {scheme} | L/{frac} | {n} | {ds.attrs['steps']} | "
+                             f"{ds.attrs['mean_dt']:.3g} | {wall:.1f} | {derr:.4f} | {name} | "
+                             f"{fmt(st)} |")
+            T, Z = dam_break_front(ds)
+            ax.plot(T, Z, "-" if scheme == "ISPH" else "--", label=f"{scheme}, L/{frac}")
+        RESULTS.setdefault("dam_break", {})[f"L/{frac}"] = row
+        i, w = row["ISPH"], row["WCSPH"]
+        trade.append(f"| L/{frac} | {i['particles']} | {i['mean_dt']:.3g} | {w['mean_dt']:.3g} "
+                     f"| {i['mean_dt'] / w['mean_dt']:.1f} | {i['wall_s']:.1f} | "
+                     f"{w['wall_s']:.1f} | {w['wall_s'] / i['wall_s']:.2f} | "
+                     f"{i['Koshizuka & Oka']['RMSE']:.4f} | {w['Koshizuka & Oka']['RMSE']:.4f} |")
+    for ref, marker, label in ((KO, "o", "Koshizuka & Oka 1996"),
+                               (MM, "s", "Martin & Moyce 1952")):
+        d = data.load(ref)
+        ax.plot(d[d.dtype.names[0]], d[d.dtype.names[1]], marker, mfc="none", color="k",
+                label=label)
+    ax.set_xlim(0, 3.2)
+    ax.set_ylim(1, 4.2)
+    ax.set_xlabel("T = t sqrt(2g/L)")
+    ax.set_ylabel("Z = z / L")
+    ax.legend(fontsize="small")
+    fig.tight_layout()
+    fig.savefig(OUT / "isph_dam_break_front.png", dpi=110)
+    plt.close(fig)
+    lines += ["", "![surge front](isph_dam_break_front.png)", "",
+              "### The trade: ISPH against WCSPH at equal resolution", "",
+              "Wall time includes compilation or cache loading (a few seconds the first time "
+              "a loop is used) and the output.", "",
+              "| resolution | particles | ISPH dt (s) | WCSPH dt (s) | dt ratio | ISPH wall s "
+              "| WCSPH wall s | WCSPH / ISPH wall | ISPH front RMSE (KO) | WCSPH front RMSE (KO) |",
+              "|---|---|---|---|---|---|---|---|---|---|", *trade, ""]
+    return lines
+
+
+def tank(tmp: Path, end: float) -> list[str]:
+    ds, wall = run(EX / "hydrostatic_tank_carreau.toml", tmp / "tank.nc", **{
+        "run.end_time": end, "run.dt": None, "run.output_interval": end / 10,
+        "run.probe_interval": 0.02})
+    rho, g, H = 800.0, 9.81, 0.5
+    fluid = ds.kind.values == "fluid"
+    rows = []
+    for k in range(len(ds.time)):
+        y = ds.y.values[k][fluid]
+        p = ds.p.values[k][fluid]
+        e = p - rho * g * (H - y)
+        A = np.column_stack([np.ones_like(y), y])
+        fit = np.linalg.lstsq(A, p, rcond=None)[0]
+        rows.append((float(ds.time[k]), float(np.sqrt(np.mean(e**2)) / (rho * g * H)),
+                     float(np.abs(e).max() / (rho * g * H)), float(-fit[1] / (rho * g)),
+                     float(np.std(p - A @ fit))))
+    t = ds.probe_time.values
+    speed = ds.max_speed.values
+    RESULTS["tank"] = {"end": end, "wall_s": wall, "steps": int(ds.attrs["steps"]),
+                       "mean_dt": float(ds.attrs["mean_dt"]), "frames": rows,
+                       "max_speed": float(speed.max()),
+                       "max_speed_after_0.3s": float(speed[t >= 0.3].max())}
+    lines = ["## Hydrostatic tank of Carreau-Yasuda fluid (the paper's Table 6)", "",
+             f"examples/hydrostatic_tank_carreau.toml: 2 m x 0.5 m, rho = 800, n = 0.9, "
+             f"lambda = 0.036 s, mu_0 = 135, mu_inf = 5 Pa s, dx = 0.018 m, h = 1.5 dx, 3 wall "
+             f"rows, P = 0 at the start; {end:g} s with eq. 45's step (mean dt "
+             f"{ds.attrs['mean_dt']:.3g} s, {ds.attrs['steps']} steps, {wall:.0f} s wall). The "
+             "paper's fixed 1e-5 s is 100 times below this stability limit (alpha h^2 rho / "
+             "mu_0) and would take 10^6 steps.", "",
+             "Error of p against rho g (H - y) over all fluid particles (in units of rho g H "
+             "= 3924 Pa); slope of the least-squares line through p(y) over rho g; noise = "
+             "std of p about that line.", "",
+             "| t (s) | rms error | max error | slope / (rho g) | noise (Pa) |",
+             "|---|---|---|---|---|"]
+    for r in rows[1:]:
+        lines.append(f"| {r[0]:.2f} | {r[1]:.4f} | {r[2]:.4f} | {r[3]:.4f} | {r[4]:.1f} |")
+    lines += ["", f"Largest fluid speed over the run {speed.max():.2e} m/s (the first steps "
+              f"from P = 0, when the fluid falls freely until the first solve: about g dt_1 "
+              f"= 1.1e-2 m/s at most), after t = 0.3 s {speed[t >= 0.3].max():.2e} m/s. "
+              "The bound the tests defend: a pressure error dp over one spacing drives a "
+              "Stokes flow u ~ dp dx / mu_0; with the measured noise (< 10 Pa) that is "
+              "< 1.3e-3 m/s, and the tests allow 2e-3 m/s after 0.3 s. The rms error is "
+              "dominated by the top row, held at p = 0 while it sits dx/2 below the surface "
+              "(rho g dx / 2 = 71 Pa = 1.8% of rho g H).", ""]
+    return lines
+
+
+def poiseuille(tmp: Path) -> list[str]:
+    lines = ["## Newtonian transient Poiseuille flow (Morris et al. 1997)", "",
+             "examples/poiseuille.toml with scheme = isph_three_step (closed periodic channel, "
+             "no free surface: the pressure level is pinned at one particle). Max over the "
+             "velocity profile of |u - u_Morris| / u_max, u_max = F L^2 / (8 nu).", "",
+             "| rows | steps | mean dt (s) | t = 0.2 ms | 0.5 ms | 1 ms | 2 ms | 4 ms | 6 ms |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    F, nu, width = 10.0, 1.0e-3, 1.0e-3
+    for dx in (1.0e-4, 5.0e-5):
+        ds, _ = run(EX / "poiseuille.toml", tmp / f"pois{dx}.nc",
+                    **{"scheme": {"name": "isph_three_step"}, "scene.dx": dx})
+        y = ds.velocity_profile_y.values
+        t = ds.probe_time.values
+        errs = []
+        for when in (2e-4, 5e-4, 1e-3, 2e-3, 4e-3, 6e-3):
+            k = int(np.argmin(np.abs(t - when)))
+            exact = poiseuille_newtonian_transient(y, float(t[k]), F, nu, width)
+            errs.append(float(np.abs(ds.velocity_profile.values[k] - exact).max()
+                              / (F * width**2 / (8 * nu))))
+        RESULTS.setdefault("poiseuille", {})[f"{round(width / dx)} rows"] = errs
+        lines.append(f"| {round(width / dx)} | {ds.attrs['steps']} | {ds.attrs['mean_dt']:.3g} | "
+                     + " | ".join(f"{e:.4f}" for e in errs) + " |")
+    return [*lines, ""]
+
+
+def solvers() -> list[str]:
+    """The PPE of one step of the L/24 dam break, solved by each solver."""
+    from sphkit.assembly import assemble
+    from sphkit.config import load_config
+    from sphkit_plugins.schemes.isph_three_step import PPEOptions
+
+    lines = ["## PPE solvers on one dam-break step", ""]
+    for frac in (24, 48):
+        cfg = load_config(EX / "dam_break_isph.toml", overrides={
+            "scene.dx": L / frac, "run.progress": False})
+        sim = assemble(cfg)
+        sc = sim.scheme
+        sc.initialise()
+        while sim.t < 0.1:
+            dt = sc.time_step()
+            sc.step(dt)
+            sim.t += dt
+        captured = {}
+        solve = sc.ppe.solve
+
+        def capture(x, options=None, _solve=solve, _c=captured):
+            _c["x0"] = x.copy()
+            return _solve(x, options)
+
+        sc.ppe.solve = capture
+        sc.step(sc.time_step())
+        ppe, x0 = sc.ppe, captured["x0"]
+        lines += [f"L/{frac} at t = 0.1 s: {ppe.matrix.shape[0]} unknowns, {ppe.matrix.nnz} "
+                  "non-zeros, warm start from the previous step's pressure.", "",
+                  "| solver | preconditioner | tolerance | iterations | true residual | ms "
+                  "| |p - p_LU| / |p_LU| |", "|---|---|---|---|---|---|---|"]
+        ref = None
+        rows = []
+        for solver, pre, tol in [("direct", "none", 1e-4), ("bicgstab", "jacobi", 1e-4),
+                                 ("bicgstab", "jacobi", 1e-6), ("bicgstab", "none", 1e-4),
+                                 ("gmres", "jacobi", 1e-4), ("bicgstab", "ilu", 1e-4),
+                                 ("jacobi", "none", 1e-4), ("jacobi", "none", 1e-6)]:
+            best, x, res = math.inf, None, None
+            for _ in range(1 if solver == "jacobi" else 3):
+                x = x0.copy()
+                t0 = time.perf_counter()
+                res = ppe.solve(x, PPEOptions(solver=solver, preconditioner=pre,
+                                              tolerance=tol, max_iterations=500000))
+                best = min(best, time.perf_counter() - t0)
+            ref = x.copy() if ref is None else ref
+            err = float(np.linalg.norm(x - ref) / np.linalg.norm(ref))
+            rows.append({"solver": solver, "preconditioner": pre, "tolerance": tol,
+                         "iterations": res.iterations, "residual": res.residual,
+                         "ms": 1e3 * best, "error": err})
+            lines.append(f"| {solver} | {pre} | {tol:g} | {res.iterations} | "
+                         f"{res.residual:.1e} | {1e3 * best:.1f} | {err:.1e} |")
+        RESULTS.setdefault("solvers", {})[f"L/{frac}"] = rows
+        lines.append("")
+    return lines
+
+
+def choices(tmp: Path, quick: bool) -> list[str]:
+    """The option choices of docs/schemes/isph.md, each measured against the default."""
+    lines = ["## Option choices, measured", "",
+             "Dam break at L/24 to T = 3 (front statistics against Koshizuka & Oka, max "
+             "density error over frames) and the Carreau tank for 1.5 s (pressure error and "
+             "noise, largest speed after 0.3 s), each with one option changed from the "
+             "default. A failed run is reported with its error.", "",
+             "| variant | KO r | KO NSE | density error | tank rms p error | tank noise (Pa) "
+             "| tank speed after 0.3 s (m/s) |", "|---|---|---|---|---|---|---|"]
+    variants = [
+        ("default", {}),
+        ("density = summation, wall_pressure = ppe", {"scheme.density": "summation",
+                                                     "scheme.wall_pressure": "ppe"}),
+        ("wall_pressure = ppe", {"scheme.wall_pressure": "ppe"}),
+        ("free_surface.gradient = fit", {"scheme.free_surface.gradient": "fit"}),
+        ("free_surface.gradient = plain", {"scheme.free_surface.gradient": "plain"}),
+        ("density_filter = 0", {"scheme.density_filter": 0}),
+        ("density_relaxation = 0", {"scheme.density_relaxation": 0.0}),
+        ("pressure_gradient = corrected", {"scheme.pressure_gradient": "corrected"}),
+        ("free_surface.method = divergence", {"scheme.free_surface.method": "divergence"}),
+        ("ppe.tolerance = 1e-6", {"scheme.ppe.tolerance": 1e-6}),
+        ("artificial_viscosity = 0 (dam break)", {"scheme.artificial_viscosity": 0.0}),
+    ]
+    if quick:
+        variants = variants[:4]
+    for label, over in variants:
+        cells = []
+        try:
+            ds, _ = dam_break(tmp, "dam_break_isph.toml", 24, **over)
+            st = front_statistics(ds, KO, t_max=3.0)
+            cells += [f"{st['r']:.4f}", f"{st['NSE']:.4f}",
+                      f"{float(ds.density_error.values[1:].max()):.4f}"]
+        except Exception as exc:  # noqa: BLE001  (the page records failures)
+            cells += [f"failed: {type(exc).__name__}", "", ""]
+        tank_over = {k: v for k, v in over.items() if "artificial" not in k}
+        if "artificial" in label:
+            cells += ["", "", ""]
+        else:
+            try:
+                ds, _ = run(EX / "hydrostatic_tank_carreau.toml", tmp / "tankv.nc", **{
+                    "run.end_time": 1.5, "run.dt": None, "run.output_interval": 1.5,
+                    "run.probe_interval": 0.02, **tank_over})
+                fluid = ds.kind.values == "fluid"
+                y, p = ds.y.values[-1][fluid], ds.p.values[-1][fluid]
+                e = p - 800 * 9.81 * (0.5 - y)
+                A = np.column_stack([np.ones_like(y), y])
+                fit = np.linalg.lstsq(A, p, rcond=None)[0]
+                t = ds.probe_time.values
+                cells += [f"{np.sqrt(np.mean(e**2)) / (800 * 9.81 * 0.5):.4f}",
+                          f"{np.std(p - A @ fit):.1f}",
+                          f"{ds.max_speed.values[t >= 0.3].max():.2e}"]
+            except Exception as exc:  # noqa: BLE001
+                cells += [f"failed: {type(exc).__name__}", "", ""]
+        RESULTS.setdefault("choices", {})[label] = cells
+        lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    return [*lines, ""]
+
+
+def main() -> None:
+    quick = "--quick" in sys.argv
+    t0 = time.perf_counter()
+    with tempfile.TemporaryDirectory() as tmpdir:
+        tmp = Path(tmpdir)
+        body = dam_breaks(tmp, [24, 40] if quick else [24, 40, 56])
+        body += tank(tmp, 2.0 if quick else 10.0)
+        body += poiseuille(tmp)
+        body += solvers()
+        body += choices(tmp, quick)
+    head = ["# Three-step ISPH: validation and the trade against WCSPH", "",
+            "Generated by `python docs/scripts/isph_validation.py"
+            + (" --quick" if quick else "") + f"` in {time.perf_counter() - t0:.0f} s "
+            "(2 cores shared with other work: wall times are as measured). The scheme and "
+            "its options: [docs/schemes/isph.md](../schemes/isph.md). Tests asserting these "
+            "facts: tests/test_isph_validation.py (quick variants in CI, full ones with "
+            "`pytest -m slow`).", ""]
+    (OUT / "isph_validation.md").write_text("\n".join(head + body))
+    (OUT / "isph_validation.json").write_text(json.dumps(RESULTS, indent=1))
+
+
+if __name__ == "__main__":
+    main()

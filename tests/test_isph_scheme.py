@@ -1,0 +1,199 @@
+"""isph_three_step as a plugin: options and their errors, boundaries, the plan, the PPE
+solvers (agreement on one dam-break step, non-convergence), and the diagnostics it writes."""
+
+import time
+import warnings
+
+import numpy as np
+import pytest
+
+import sphkit
+from sphkit.assembly import assemble, plan
+from sphkit.config import load_config
+from sphkit.errors import ConfigError, SolverError
+from sphkit.particles import FLUID
+from sphkit_plugins.schemes.isph_three_step import PPEOptions, lattice_number_density
+
+L = 0.146
+
+
+def dam_break_config(examples, **over):
+    base = {"run.progress": False, "scene.dx": L / 16, "run.end_time": 0.02,
+            "run.output_interval": 0.01}
+    return load_config(examples / "dam_break_isph.toml", overrides={**base, **over})
+
+
+def test_registered_with_its_options_documented():
+    from sphkit.registry import get_registry
+
+    cls = get_registry().get("scheme", "isph_three_step")
+    for name, field in cls.Options.model_fields.items():
+        assert field.description, name
+    assert cls.Options().ppe.solver == "bicgstab"
+
+
+def test_lattice_number_density_of_the_cubic_spline():
+    from sphkit.registry import get_registry
+
+    c = lattice_number_density(get_registry().get("kernel", "cubic_spline"), 1.5)
+    assert abs(c - 1.00344) < 1e-5
+
+
+@pytest.mark.parametrize("key, value, words", [
+    ("scheme.alpha", 1.5, "scheme.alpha"),
+    ("scheme.ppe.solver", "sor", "scheme.ppe.solver"),
+    ("scheme.free_surface.density_ratio", 1.2, "density_ratio"),
+    ("scheme.densty", "summation", "unknown key"),
+])
+def test_bad_options_name_the_field(examples, key, value, words):
+    with pytest.raises(ConfigError, match=words):
+        dam_break_config(examples, **{key: value})
+
+
+def test_dynamic_boundary_is_refused_with_the_reason(examples):
+    cfg = dam_break_config(examples, **{"boundary": {"name": "dynamic"}})
+    with pytest.raises(ConfigError, match="equation of state") as err:
+        assemble(cfg)
+    assert "dummy_particles" in str(err.value)
+
+
+def test_summation_density_needs_the_papers_walls(examples):
+    cfg = dam_break_config(examples, **{"scheme.density": "summation"})
+    with pytest.raises(ConfigError, match="wall_pressure = 'ppe'"):
+        assemble(cfg)
+    assemble(dam_break_config(examples, **{"scheme.density": "summation",
+                                           "scheme.wall_pressure": "ppe"}))
+
+
+def test_cg_is_refused_for_a_non_symmetric_matrix(examples):
+    with pytest.raises(ConfigError, match="symmetric"):
+        assemble(dam_break_config(examples, **{"scheme.ppe.solver": "cg"}))
+
+
+def test_amg_without_pyamg_is_a_clear_error(examples):
+    """pyamg is optional: without it, preconditioner = 'amg' is refused at assembly."""
+    try:
+        import pyamg  # noqa: F401
+    except ImportError:
+        with pytest.raises(ConfigError, match="pyamg"):
+            assemble(dam_break_config(examples, **{"scheme.ppe.preconditioner": "amg"}))
+    else:
+        assemble(dam_break_config(examples, **{"scheme.ppe.preconditioner": "amg"}))
+
+
+def test_plan_lists_only_the_needed_stages(examples):
+    newtonian = plan(dam_break_config(examples))
+    names = [s.name for s in newtonian.stages]
+    assert "strain rate and viscosity" not in names  # Newtonian: no strain-rate stage
+    assert "pressure Poisson equation" in names
+    inviscid = plan(dam_break_config(examples, **{
+        "materials.water.rheology": {"model": "newtonian", "mu": 0.0},
+        "scheme.artificial_viscosity": 0.0}))
+    assert "viscous step" not in [s.name for s in inviscid.stages]
+    assert "mu" not in inviscid.fields
+
+
+def test_edge_and_dummy_walls_of_the_tank(examples):
+    """The paper's walls: one row of edge particles facing the fluid, the rest dummies that
+    each take the nearest edge; normals point into the walls."""
+    cfg = dam_break_config(examples, **{"scheme.wall_pressure": "ppe"})
+    sim = assemble(cfg)
+    ps = sim.particles
+    walls = ps.indices(1)
+    edge = ps.is_edge[walls]
+    dx = sim.dx
+    x, y = ps.pos[walls, 0], ps.pos[walls, 1]
+    # bottom wall: edge row at y = -dx/2 exactly
+    bottom = (x > dx) & (x < 0.584 - dx)
+    assert np.all(edge[bottom] == np.isclose(y[bottom], -0.5 * dx))
+    # outer faces are dummies
+    assert not edge[np.isclose(x, -2.5 * dx)].any()
+    rows = sim.scheme._rows_of_ids(ps.edge_id[walls])
+    assert np.all(ps.is_edge[rows])
+    n = ps.wall_normal[walls]
+    np.testing.assert_allclose(n[bottom & edge], np.tile([0.0, -1.0], ((bottom & edge).sum(), 1)))
+
+
+def one_step_system(examples, steps=12, dx_fraction=24):
+    cfg = dam_break_config(examples, **{"scene.dx": L / dx_fraction})
+    sim = assemble(cfg)
+    sc = sim.scheme
+    sc.initialise()
+    for _ in range(steps):
+        sc.step(sc.time_step())
+    captured = {}
+    solve = sc.ppe.solve
+
+    def capture(x, options=None):
+        captured["x0"] = x.copy()
+        return solve(x, options)
+
+    sc.ppe.solve = capture
+    sc.step(sc.time_step())
+    return sc.ppe, captured["x0"]
+
+
+def test_three_solvers_agree_on_one_dam_break_step(examples):
+    """bicgstab (Jacobi-preconditioned), sparse LU and the paper's Jacobi iteration (39) on
+    the same assembled system: each meets its tolerance on the true residual, and the
+    pressures agree to the accuracy that tolerance implies (relative residual 1e-8 times a
+    condition-number allowance of 1e3); their costs are printed."""
+    ppe, x0 = one_step_system(examples)
+    results = {}
+    for solver, tol in [("bicgstab", 1e-8), ("direct", 1e-8), ("jacobi", 1e-8)]:
+        x = x0.copy()
+        t0 = time.perf_counter()
+        res = ppe.solve(x, PPEOptions(solver=solver, tolerance=tol, max_iterations=200000))
+        results[solver] = (x, res, time.perf_counter() - t0)
+        assert res.converged, (solver, res)
+        assert res.residual <= tol * (1 + 1e-6) or solver == "direct"
+    ref = results["direct"][0]
+    print(f"\nPPE of {len(ref)} unknowns, nnz {ppe.matrix.nnz}:")
+    for solver, (x, res, wall) in results.items():
+        err = np.linalg.norm(x - ref) / np.linalg.norm(ref)
+        print(f"  {solver:9s} iterations {res.iterations:6d}  residual {res.residual:.2e}  "
+              f"|p - p_direct| / |p_direct| {err:.2e}  {1e3 * wall:8.2f} ms")
+        assert err <= 1e3 * 1e-8
+
+
+def test_unconverged_solve_is_reported_then_stops_past_the_bound(examples, tmp_path):
+    ppe, x0 = one_step_system(examples, steps=3)
+    x = x0.copy()
+    res = ppe.solve(x, PPEOptions(solver="jacobi", tolerance=1e-12, max_iterations=3))
+    assert not res.converged and res.iterations == 3 and res.residual > 1e-12
+    # in a run: below the failure bound a warning and a diagnostic; above it a SolverError
+    cfg = dam_break_config(examples, **{"scheme.ppe": {"solver": "jacobi", "tolerance": 1e-12,
+                                                       "max_iterations": 5,
+                                                       "fail_residual": 10.0},
+                                        "run.max_steps": 4})
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        ds = sphkit.run(cfg, output=tmp_path / "warn.nc")
+    assert any("PPE not converged" in str(w.message) for w in caught)
+    assert float(ds.ppe_unconverged.max()) >= 1
+    cfg = cfg.with_overrides({"scheme.ppe.fail_residual": 1e-6})
+    with pytest.raises(SolverError, match="relative residual .* after 5 iterations of jacobi"):
+        sphkit.run(cfg, output=tmp_path / "fail.nc")
+
+
+def test_diagnostics_written_per_frame(examples, tmp_path):
+    ds = sphkit.run(dam_break_config(examples), output=tmp_path / "d.nc")
+    for name in ("ppe_iterations", "ppe_iterations_mean", "ppe_iterations_max",
+                 "ppe_residual", "ppe_residual_max", "ppe_unconverged",
+                 "free_surface_particles", "density_error", "dt"):
+        assert name in ds, name
+    assert np.all(ds.ppe_residual.values[1:] <= 1e-4 * (1 + 1e-6))
+    assert np.all(ds.free_surface_particles.values > 0)
+    assert np.all(ds.density_error.values < 0.02)
+
+
+def test_time_step_follows_eq_45(examples):
+    """dt = alpha h / u_max when the speed limits; alpha scales it linearly."""
+    sims = []
+    for alpha in (0.1, 0.2):
+        sim = assemble(dam_break_config(examples, **{"scheme.alpha": alpha}))
+        sim.scheme.initialise()
+        sim.particles.vel[sim.particles.indices(FLUID)] = [2.0, 0.0]
+        sims.append(sim.scheme.time_step())
+        assert sims[-1] == pytest.approx(alpha * sim.h / 2.0)
+    assert sims[1] == pytest.approx(2 * sims[0])
