@@ -197,3 +197,28 @@ def test_time_step_follows_eq_45(examples):
         sims.append(sim.scheme.time_step())
         assert sims[-1] == pytest.approx(alpha * sim.h / 2.0)
     assert sims[1] == pytest.approx(2 * sims[0])
+
+
+@pytest.mark.parametrize("method", ["density", "divergence", "both"])
+def test_free_surface_detection_flags_the_top_row_of_a_tank(examples, method):
+    """On the lattice of a tank at rest each criterion flags the top fluid row and nothing
+    else: the summation density there is 0.73 of full support and div r = 1.23 (second row
+    0.97 and 1.80, against the thresholds 0.95 and 1.5). Only the two top-row particles
+    touching the side walls, whose support the walls half fill, escape the divergence
+    criterion (div r = 1.51)."""
+    cfg = load_config(examples / "hydrostatic_tank_carreau.toml", overrides={
+        "run.progress": False, "scheme.free_surface.method": method})
+    sim = assemble(cfg)
+    sim.scheme.initialise()
+    ps = sim.particles
+    fluid = ps.indices(FLUID)
+    x, y = ps.pos[fluid, 0], ps.pos[fluid, 1]
+    top = y > y.max() - 0.5 * sim.dx
+    flagged = ps.free_surface[fluid]
+    assert not flagged[~top].any()
+    corner = top & ((x < sim.dx) | (x > 2.0 - sim.dx))
+    if method == "divergence":
+        assert flagged[top & ~corner].all() and not flagged[corner].any()
+    else:
+        assert flagged[top].all()
+    assert sim.scheme.n_surface == flagged.sum()

@@ -174,3 +174,14 @@ def test_poiseuille_example_resolution(examples, tmp_path):
     errs = poiseuille_errors(ds, (2e-4, 5e-4, 1e-3, 2e-3, 4e-3, 6e-3))
     print("\nmax |u - u_Morris| / u_max:", {f"{k:.1e}": f"{v:.4f}" for k, v in errs.items()})
     assert max(errs.values()) < 0.01
+
+
+def test_dam_break_quick_with_the_papers_walls(examples, tmp_path):
+    """wall_pressure = 'ppe' (edge particles in the PPE, dummies copying them) at L/24: the
+    same bars against both experiments."""
+    ds = dam_break(examples, tmp_path, 24, **{"scheme.wall_pressure": "ppe"})
+    rows, text = table4(ds)
+    print("\nISPH dam break, paper's edge/dummy walls, dx = L/24, T <= 3\n" + text)
+    for stats in rows.values():
+        assert stats["r"] >= 0.99 and stats["NSE"] >= 0.9
+    assert float(ds.density_error.max()) < 0.015

@@ -251,6 +251,8 @@ class ISPHThreeStep(Scheme):
         self.n_surface = 0
         self.dt_last = math.nan
         self._amax = 0.0  # largest fluid acceleration of the last step, m/s^2
+        self._dt_proposed: float | None = None  # the last time_step(), until a step uses it
+        self._tau = math.nan
 
     def _setup_walls(self) -> None:
         """Edge/dummy split of the paper's walls and wall normals; stored per particle (the
@@ -335,6 +337,7 @@ class ISPHThreeStep(Scheme):
             dt = min(dt, self.options.max_dt)
         if not math.isfinite(dt):
             dt = self.options.alpha * h / max(sim.setup.velocity_scale, 1e-12)
+        self._dt_proposed = dt
         return dt
 
     def speed_limit(self) -> float:
@@ -345,6 +348,13 @@ class ISPHThreeStep(Scheme):
         ps = sim.particles
         nb = sim.neighbors
         t0 = time.perf_counter()
+        # tau: the step this step would have been had the runner not cut it short to land on
+        # an output time (the step time_step() proposed, else the last step, else dt)
+        proposed = self._dt_proposed
+        if proposed is None:
+            proposed = self.dt_last if math.isfinite(self.dt_last) else dt
+        self._tau = max(dt, proposed)
+        self._dt_proposed = None
         nb.update(ps)
         t0 = self._tick("neighbours", t0)
         fluid = ps.indices(FLUID)
@@ -422,7 +432,9 @@ class ISPHThreeStep(Scheme):
         self._continuity(rows, ps.pos, vel, ps.rho, ps.m, nb.start, nb.index, sim.h,
                          nb.px, nb.py, drho)
         rho0 = self._rho_ref(rows)
-        relax = self.options.density_relaxation
+        # the carried density error is corrected at the rate of a full step (dt / tau of it
+        # in a step the runner cut short), so the pressure does not scale with 1 / dt
+        relax = self.options.density_relaxation * dt / self._tau
         rho_star = rho0 + relax * (ps.rho[rows] - rho0) + dt * drho[rows]
         ps.rho[fluid] = rho_star[: len(fluid)]
         if self._wall_mode == "ppe":
@@ -539,8 +551,7 @@ class ISPHThreeStep(Scheme):
         # (37) with rho_0 dt^2 -> rho_0 dt tau, tau = max(dt, last dt): a step the runner cuts
         # short to land on an output time must not correct a density error in that short
         # time (the correction velocity would scale as 1/dt)
-        tau = max(dt, self.dt_last) if math.isfinite(self.dt_last) else dt
-        src[laplace] = (rho_star - ref) / (ref * dt * tau)
+        src[laplace] = (rho_star - ref) / (ref * dt * self._tau)
         if pinned >= 0:
             src[interior] -= src[interior].mean()
         self.ppe.assemble(rowpart, rowtype, col, pfix, src, ps.pos, ps.rho, ps.m, ps.kind,
