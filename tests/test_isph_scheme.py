@@ -203,9 +203,9 @@ def test_time_step_follows_eq_45(examples):
 def test_free_surface_detection_flags_the_top_row_of_a_tank(examples, method):
     """On the lattice of a tank at rest each criterion flags the top fluid row and nothing
     else: the summation density there is 0.73 of full support and div r = 1.23 (second row
-    0.97 and 1.80, against the thresholds 0.95 and 1.5). Only the two top-row particles
-    touching the side walls, whose support the walls half fill, escape the divergence
-    criterion (div r = 1.51)."""
+    0.97 and 1.80, against the example's thresholds 0.9 and 1.5). Only the two top-row
+    particles touching the side walls, whose support the walls half fill, escape the
+    divergence criterion (div r = 1.51)."""
     cfg = load_config(examples / "hydrostatic_tank_carreau.toml", overrides={
         "run.progress": False, "scheme.free_surface.method": method})
     sim = assemble(cfg)

@@ -157,11 +157,13 @@ def tank(tmp: Path, end: float) -> list[str]:
     lines += ["", f"Largest fluid speed over the run {speed.max():.2e} m/s (the first steps "
               f"from P = 0, when the fluid falls freely until the first solve: about g dt_1 "
               f"= 1.1e-2 m/s at most), after t = 0.3 s {speed[t >= 0.3].max():.2e} m/s. "
-              "The bound the tests defend: a pressure error dp over one spacing drives a "
-              "Stokes flow u ~ dp dx / mu_0; with the measured noise (< 10 Pa) that is "
-              "< 1.3e-3 m/s, and the tests allow 2e-3 m/s after 0.3 s. The rms error is "
-              "dominated by the top row, held at p = 0 while it sits dx/2 below the surface "
-              "(rho g dx / 2 = 71 Pa = 1.8% of rho g H).", ""]
+              "The bounds the tests defend: in the first second, a pressure error dp over "
+              "one spacing drives a Stokes flow u ~ dp dx / mu_0; with the measured noise "
+              "(< 10 Pa) that is < 1.3e-3 m/s, and the quick test allows 2e-3 m/s; over the "
+              "10 s, 1% of sqrt(g H) = 2.2e-2 m/s, since a slow mode grows after ~3 s "
+              "(docs/schemes/isph.md, Known limits). The rms error is dominated by the top "
+              "row, held at p = 0 while it sits dx/2 below the surface (rho g dx / 2 = 71 Pa "
+              "= 1.8% of rho g H).", ""]
     return lines
 
 

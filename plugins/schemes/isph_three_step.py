@@ -179,8 +179,13 @@ class ISPHThreeStep(Scheme):
 
     @classmethod
     def fields(cls, options: ISPHOptions, needs: Needs) -> tuple[str, ...]:
-        return ("pos_t", "vel_t", "acc", "grad_p", "number_density", "div_r",
-                "free_surface")
+        out = ["pos_t", "vel_t", "acc", "grad_p", "u_prime", "number_density", "div_r",
+               "n_fluid", "free_surface", "p_fixed", "fit", "wall_normal"]
+        if options.density == "continuity":
+            out.append("rho_t")
+        if needs.walls:
+            out += ["edge_id", "is_edge", "rho_edge"]
+        return tuple(out)
 
     # -- construction ------------------------------------------------------------------------
     def __init__(self, options: ISPHOptions, sim) -> None:
