@@ -6,6 +6,7 @@ import warnings
 
 import numpy as np
 import pytest
+import scipy.sparse.linalg as spla
 
 import sphkit
 from sphkit.assembly import assemble, plan
@@ -130,6 +131,7 @@ def one_step_system(examples, steps=12, dx_fraction=24):
 
     sc.ppe.solve = capture
     sc.step(sc.time_step())
+    del sc.ppe.solve  # back to the method
     return sc.ppe, captured["x0"]
 
 
@@ -154,6 +156,28 @@ def test_three_solvers_agree_on_one_dam_break_step(examples):
         print(f"  {solver:9s} iterations {res.iterations:6d}  residual {res.residual:.2e}  "
               f"|p - p_direct| / |p_direct| {err:.2e}  {1e3 * wall:8.2f} ms")
         assert err <= 1e3 * 1e-8
+
+
+def test_compiled_bicgstab_matches_scipys_on_one_dam_break_step(examples):
+    """sphkit's compiled BiCGSTAB (the default) and scipy's, both Jacobi-preconditioned from
+    the same warm start, meet the tolerance on the true residual and agree with the LU
+    solution to within what that tolerance allows (1e-8 residual, condition allowance 1e3);
+    their iteration counts agree within 20% (the same algorithm; rounding differs)."""
+    ppe, x0 = one_step_system(examples)
+    opts = PPEOptions(solver="bicgstab", tolerance=1e-8, max_iterations=5000)
+    ref = spla.spsolve(ppe.matrix.tocsc(), ppe.rhs)
+    out = {}
+    for backend in ("numba", "scipy"):
+        x = x0.copy()
+        res = ppe.solve(x, opts, backend=backend)
+        out[backend] = res
+        assert res.converged and res.residual <= 1e-8 * (1 + 1e-6), (backend, res)
+        assert np.linalg.norm(x - ref) / np.linalg.norm(ref) <= 1e3 * 1e-8
+    n, s = out["numba"].iterations, out["scipy"].iterations
+    print(f"\niterations: compiled {n}, scipy {s}")
+    assert abs(n - s) <= 0.2 * s + 2
+    with pytest.raises(ValueError, match="backend 'cupy'"):
+        ppe.solve(x0.copy(), opts, backend="cupy")
 
 
 def test_unconverged_solve_is_reported_then_stops_past_the_bound(examples, tmp_path):

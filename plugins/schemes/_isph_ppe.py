@@ -4,8 +4,11 @@ Assembly goes straight from the neighbour pair list into CSR in two jitted passe
 a padded buffer sized from the pair list, then a compaction), with int32 indices so that
 scipy.sparse wraps the arrays without a copy; the buffers are kept and grown, never rebuilt
 per step. Solvers: scipy's preconditioned Krylov methods, a sparse direct solve, and the
-paper's explicit Jacobi iteration (eq. 39). Every solve reports its iterations and the true
-relative residual ||b - A x|| / ||b||, computed after the solve.
+paper's explicit Jacobi iteration (eq. 39). BiCGSTAB with the Jacobi preconditioner (or
+none), the default, runs sphkit's compiled iteration (plugins/schemes/_krylov.py; scipy's is
+kept for comparison, ``backend="scipy"``), the other combinations run scipy's. Every solve
+reports its iterations and the true relative residual ||b - A x|| / ||b||, computed after
+the solve.
 """
 
 from __future__ import annotations
@@ -19,6 +22,7 @@ import scipy.sparse.linalg as spla
 
 from sphkit.errors import ConfigError
 from sphkit_plugins.schemes._isph_loops import jacobi_solve, ppe_loops
+from sphkit_plugins.schemes._krylov import bicgstab_jacobi
 
 
 def _openblas_thread_setters():
@@ -152,13 +156,17 @@ class PressureSystem:
         ml = pyamg.smoothed_aggregation_solver(A, symmetry="nonsymmetric", max_coarse=200)
         return ml.aspreconditioner(cycle="V")
 
-    def solve(self, x: np.ndarray, options=None) -> SolveResult:
+    def solve(self, x: np.ndarray, options=None, backend: str = "numba") -> SolveResult:
         """Solve the assembled system in place on ``x`` (the warm start on entry), with the
-        scheme's PPE options or, for comparisons, other ``options``."""
+        scheme's PPE options or, for comparisons, other ``options``; ``backend = "scipy"``
+        runs scipy's BiCGSTAB where sphkit's compiled one would run."""
+        if backend not in ("numba", "scipy"):
+            raise ValueError(f"PressureSystem.solve: backend {backend!r}; allowed: numba, "
+                             "scipy")
         with _OneBlasThread():
-            return self._solve(x, options or self.options)
+            return self._solve(x, options or self.options, backend)
 
-    def _solve(self, x: np.ndarray, o) -> SolveResult:
+    def _solve(self, x: np.ndarray, o, backend: str = "numba") -> SolveResult:
         A, b, diag = self.matrix, self.rhs, self.diag
         bnorm = float(np.linalg.norm(b))
         if bnorm == 0.0:
@@ -171,6 +179,12 @@ class PressureSystem:
         if o.solver == "jacobi":
             it, _ = jacobi_solve(A.indptr, A.indices, A.data, diag, b, x, o.tolerance,
                                  o.max_iterations)
+        elif (o.solver == "bicgstab" and o.preconditioner in ("jacobi", "none")
+              and backend == "numba"):
+            d = diag if o.preconditioner == "jacobi" else np.ones_like(diag)
+            # unsigned views of scipy's int32 index arrays (no copy): see _krylov.py
+            it, _ = bicgstab_jacobi(A.indptr.view(np.uint32), A.indices.view(np.uint32),
+                                    A.data, d, b, x, o.tolerance, o.max_iterations)
         elif o.solver == "direct":
             x[:] = spla.spsolve(A.tocsc(), b, permc_spec="COLAMD")
             it = 1

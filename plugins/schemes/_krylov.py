@@ -1,0 +1,146 @@
+"""Jacobi-preconditioned BiCGSTAB on a CSR matrix, compiled whole with numba.
+
+scipy's ``bicgstab`` runs its iteration in Python: for the PPE of a 12k-particle dam break
+(10k unknowns, 26 non-zeros a row) about half of its time went to interpreter and
+LinearOperator overhead around single-threaded matrix-vector products. Here the iteration is
+one compiled function whose vector updates are fused into few parallel loops (the dot
+products they need are reduced in the same pass). It runs on one thread: a parallel region
+of numba's workqueue layer costs 30-130 us to start (a dot product of 10k values: 3 us in
+numpy), more than the work of one vector update, and under a second busy process the two-
+thread product was no faster than the serial one (measured, 10k unknowns). Indices are read
+as unsigned integers: numba guards every access by a signed index against negative values,
+which made the product 2-3x slower (300 us against 135 us; scipy's takes 200 us). The
+algorithm is van der Vorst's (1992) BiCGSTAB with right preconditioning by the inverse
+diagonal: the residual it tracks is that of the original system, so the stopping test
+``||r|| <= tol ||b||`` means what scipy's does.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from sphkit.jit import jit
+
+
+@jit
+def _spmv(indptr, indices, data, x, out):
+    n = out.shape[0]
+    for i in range(n):
+        s = 0.0
+        for k in range(indptr[i], indptr[i + 1]):
+            s += data[k] * x[indices[k]]
+        out[i] = s
+
+
+@jit
+def _dot(a, b):
+    s = 0.0
+    for i in range(a.shape[0]):
+        s += a[i] * b[i]
+    return s
+
+
+@jit
+def _direction(p, r, v, beta, omega, dinv, phat):
+    """p = r + beta (p - omega v); phat = D^-1 p."""
+    for i in range(p.shape[0]):
+        pi = r[i] + beta * (p[i] - omega * v[i])
+        p[i] = pi
+        phat[i] = dinv[i] * pi
+
+
+@jit
+def _half_step(s, r, v, alpha, dinv, shat):
+    """s = r - alpha v; shat = D^-1 s; returns ||s||^2."""
+    ss = 0.0
+    for i in range(s.shape[0]):
+        si = r[i] - alpha * v[i]
+        s[i] = si
+        shat[i] = dinv[i] * si
+        ss += si * si
+    return ss
+
+
+@jit
+def _ts_tt(t, s):
+    ts = 0.0
+    tt = 0.0
+    for i in range(t.shape[0]):
+        ts += t[i] * s[i]
+        tt += t[i] * t[i]
+    return ts, tt
+
+
+@jit
+def _update(x, r, r0, phat, shat, s, t, alpha, omega):
+    """x += alpha phat + omega shat; r = s - omega t; returns (||r||^2, (r0, r))."""
+    rr = 0.0
+    rho = 0.0
+    for i in range(x.shape[0]):
+        x[i] += alpha * phat[i] + omega * shat[i]
+        ri = s[i] - omega * t[i]
+        r[i] = ri
+        rr += ri * ri
+        rho += r0[i] * ri
+    return rr, rho
+
+
+@jit
+def _axpy_half(x, alpha, phat):
+    for i in range(x.shape[0]):
+        x[i] += alpha * phat[i]
+
+
+@jit
+def bicgstab_jacobi(indptr, indices, data, diag, b, x, tol, maxiter):
+    """Solve A x = b in place on ``x`` (the initial guess on entry) to the relative residual
+    ``tol`` (of ||b||), preconditioned by diag (all ones: none). Returns (iterations, status):
+    status 0 converged, 1 iteration cap reached, 2 breakdown (rho or omega vanished)."""
+    n = b.shape[0]
+    dinv = np.empty(n)
+    for i in range(n):
+        dinv[i] = 1.0 / diag[i] if diag[i] != 0.0 else 1.0
+    r = np.empty(n)
+    _spmv(indptr, indices, data, x, r)
+    for i in range(n):
+        r[i] = b[i] - r[i]
+    bnorm = math.sqrt(_dot(b, b))
+    target2 = (tol * bnorm) ** 2
+    rr = _dot(r, r)
+    if rr <= target2:
+        return 0, 0
+    r0 = r.copy()
+    p = np.zeros(n)
+    v = np.zeros(n)
+    s = np.empty(n)
+    t = np.empty(n)
+    phat = np.empty(n)
+    shat = np.empty(n)
+    rho_old = 1.0
+    alpha = 1.0
+    omega = 1.0
+    rho = rr  # (r0, r) with r0 = r
+    for it in range(1, maxiter + 1):
+        if rho == 0.0 or omega == 0.0:
+            return it - 1, 2
+        beta = (rho / rho_old) * (alpha / omega)
+        _direction(p, r, v, beta, omega, dinv, phat)
+        _spmv(indptr, indices, data, phat, v)
+        r0v = _dot(r0, v)
+        if r0v == 0.0:
+            return it - 1, 2
+        alpha = rho / r0v
+        ss = _half_step(s, r, v, alpha, dinv, shat)
+        if ss <= target2:
+            _axpy_half(x, alpha, phat)
+            return it, 0
+        _spmv(indptr, indices, data, shat, t)
+        ts, tt = _ts_tt(t, s)
+        omega = ts / tt if tt > 0.0 else 0.0
+        rho_old = rho
+        rr, rho = _update(x, r, r0, phat, shat, s, t, alpha, omega)
+        if rr <= target2:
+            return it, 0
+    return maxiter, 1
