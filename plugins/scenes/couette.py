@@ -12,43 +12,22 @@ A body force gravity[0] (m/s^2) may be added (Couette-Poiseuille flow).
 from __future__ import annotations
 
 import numpy as np
-from pydantic import Field, model_validator
+from pydantic import Field
 
-from sphkit.diagnostics import KineticEnergy, MaxSpeed
-from sphkit.interfaces import Block, Options, Scene, SceneContext, SceneSetup
+from sphkit.interfaces import Block, Scene, SceneContext, SceneSetup
 from sphkit.lattice import lattice
-from sphkit_plugins.scenes._probes import VelocityProfile
-from sphkit_plugins.scenes.poiseuille import _velocity_scale, periodic_length, whole_spacings
+from sphkit_plugins.scenes._channel import (
+    ChannelOptions,
+    channel_probes,
+    hydrostatic_start,
+    periodic_length,
+    velocity_scale,
+)
 
 
-class CouetteOptions(Options):
-    width: float = Field(1.0e-3, gt=0, allow_inf_nan=False,
-                         description="distance L between the plates, m")
-    dx: float = Field(5.0e-5, gt=0, allow_inf_nan=False, description="particle spacing, m")
+class CouetteOptions(ChannelOptions):
     wall_velocity: float = Field(2.5e-5, allow_inf_nan=False,
                                  description="x velocity u0 of the top plate, m/s")
-    length: float | None = Field(
-        None, gt=0, allow_inf_nan=False,
-        description="periodic length along x, m (a whole number of dx; default "
-                    "(4 layers + 4) dx)")
-    material: str = Field("fluid", description="material of the fluid")
-    velocity_scale: float | None = Field(
-        None, gt=0, allow_inf_nan=False,
-        description="velocity scale for the weakly-compressible sound speed, m/s (default "
-                    "|u0| + sqrt(|F| L))")
-    bins: int | None = Field(
-        None, ge=1, description="bins of the velocity-profile probe across the channel "
-                                "(default: one per particle row)")
-
-    @model_validator(mode="after")
-    def _fits(self):
-        rows = whole_spacings(self.width, self.dx, "width")
-        if rows < 4:
-            raise ValueError(f"dx = {self.dx} m leaves {rows} particle rows across "
-                             f"width = {self.width} m; at least 4 are needed")
-        if self.length is not None:
-            whole_spacings(self.length, self.dx, "length")
-        return self
 
 
 class Couette(Scene):
@@ -74,16 +53,11 @@ class Couette(Scene):
         plate = np.zeros_like(top)
         plate[:, 0] = u0
         rho = ctx.density(o.material)
-        pressure = rho * abs(gy) * (L - fluid[:, 1]) if gy != 0 else None
+        pressure = hydrostatic_start(rho, gy, L, fluid)
         rows = int(round(L / dx))
-        probes = [
-            VelocityProfile("velocity_profile", "m s-1", "x velocity averaged across x",
-                            y0=0.0, y1=L, bins=o.bins or rows, x_label=0.5 * length),
-            KineticEnergy("kinetic_energy", "J m-1", "fluid kinetic energy per unit width"),
-            MaxSpeed("max_speed", "m s-1", "largest fluid particle speed"),
-        ]
-        scale = _velocity_scale(o.velocity_scale, abs(u0) + float(np.sqrt(abs(F) * L)),
-                                cls.name)
+        probes = channel_probes(L, length, o.bins or rows)
+        scale = velocity_scale(o.velocity_scale, abs(u0) + float(np.sqrt(abs(F) * L)),
+                               cls.name)
         return SceneSetup(
             blocks=[Block(fluid, "fluid", o.material, pressure=pressure),
                     Block(bottom, "wall"),

@@ -18,77 +18,24 @@ import math
 from typing import Literal
 
 import numpy as np
-from pydantic import Field, model_validator
+from pydantic import Field
 
-from sphkit.diagnostics import KineticEnergy, MaxSpeed
 from sphkit.errors import ConfigError
-from sphkit.interfaces import Block, Options, Scene, SceneContext, SceneSetup
+from sphkit.interfaces import Block, Scene, SceneContext, SceneSetup
 from sphkit.lattice import lattice
-from sphkit_plugins.scenes._probes import VelocityProfile
-
-#: relative tolerance for "a length is a whole number of particle spacings"
-_WHOLE = 1e-6
-
-
-def whole_spacings(length: float, dx: float, what: str) -> int:
-    """``length / dx`` as an int, or ValueError naming ``what`` if it is not a whole number."""
-    n = length / dx
-    k = int(round(n))
-    if k < 1 or abs(n - k) > _WHOLE * max(1.0, n):
-        raise ValueError(f"{what} = {length!r} m is not a whole number of particle spacings "
-                         f"dx = {dx!r} m ({n:.6g} spacings); choose dx = {what} / N, e.g. "
-                         f"dx = {length / max(k, 1)!r}")
-    return k
+from sphkit_plugins.scenes._channel import (
+    ChannelOptions,
+    channel_probes,
+    hydrostatic_start,
+    periodic_length,
+    velocity_scale,
+)
 
 
-def periodic_length(length: float | None, dx: float, wall_layers: int) -> tuple[float, int]:
-    """The periodic length (m) and its number of columns: ``length`` or, by default,
-    (4 wall_layers + 4) dx (at least three neighbour cut-offs)."""
-    if length is None:
-        cols = 4 * wall_layers + 4
-        return cols * dx, cols
-    return length, whole_spacings(length, dx, "length")
-
-
-class PoiseuilleOptions(Options):
-    width: float = Field(1.0e-3, gt=0, allow_inf_nan=False,
-                         description="distance L between the walls (or layer depth with "
-                                     "top = 'free_surface'), m")
-    dx: float = Field(5.0e-5, gt=0, allow_inf_nan=False, description="particle spacing, m")
-    length: float | None = Field(
-        None, gt=0, allow_inf_nan=False,
-        description="periodic length along x, m (a whole number of dx; default "
-                    "(4 layers + 4) dx, enough for the neighbour search)")
+class PoiseuilleOptions(ChannelOptions):
     top: Literal["wall", "free_surface"] = Field(
         "wall", description="'wall': closed channel (walls at y = 0 and y = L); "
                             "'free_surface': a layer of depth L on a wall")
-    material: str = Field("fluid", description="material of the fluid")
-    velocity_scale: float | None = Field(
-        None, gt=0, allow_inf_nan=False,
-        description="velocity scale for the weakly-compressible sound speed, m/s (default "
-                    "sqrt(|F| L), an upper bound of a low-Reynolds channel flow)")
-    bins: int | None = Field(
-        None, ge=1, description="bins of the velocity-profile probe across the channel "
-                                "(default: one per particle row)")
-
-    @model_validator(mode="after")
-    def _fits(self):
-        rows = whole_spacings(self.width, self.dx, "width")
-        if rows < 4:
-            raise ValueError(f"dx = {self.dx} m leaves {rows} particle rows across "
-                             f"width = {self.width} m; at least 4 are needed")
-        if self.length is not None:
-            whole_spacings(self.length, self.dx, "length")
-        return self
-
-
-def _velocity_scale(given: float | None, speed: float, scene: str) -> float:
-    if given is not None:
-        return given
-    if speed > 0:
-        return speed
-    raise ConfigError(f"scene {scene!r}: nothing drives the flow (zero body force and wall "
-                      "speed), so set scene.velocity_scale (m/s) to size the sound speed")
 
 
 class Poiseuille(Scene):
@@ -119,17 +66,11 @@ class Poiseuille(Scene):
         if not free:
             walls.append(lattice(0.0, L, length, L + t, dx))
         rho = ctx.density(o.material)
-        # hydrostatic start (zero when gravity has no y component); the free surface is y = L
-        pressure = rho * abs(gy) * (L - fluid[:, 1]) if gy != 0 else None
+        pressure = hydrostatic_start(rho, gy, L, fluid)
         rows = int(round(L / dx))
-        bins = o.bins or rows
-        probes = [
-            VelocityProfile("velocity_profile", "m s-1", "x velocity averaged across x",
-                            y0=0.0, y1=L, bins=bins, x_label=0.5 * length),
-            KineticEnergy("kinetic_energy", "J m-1", "fluid kinetic energy per unit width"),
-            MaxSpeed("max_speed", "m s-1", "largest fluid particle speed"),
-        ]
-        scale = _velocity_scale(o.velocity_scale, math.sqrt(abs(F) * L), cls.name)
+        probes = channel_probes(L, length, o.bins or rows)
+        # sqrt(|F| L): an upper bound of a low-Reynolds channel flow's speed
+        scale = velocity_scale(o.velocity_scale, math.sqrt(abs(F) * L), cls.name)
         top = L + (4.0 * L + 10 * dx if free else t + dx)
         return SceneSetup(
             blocks=[Block(fluid, "fluid", o.material, pressure=pressure),
