@@ -175,29 +175,35 @@ def solver_worker(dx: float, geometry: str) -> list[dict]:
 
     sc.ppe.solve = capture
     sc.step(sc.time_step())
+    del sc.ppe.solve  # back to the method
     ppe, x0 = sc.ppe, captured["x0"]
-    cases = [("direct", "none", 1e-4), ("bicgstab", "jacobi", 1e-4),
-             ("bicgstab", "jacobi", 1e-6), ("gmres", "jacobi", 1e-4),
-             ("bicgstab", "ilu", 1e-4), ("bicgstab", "none", 1e-4), ("jacobi", "none", 1e-4)]
+    # bicgstab with jacobi / none runs sphkit's compiled iteration; "scipy" rows run scipy's
+    cases = [("direct", "none", 1e-4, "numba"), ("bicgstab", "jacobi", 1e-4, "numba"),
+             ("bicgstab", "jacobi", 1e-4, "scipy"), ("bicgstab", "jacobi", 1e-3, "numba"),
+             ("bicgstab", "jacobi", 1e-6, "numba"), ("gmres", "jacobi", 1e-4, "numba"),
+             ("bicgstab", "ilu", 1e-4, "numba"), ("bicgstab", "none", 1e-4, "numba"),
+             ("jacobi", "none", 1e-4, "numba")]
     try:
         import pyamg  # noqa: F401
 
-        cases.append(("bicgstab", "amg", 1e-4))
+        cases.append(("bicgstab", "amg", 1e-4, "numba"))
     except ImportError:
         pass
     rows = []
     ref = None
-    for solver, pre, tol in cases:
+    for solver, pre, tol, backend in cases:
         best = None
         for _ in range(3 if solver != "jacobi" else 1):
             x = x0.copy()
             t0 = time.perf_counter()
             res = ppe.solve(x, PPEOptions(solver=solver, preconditioner=pre, tolerance=tol,
-                                          max_iterations=200000))
+                                          max_iterations=200000), backend=backend)
             wall = time.perf_counter() - t0
             best = wall if best is None else min(best, wall)
         if ref is None:
             ref = x.copy()
+        if backend == "scipy":
+            solver = f"{solver} (scipy)"
         rows.append({"solver": solver, "preconditioner": pre, "tolerance": tol,
                      "iterations": res.iterations, "residual": res.residual,
                      "ms": 1e3 * best,

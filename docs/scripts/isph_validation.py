@@ -218,24 +218,31 @@ def solvers() -> list[str]:
 
         sc.ppe.solve = capture
         sc.step(sc.time_step())
+        del sc.ppe.solve  # back to the method
         ppe, x0 = sc.ppe, captured["x0"]
         lines += [f"L/{frac} at t = 0.1 s: {ppe.matrix.shape[0]} unknowns, {ppe.matrix.nnz} "
                   "non-zeros, warm start from the previous step's pressure.", "",
                   "| solver | preconditioner | tolerance | iterations | true residual | ms "
                   "| |p - p_LU| / |p_LU| |", "|---|---|---|---|---|---|---|"]
+        # bicgstab with jacobi or none is sphkit's compiled iteration; "(scipy)" is scipy's
         ref = None
         rows = []
-        for solver, pre, tol in [("direct", "none", 1e-4), ("bicgstab", "jacobi", 1e-4),
-                                 ("bicgstab", "jacobi", 1e-6), ("bicgstab", "none", 1e-4),
-                                 ("gmres", "jacobi", 1e-4), ("bicgstab", "ilu", 1e-4),
-                                 ("jacobi", "none", 1e-4), ("jacobi", "none", 1e-6)]:
+        for solver, pre, tol, backend in [
+                ("direct", "none", 1e-4, "numba"), ("bicgstab", "jacobi", 1e-4, "numba"),
+                ("bicgstab", "jacobi", 1e-4, "scipy"), ("bicgstab", "jacobi", 1e-6, "numba"),
+                ("bicgstab", "none", 1e-4, "numba"), ("gmres", "jacobi", 1e-4, "numba"),
+                ("bicgstab", "ilu", 1e-4, "numba"), ("jacobi", "none", 1e-4, "numba"),
+                ("jacobi", "none", 1e-6, "numba")]:
             best, x, res = math.inf, None, None
             for _ in range(1 if solver == "jacobi" else 3):
                 x = x0.copy()
                 t0 = time.perf_counter()
                 res = ppe.solve(x, PPEOptions(solver=solver, preconditioner=pre,
-                                              tolerance=tol, max_iterations=500000))
+                                              tolerance=tol, max_iterations=500000),
+                                backend=backend)
                 best = min(best, time.perf_counter() - t0)
+            if backend == "scipy":
+                solver = "bicgstab (scipy)"
             ref = x.copy() if ref is None else ref
             err = float(np.linalg.norm(x - ref) / np.linalg.norm(ref))
             rows.append({"solver": solver, "preconditioner": pre, "tolerance": tol,
@@ -306,6 +313,61 @@ def choices(tmp: Path, quick: bool) -> list[str]:
     return [*lines, ""]
 
 
+def speed_accuracy(tmp: Path, quick: bool) -> list[str]:
+    """The two knobs that trade ISPH's speed for accuracy, alpha (eq. 45) and the PPE
+    tolerance, on the dam break; with the WCSPH runs of the first section, a figure of wall
+    time against front error."""
+    frac = 24 if quick else 40
+    lines = ["## Speed against accuracy", "",
+             f"Dam break at L/{frac} to T = 3 with the time-step factor alpha of eq. 45 and "
+             "the PPE tolerance varied (every other option the example's). Front RMSE "
+             "against Koshizuka & Oka (Z units); density error as above.", "",
+             "| alpha | PPE tolerance | steps | mean PPE iterations | wall s | KO NSE | KO RMSE "
+             "| max density error |", "|---|---|---|---|---|---|---|---|"]
+    points = []
+    for alpha in (0.25, 0.35, 0.5):
+        for tol in (1e-4, 1e-3):
+            try:
+                ds, wall = dam_break(tmp, "dam_break_isph.toml", frac, **{
+                    "scheme.alpha": alpha, "scheme.ppe.tolerance": tol})
+            except Exception as exc:  # noqa: BLE001  (the page records failures)
+                lines.append(f"| {alpha} | {tol:g} | failed: {type(exc).__name__} | | | | | |")
+                continue
+            st = front_statistics(ds, KO, t_max=3.0)
+            its = float(np.nanmean(ds.ppe_iterations_mean.values[1:]))
+            derr = float(ds.density_error.values[1:].max())
+            points.append((wall, st["RMSE"], f"ISPH a={alpha}, tol={tol:g}"))
+            RESULTS.setdefault("speed_accuracy", []).append({
+                "alpha": alpha, "tolerance": tol, "steps": int(ds.attrs["steps"]),
+                "iterations": its, "wall_s": wall, "NSE": st["NSE"], "RMSE": st["RMSE"],
+                "density_error": derr})
+            lines.append(f"| {alpha} | {tol:g} | {ds.attrs['steps']} | {its:.1f} | "
+                         f"{wall:.1f} | {st['NSE']:.4f} | {st['RMSE']:.4f} | {derr:.4f} |")
+    fig, ax = plt.subplots(figsize=(6.4, 4.2))
+    for wall, rmse, label in points:
+        ax.plot(wall, rmse, "o", label=label)
+    for res, row in RESULTS.get("dam_break", {}).items():
+        for scheme, marker in (("ISPH", "^"), ("WCSPH", "s")):
+            r = row[scheme]
+            ax.plot(r["wall_s"], r["Koshizuka & Oka"]["RMSE"], marker, mfc="none", color="k")
+            ax.annotate(f"{scheme} {res}", (r["wall_s"], r["Koshizuka & Oka"]["RMSE"]),
+                        fontsize="x-small", xytext=(3, 3), textcoords="offset points")
+    ax.set_xscale("log")
+    ax.set_xlabel("wall time to T = 3, s")
+    ax.set_ylabel("front RMSE against Koshizuka & Oka (Z)")
+    ax.legend(fontsize="x-small")
+    fig.tight_layout()
+    fig.savefig(OUT / "isph_speed_accuracy.png", dpi=110)
+    plt.close(fig)
+    lines += ["", "![speed against accuracy](isph_speed_accuracy.png)", "",
+              "Open markers: the example settings at each resolution of the first section "
+              "(ISPH triangles, WCSPH squares). The front error grows with resolution for both "
+              "schemes (the fronts converge to a front ahead of the experiments; see "
+              "[wcsph.md](wcsph.md)), so along this axis the cheapest run looks best: read the "
+              "figure at fixed resolution.", ""]
+    return lines
+
+
 def main() -> None:
     quick = "--quick" in sys.argv
     t0 = time.perf_counter()
@@ -315,6 +377,7 @@ def main() -> None:
         body += tank(tmp, 2.0 if quick else 10.0)
         body += poiseuille(tmp)
         body += solvers()
+        body += speed_accuracy(tmp, quick)
         body += choices(tmp, quick)
     head = ["# Three-step ISPH: validation and the trade against WCSPH", "",
             "Generated by `python docs/scripts/isph_validation.py"

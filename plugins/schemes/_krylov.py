@@ -3,7 +3,7 @@
 scipy's ``bicgstab`` runs its iteration in Python: for the PPE of a 12k-particle dam break
 (10k unknowns, 26 non-zeros a row) about half of its time went to interpreter and
 LinearOperator overhead around single-threaded matrix-vector products. Here the iteration is
-one compiled function whose vector updates are fused into few parallel loops (the dot
+one compiled function whose vector updates are fused into a few loops (the dot
 products they need are reduced in the same pass). It runs on one thread: a parallel region
 of numba's workqueue layer costs 30-130 us to start (a dot product of 10k values: 3 us in
 numpy), more than the work of one vector update, and under a second busy process the two-
@@ -21,7 +21,7 @@ import math
 
 import numpy as np
 
-from sphkit.jit import jit
+from sphkit.jit import jit, prange
 
 
 @jit
@@ -32,6 +32,24 @@ def _spmv(indptr, indices, data, x, out):
         for k in range(indptr[i], indptr[i + 1]):
             s += data[k] * x[indices[k]]
         out[i] = s
+
+
+@jit(parallel=True)
+def _spmv_threads(indptr, indices, data, x, out):
+    n = out.shape[0]
+    for i in prange(n):
+        s = 0.0
+        for k in range(indptr[i], indptr[i + 1]):
+            s += data[k] * x[indices[k]]
+        out[i] = s
+
+
+@jit
+def _product(indptr, indices, data, x, out, threaded):
+    if threaded:
+        _spmv_threads(indptr, indices, data, x, out)
+    else:
+        _spmv(indptr, indices, data, x, out)
 
 
 @jit
@@ -94,10 +112,11 @@ def _axpy_half(x, alpha, phat):
 
 
 @jit
-def bicgstab_jacobi(indptr, indices, data, diag, b, x, tol, maxiter):
+def bicgstab_jacobi(indptr, indices, data, diag, b, x, tol, maxiter, threaded=False):
     """Solve A x = b in place on ``x`` (the initial guess on entry) to the relative residual
-    ``tol`` (of ||b||), preconditioned by diag (all ones: none). Returns (iterations, status):
-    status 0 converged, 1 iteration cap reached, 2 breakdown (rho or omega vanished)."""
+    ``tol`` (of ||b||), preconditioned by diag (all ones: none); ``threaded``: the
+    matrix-vector products on numba's threads. Returns (iterations, status): status 0
+    converged, 1 iteration cap reached, 2 breakdown (rho or omega vanished)."""
     n = b.shape[0]
     dinv = np.empty(n)
     for i in range(n):
@@ -127,7 +146,7 @@ def bicgstab_jacobi(indptr, indices, data, diag, b, x, tol, maxiter):
             return it - 1, 2
         beta = (rho / rho_old) * (alpha / omega)
         _direction(p, r, v, beta, omega, dinv, phat)
-        _spmv(indptr, indices, data, phat, v)
+        _product(indptr, indices, data, phat, v, threaded)
         r0v = _dot(r0, v)
         if r0v == 0.0:
             return it - 1, 2
@@ -136,7 +155,7 @@ def bicgstab_jacobi(indptr, indices, data, diag, b, x, tol, maxiter):
         if ss <= target2:
             _axpy_half(x, alpha, phat)
             return it, 0
-        _spmv(indptr, indices, data, shat, t)
+        _product(indptr, indices, data, shat, t, threaded)
         ts, tt = _ts_tt(t, s)
         omega = ts / tt if tt > 0.0 else 0.0
         rho_old = rho
