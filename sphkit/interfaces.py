@@ -133,6 +133,12 @@ class Scheme(Plugin):
         """Scalars recorded per output frame (solver iterations, density error ...)."""
         return {}
 
+    def step_diagnostics(self) -> dict[str, float]:
+        """Scalars of the step just taken (solver iterations, residual ...), recorded for
+        every step on the output's ``step`` dimension as ``step_<name>``; {} (the default)
+        records nothing. Keep it cheap: it is called after every step."""
+        return {}
+
 
 class Boundary(Plugin):
     """Wall treatment: how many layers of wall particles to make and how to set their state."""

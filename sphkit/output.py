@@ -109,6 +109,8 @@ class RunWriter:
             var = ds.createVariable(pr.name, "f8", dims, fill_value=np.nan)
             var.units, var.long_name = pr.units, pr.long_name
         self.diag_names: list[str] | None = None
+        self.step_names: list[str] | None = None
+        self._steps: list[tuple[float, dict[str, float]]] = []
         cfg = sim.config
         ds.Conventions = "CF-1.8"
         ds.title = f"sphkit run of scene {cfg.scene.name} with scheme {cfg.scheme.name}"
@@ -139,7 +141,34 @@ class RunWriter:
                 var.long_name = f"scheme diagnostic {d}"
         for d in self.diag_names:
             ds[d][k] = diagnostics.get(d, np.nan)
+        self._flush_steps()
         ds.sync()
+
+    def add_step(self, t: float, values: dict[str, float]) -> None:
+        """Buffer one step's scheme diagnostics (time ``t`` at the end of the step, s); they
+        are written with the next frame, or at close."""
+        if values:
+            self._steps.append((t, values))
+
+    def _flush_steps(self) -> None:
+        if not self._steps:
+            return
+        ds = self.ds
+        if self.step_names is None:
+            self.step_names = sorted(self._steps[0][1])
+            ds.createDimension("step", None)
+            st = ds.createVariable("step_time", "f8", ("step",))
+            st.units, st.long_name = "s", "simulated time at the end of each step"
+            for d in self.step_names:
+                var = ds.createVariable(f"step_{d}", "f8", ("step",), fill_value=np.nan)
+                var.long_name = f"scheme diagnostic {d} of every step"
+                var.coordinates = "step_time"
+        k = len(ds.dimensions["step"])
+        m = len(self._steps)
+        ds["step_time"][k:k + m] = np.array([t for t, _ in self._steps])
+        for d in self.step_names:
+            ds[f"step_{d}"][k:k + m] = np.array([v.get(d, np.nan) for _, v in self._steps])
+        self._steps = []
 
     def write_probes(self, sim: Simulation) -> None:
         """Append one sample of every probe."""
@@ -152,6 +181,7 @@ class RunWriter:
     def close(self, status: str, **attrs: float | int | str) -> None:
         """Record the final status and run statistics, then close the file."""
         ds = self.ds
+        self._flush_steps()
         ds.status = status
         ds.wall_time = _time.perf_counter() - self._t0
         for k, v in attrs.items():

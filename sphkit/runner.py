@@ -150,6 +150,7 @@ def run_simulation(sim: Simulation, output: str | Path, progress: bool | None = 
             sim.t = next_event if abs(sim.t + dt - next_event) <= eps else sim.t + dt
             sim.step += 1
             dt_sum += dt
+            writer.add_step(sim.t, scheme.step_diagnostics())
             check_state(sim, limit)
             if sim.t >= n_probe * probe_dt - eps:
                 writer.write_probes(sim)

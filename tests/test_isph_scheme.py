@@ -211,6 +211,22 @@ def test_diagnostics_written_per_frame(examples, tmp_path):
     assert np.all(ds.density_error.values < 0.02)
 
 
+def test_diagnostics_written_per_step(examples, tmp_path):
+    """Every step's dt, PPE iterations and residual and surface count are on the ``step``
+    dimension: as many as the run took, their dt summing to the simulated time, each
+    residual within the tolerance, and the per-frame maximum equal to the steps' maximum."""
+    ds = sphkit.run(dam_break_config(examples), output=tmp_path / "s.nc")
+    n = int(ds.attrs["steps"])
+    assert ds.sizes["step"] == n
+    assert float(ds.step_dt.sum()) == pytest.approx(float(ds.time[-1]), rel=1e-9)
+    assert np.all(np.diff(ds.step_time.values) > 0)
+    np.testing.assert_allclose(np.cumsum(ds.step_dt.values), ds.step_time.values, rtol=1e-9)
+    assert np.all(ds.step_ppe_residual.values <= 1e-4 * (1 + 1e-6))
+    assert np.all(ds.step_ppe_iterations.values >= 1)
+    assert np.all(ds.step_free_surface_particles.values > 0)
+    assert float(ds.ppe_iterations_max[1:].max()) == float(ds.step_ppe_iterations.max())
+
+
 def test_time_step_follows_eq_45(examples):
     """dt = alpha h / u_max when the speed limits; alpha scales it linearly."""
     sims = []

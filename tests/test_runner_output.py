@@ -40,6 +40,8 @@ def test_dataset_schema(examples, tmp_path):
     assert cfg.scene.options.dx == 0.02
     assert "kernel:wendland_c2" in json.loads(ds.attrs["plugin_versions"])
     assert ds.front.dims == ("probe_time",) and ds.front.attrs["units"] == "m"
+    # WCSPH records no per-step diagnostics, so the file has no step dimension
+    assert "step" not in ds.dims
 
 
 def test_particles_written_in_id_order(examples, tmp_path):

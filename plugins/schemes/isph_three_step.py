@@ -249,7 +249,6 @@ class ISPHThreeStep(Scheme):
                     "'continuity' with these walls, or wall_pressure = 'ppe' (the paper's edge "
                     "particles) with summation")
         self.timers = dict.fromkeys(TIMERS, 0.0)
-        self.history: list[tuple] = []  # per step: step, t, dt, iterations, residual, n_surface
         self._frame: list[SolveResult] = []
         self._unconverged = 0
         self.last: SolveResult | None = None
@@ -581,8 +580,6 @@ class ISPHThreeStep(Scheme):
         o = self.options.ppe
         self.last = res
         self._frame.append(res)
-        self.history.append((sim.step + 1, sim.t + dt, dt, res.iterations, res.residual,
-                             self.n_surface))
         if not np.isfinite(res.residual) or res.residual > o.fail_residual:
             raise SolverError(
                 f"pressure Poisson solve failed at step {sim.step + 1}, t = {sim.t + dt:.6g} s: "
@@ -624,6 +621,15 @@ class ISPHThreeStep(Scheme):
             return 0.0
         ratio = sigma[inner] * sim.dx**2 / self.c_lattice
         return float(np.max(np.abs(ratio - 1.0)))
+
+    def step_diagnostics(self) -> dict[str, float]:
+        """The step just taken: dt (s), PPE iterations and true relative residual, number
+        of free-surface particles."""
+        res = self.last
+        return {"dt": float(self.dt_last),
+                "ppe_iterations": float(res.iterations) if res else math.nan,
+                "ppe_residual": float(res.residual) if res else math.nan,
+                "free_surface_particles": float(self.n_surface)}
 
     def diagnostics(self) -> dict[str, float]:
         fr = self._frame
