@@ -84,9 +84,11 @@ def front_metrics(times, fronts, column_width, g=9.81) -> dict:
     return {k: stats[k] for k in ("r", "NSE", "RMSE")}
 
 
-def worker(scheme: str, dx: float, geometry: str, sim_time: float) -> dict:
+def worker(scheme: str, dx: float, geometry: str, sim_time: float,
+           extra: dict | None = None) -> dict:
     """Runs in the child process: the first step (compile or cache load) timed apart, then
-    the dam break stepped from there to ``sim_time`` (0: to T = t sqrt(2 g / L) = 3)."""
+    the dam break stepped from there to ``sim_time`` (0: to T = t sqrt(2 g / L) = 3);
+    ``extra``: config overrides (dotted keys)."""
     import numba
     import numpy as np
 
@@ -95,7 +97,7 @@ def worker(scheme: str, dx: float, geometry: str, sim_time: float) -> dict:
     from sphkit.particles import FLUID
 
     cfg = load_config(EXAMPLES[scheme], overrides={**GEOMETRY[geometry], "scene.dx": dx,
-                                                   "run.progress": False})
+                                                   "run.progress": False, **(extra or {})})
     width = cfg.scene.options.column_width
     end = sim_time or 3.0 / math.sqrt(2 * 9.81 / width) * 1.02
     t0 = time.perf_counter()
@@ -211,6 +213,19 @@ def solver_worker(dx: float, geometry: str) -> list[dict]:
     return [{"unknowns": ppe.matrix.shape[0], "nnz": int(ppe.matrix.nnz)}, *rows]
 
 
+def _parse_set(item: str) -> tuple[str, object]:
+    """``KEY=VALUE`` with VALUE read as TOML (a bare word is a string)."""
+    import tomllib
+
+    key, sep, value = item.partition("=")
+    if not sep or not key:
+        raise SystemExit(f"--isph-set {item!r}: expected KEY=VALUE, e.g. scheme.alpha=0.5")
+    try:
+        return key.strip(), tomllib.loads(f"v = {value}")["v"]
+    except tomllib.TOMLDecodeError:
+        return key.strip(), value
+
+
 def child(args: list[str], threads: int) -> object:
     env = {**os.environ, "NUMBA_NUM_THREADS": str(threads)}
     out = subprocess.run([sys.executable, __file__, *args], env=env, capture_output=True,
@@ -227,12 +242,15 @@ def main() -> None:
     ap.add_argument("--geometry", choices=sorted(GEOMETRY), default="pysph")
     ap.add_argument("--solvers", action="store_true", help="also compare the PPE solvers")
     ap.add_argument("--json", type=Path, help="write the results to this file")
-    ap.add_argument("--worker", nargs=4, help=argparse.SUPPRESS)
+    ap.add_argument("--isph-set", action="append", default=[], metavar="KEY=VALUE",
+                    help="override an ISPH config key (TOML value), e.g. scheme.alpha=0.5; "
+                         "repeatable")
+    ap.add_argument("--worker", nargs=5, help=argparse.SUPPRESS)
     ap.add_argument("--solver-worker", nargs=2, help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.worker:
-        s, dx, geo, t = args.worker
-        print(json.dumps(worker(s, float(dx), geo, float(t))))
+        s, dx, geo, t, extra = args.worker
+        print(json.dumps(worker(s, float(dx), geo, float(t), json.loads(extra))))
         return
     if args.solver_worker:
         print(json.dumps(solver_worker(float(args.solver_worker[0]), args.solver_worker[1])))
@@ -245,9 +263,12 @@ def main() -> None:
     print(f"{'scheme':>6} {'particles':>9} {'steps':>6} {'mean dt':>9} {'ms/step':>8} "
           f"{'sim s/wall s':>12} {'compile s':>9} | {'neigh':>6} {'assem':>6} {'solve':>6} "
           f"{'rest':>6} (ms/step)  PPE its")
+    extra = dict(_parse_set(item) for item in args.isph_set)
+    if extra:
+        print(f"ISPH overrides: {extra}")
     for scheme in ("wcsph", "isph"):
-        r = child(["--worker", scheme, repr(dx), args.geometry, repr(args.sim_time)],
-                  args.threads)
+        r = child(["--worker", scheme, repr(dx), args.geometry, repr(args.sim_time),
+                   json.dumps(extra if scheme == "isph" else {})], args.threads)
         results["runs"].append(r)
         sp = r["split_ms"]
         print(f"{scheme:>6} {r['particles']:>9} {r['steps']:>6} {r['mean_dt']:>9.2e} "
@@ -264,7 +285,7 @@ def main() -> None:
     print(f"\nISPH / WCSPH: dt x{i['mean_dt'] / w['mean_dt']:.1f}, cost per step "
           f"x{i['ms_per_step'] / w['ms_per_step']:.1f}, simulated s per wall s "
           f"x{i['sim_s_per_wall_s'] / w['sim_s_per_wall_s']:.2f}")
-    if args.geometry == "pysph":
+    if args.geometry == "pysph" and abs(i["particles"] / PYSPH["particles"] - 1) < 0.05:
         for name in ("IISPH", "SISPH"):
             ref = PYSPH[name]
             print(f"  vs PySPH 1.0b2 {name} ({PYSPH['particles']} particles, 2 threads, "
