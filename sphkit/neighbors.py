@@ -31,31 +31,47 @@ def min_image(d: float, period: float) -> float:
 
 @jit(parallel=True)
 def _pairs(pos, cell_start, cx, cy, ncx, ncy, px, py, rc2, offsets, out, fill):
+    """Count (``fill`` False: into ``out[i]``) or list (into ``out[offsets[i]:]``) the
+    neighbours of every particle within sqrt(rc2). Cells are numbered nx * ncy + ny, so the
+    three cells ny - 1 .. ny + 1 of a column are one contiguous run of sorted particles
+    (unless y is periodic and the run wraps): one loop per column instead of one per cell."""
     n = pos.shape[0]
     for i in prange(n):
         c = 0
         base = offsets[i]
         xi = pos[i, 0]
         yi = pos[i, 1]
+        y_lo = cy[i] - 1
+        y_hi = cy[i] + 1
+        contiguous = True
+        if py > 0.0:
+            contiguous = y_lo >= 0 and y_hi < ncy and ncy >= 3
+        else:
+            y_lo = max(y_lo, 0)
+            y_hi = min(y_hi, ncy - 1)
         for ox in range(-1, 2):
             nx = cx[i] + ox
             if px > 0.0:
                 nx = nx % ncx
             elif nx < 0 or nx >= ncx:
                 continue
-            for oy in range(-1, 2):
-                ny = cy[i] + oy
-                if py > 0.0:
-                    ny = ny % ncy
-                elif ny < 0 or ny >= ncy:
-                    continue
-                cell = nx * ncy + ny
-                for j in range(cell_start[cell], cell_start[cell + 1]):
-                    if j == i:
-                        continue
-                    dx = min_image(xi - pos[j, 0], px)
-                    dy = min_image(yi - pos[j, 1], py)
-                    if dx * dx + dy * dy < rc2:
+            col = nx * ncy
+            for run in range(1 if contiguous else 3):
+                if contiguous:
+                    j0 = cell_start[col + y_lo]
+                    j1 = cell_start[col + y_hi + 1]
+                else:
+                    cell = col + (cy[i] + run - 1) % ncy
+                    j0 = cell_start[cell]
+                    j1 = cell_start[cell + 1]
+                for j in range(j0, j1):
+                    dx = xi - pos[j, 0]
+                    dy = yi - pos[j, 1]
+                    if px > 0.0:
+                        dx = min_image(dx, px)
+                    if py > 0.0:
+                        dy = min_image(dy, py)
+                    if dx * dx + dy * dy < rc2 and j != i:
                         if fill:
                             out[base + c] = j
                         c += 1

@@ -29,17 +29,22 @@ def reference_pairs(pos, rc, boxsize=None):
     return {(i, j) for i, j in pairs} | {(j, i) for i, j in pairs}
 
 
-@pytest.mark.parametrize("periodic", [(None, None), ((0.0, 1.0), None), ((0.0, 1.0), (0.0, 1.0))])
+@pytest.mark.parametrize("periodic", [(None, None), ((0.0, 1.0), None), (None, (0.0, 1.0)),
+                                      ((0.0, 1.0), (0.0, 1.0))])
 def test_pairs_match_kdtree(periodic):
+    """The same pairs as a k-d tree, each listed once (the count is checked as well as the
+    set), with either axis or both periodic."""
     rng = np.random.default_rng(1)
     pos = rng.random((3000, 2))
     ps = particle_set(pos.copy())
     nl = NeighborList(0.05, 0.01, periodic)
     nl.build(ps)
     box = None
-    if periodic[0] is not None:
-        box = [1.0, 1.0 if periodic[1] is not None else 1e6]
-    assert pair_set(nl, ps) == reference_pairs(pos, 0.06, box)
+    if periodic != (None, None):
+        box = [1.0 if p is not None else 1e6 for p in periodic]
+    ref = reference_pairs(pos, 0.06, box)
+    assert pair_set(nl, ps) == ref
+    assert nl.pair_count == len(ref)
 
 
 def test_build_sorts_particles_in_place_and_keeps_ids():
