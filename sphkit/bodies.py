@@ -27,12 +27,15 @@ if TYPE_CHECKING:  # pragma: no cover
 
 
 @functools.cache
-def body_force_loop(kernel, viscous):
+def body_force_loop(kernel, viscous, volume=False):
     """Force on each body particle b from fluid particles f (N/m):
     F_b = -sum_f m_b m_f (p_b/rho_b^2 + p_f/rho_f^2) grad_b W_bf
           - sum_f m_f 4 m_b (mu_f + mu_f) r_fb . grad_f W_fb (u_f - u_b^visc)
             / ((rho_f + rho_b)^2 (r^2 + eta^2)),
-    the reaction of the pressure and Shao-Lo viscous terms of the fluid equations."""
+    the reaction of the pressure and Shao-Lo viscous terms of the fluid equations. With
+    ``volume``, the reaction of the volume forms (a scheme's multi-density terms, V = m/rho):
+    F_b = -sum_f V_b V_f (p_b + p_f) grad_b W_bf
+          - sum_f V_f V_b 2 mu_f r_fb . grad_f W_fb (u_f - u_b^visc) / (r^2 + eta^2)."""
     ops = kernel_ops(kernel)
     dwdr = ops.dwdr
     support = ops.support
@@ -57,12 +60,18 @@ def body_force_loop(kernel, viscous):
                     continue
                 r = math.sqrt(r2)
                 fr = dwdr(r, h) / r
-                c = m[b] * m[f] * (prb + p[f] / (rho[f] * rho[f]))
+                if volume:
+                    c = m[b] / rho[b] * m[f] / rho[f] * (p[b] + p[f])
+                else:
+                    c = m[b] * m[f] * (prb + p[f] / (rho[f] * rho[f]))
                 fx -= c * fr * dx
                 fy -= c * fr * dy
                 if viscous:
-                    rs = rho[f] + rho[b]
-                    g = 4.0 * m[b] * 2.0 * mu[f] * fr * r2 / (rs * rs * (r2 + eta2))
+                    if volume:
+                        g = m[b] / rho[b] * 2.0 * mu[f] * fr * r2 / (rho[f] * (r2 + eta2))
+                    else:
+                        rs = rho[f] + rho[b]
+                        g = 4.0 * m[b] * 2.0 * mu[f] * fr * r2 / (rs * rs * (r2 + eta2))
                     fx -= m[f] * g * (vel[f, 0] - vwall[b, 0])
                     fy -= m[f] * g * (vel[f, 1] - vwall[b, 1])
             out[t, 0] = fx
@@ -116,7 +125,10 @@ class BodyStage:
             mass = float(ps.m[rows].sum())
             centroid = ps.pos[rows].mean(axis=0)
             self.bodies.append(choice.cls(choice.options, sim, mass, centroid))
-        self._loop = body_force_loop(sim.kernel, sim.needs.viscous)
+        # a scheme that declares volume_forms = True uses the volume (multi-density) forms
+        # of the pressure and viscous terms; the body force is then their reaction
+        volume = bool(getattr(sim.config.scheme.cls, "volume_forms", False))
+        self._loop = body_force_loop(sim.kernel, sim.needs.viscous, volume)
         sim.setup.probes.extend(_BodyProbe(f"{b.options.body}_{q}", units, long, k, q)
                                 for k, b in enumerate(self.bodies)
                                 for q, units, long in _BODY_PROBES)

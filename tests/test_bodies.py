@@ -100,9 +100,15 @@ def test_body_config_errors(examples):
         sphkit.assembly.assemble(sphkit.load_config(
             examples / "heinrich.toml", overrides={**QUICK, "bodies": [
                 {"name": "incline_slide", "body": "box", "travel": 0.5}]}))
-    with pytest.raises(ConfigError, match="does not move rigid bodies"):
-        sphkit.assembly.assemble(sphkit.load_config(
-            examples / "heinrich.toml", overrides={**QUICK, "scheme": {"name": "isph_three_step"}}))
+    isph = sphkit.registry.get_registry().get("scheme", "isph_three_step")
+    isph.supports_bodies = False  # a scheme that does not move bodies is refused by name
+    try:
+        with pytest.raises(ConfigError, match="does not move rigid bodies"):
+            sphkit.assembly.assemble(sphkit.load_config(
+                examples / "heinrich.toml",
+                overrides={**QUICK, "scheme": {"name": "isph_three_step"}}))
+    finally:
+        isph.supports_bodies = True
     with pytest.raises(ConfigError, match="extrapolated"):
         sphkit.assembly.assemble(sphkit.load_config(
             examples / "heinrich.toml", overrides={**QUICK, "boundary.name": "dynamic"}))

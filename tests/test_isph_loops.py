@@ -249,8 +249,8 @@ def test_shepard_density_and_touches_loops(kernel):
     ps, nl = built(kernel, 12)
     rows = np.flatnonzero(ps.kind == 0)
     out = np.zeros(len(ps))
-    loops.shepard_density_loop(kernel)(rows, ps.pos, ps.rho, ps.m, ps.kind, nl.start,
-                                       nl.index, H, 0.0, 0.0, out)
+    loops.shepard_density_loop(kernel)(rows, ps.pos, ps.rho, ps.m, ps.kind, ps.material,
+                                       nl.start, nl.index, H, 0.0, 0.0, out)
     close(out[rows], shepard_density(kernel, ps.pos, ps.rho, ps.m, ps.kind, H)[rows])
     flag = np.zeros(len(ps), dtype=np.bool_)
     flag[np.random.default_rng(13).choice(len(ps), 10, replace=False)] = True

@@ -131,7 +131,8 @@ def main() -> None:
         wanted = sys.argv[sys.argv.index("--schemes") + 1:] if "--schemes" in sys.argv else [
             "isph_three_step", "wcsph"]
         tables = {"wcsph": {"name": "wcsph", "artificial_viscosity": 0.05, "delta": 0.1},
-                  "isph_three_step": {"name": "isph_three_step"}}
+                  "isph_three_step": {"name": "isph_three_step", "artificial_viscosity": 0.05,
+                                      "density_relaxation": 0.0}}
         studies = [(name, EX / "landslide_rheologies.toml", {**coarse, "scheme": tables[name]})
                    for name in wanted]
         table = [*HEAD]

@@ -32,18 +32,29 @@ def layout(depth: float, angle: float, length: float, dx: float, layers: int,
     pts = fill_polygon(solid, dx)
     surface = np.array([[x_beach, top], [run, 0.0], [length, 0.0], [length, top]])
     d = distance_to_polygon(pts, np.vstack([surface, surface[::-1]]))
-    walls = pts[d < t]
+    # lattice points on the slope line (every one at 45 degrees) are water: decided by the
+    # distance to the line, not by the even-odd test, whose answer there is rounding luck (it
+    # left random one-particle holes along the slope, and water particles under the sand)
+    walls = pts[(d < t) & ~on_slope(pts, depth, angle, x_beach, run, dx)]
     water = lattice(x_beach, 0.0, length, depth, dx)
     fluid_region = np.array([[x_beach, top], [run, 0.0], [length, 0.0], [length, top]])
     above = inside_polygon(water, np.vstack([fluid_region[:2], [[length, 0.0]],
                                              [[length, depth + 1.0]], [[x_beach, depth + 1.0]]]))
-    water = water[above]
+    water = water[above | on_slope(water, depth, angle, x_beach, run, dx)]
     # keep water a lattice step away from wall particles
     from scipy.spatial import cKDTree
 
     dist, _ = cKDTree(walls).query(water)
     water = water[dist > 0.75 * dx]
     return water, walls
+
+
+def on_slope(points: np.ndarray, depth: float, angle: float, x0: float, x1: float,
+             dx: float) -> np.ndarray:
+    """Points within 1e-6 dx of the slope line y = depth - x tan(angle), x0 <= x <= x1."""
+    a = math.radians(angle)
+    off = (points[:, 1] - (depth - points[:, 0] * math.tan(a))) * math.cos(a)
+    return (np.abs(off) < 1e-6 * dx) & (points[:, 0] >= x0 - 1e-9) & (points[:, 0] <= x1 + 1e-9)
 
 
 def triangle_on_slope(depth: float, angle: float, leg: float, top: float) -> np.ndarray:

@@ -5,7 +5,7 @@ from pydantic import Field, model_validator
 
 from sphkit.diagnostics import FrontPosition, KineticEnergy, SurfaceElevation
 from sphkit.interfaces import Block, Options, Scene, SceneContext, SceneSetup
-from sphkit.lattice import inside_polygon
+from sphkit.lattice import distance_to_polygon, inside_polygon
 from sphkit_plugins.scenes._slope import layout, triangle_on_slope
 
 
@@ -51,7 +51,10 @@ class RzadkiewiczLandslide(Scene):
         o = options
         water, walls = layout(o.depth, o.angle, o.length, o.dx, ctx.wall_layers)
         tri = triangle_on_slope(o.depth, o.angle, o.leg, o.depth)
-        in_sand = inside_polygon(water, tri)
+        # points on the triangle's edges (its hypotenuse lies on the slope's lattice line)
+        # are sand: the even-odd test alone decides them by rounding
+        in_sand = (inside_polygon(water, tri)
+                   | (distance_to_polygon(water, tri) < 1e-6 * o.dx))
         sand = water[in_sand]
         water = water[~in_sand]
         g = abs(ctx.gravity[1])

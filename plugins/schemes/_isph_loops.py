@@ -23,11 +23,18 @@ NO_ROW, LAPLACE_ROW, EXTRAPOLATION_ROW = 0, 1, 2
 
 
 @functools.cache
-def viscous_loop(kernel, physical=True, artificial=False):
+def viscous_loop(kernel, physical=True, artificial=False, multiphase=False):
     """Shao-Lo viscous acceleration, eq. (21), for the particles in ``rows``:
 
     a_a = sum_b 4 m_b (mu_a + mu_b) (r_ab . grad_a W_ab) / ((rho_a + rho_b)^2 (r_ab^2 + eta^2))
           (u_a - u_b)
+
+    With ``multiphase`` (several densities) in the volume form
+    a_a = (1 / rho_a) sum_b V_b (mu_a + mu_b) (r_ab . grad_a W_ab) / (r_ab^2 + eta^2) u_ab,
+    V_b = m_b / rho_b: the same for a uniform density, but across a density jump (21) scales
+    the shear stress by 4 rho_a rho_b / (rho_a + rho_b)^2 (0.90 at a ratio of 1.95, 0.80 at
+    2.65) and unequally on the two sides; the volume form keeps the stress mu du/dn and
+    m_a a_a = -m_b a_b pairwise.
 
     Wall neighbours (kind != 0) take mu_b = mu_a and the velocity ``vwall`` (the boundary
     plugin's no-slip/free-slip velocity). With ``artificial``, Monaghan's (1992) artificial
@@ -68,7 +75,10 @@ def viscous_loop(kernel, physical=True, artificial=False):
                         vjx = vwall[j, 0]
                         vjy = vwall[j, 1]
                         muj = mui
-                    f = 4.0 * m[j] * (mui + muj) * fr * r2 / (rs * rs * (r2 + eta2))
+                    if multiphase:
+                        f = m[j] / rho[j] * (mui + muj) * fr * r2 / (rhoi * (r2 + eta2))
+                    else:
+                        f = 4.0 * m[j] * (mui + muj) * fr * r2 / (rs * rs * (r2 + eta2))
                     ax += f * (vel[i, 0] - vjx)
                     ay += f * (vel[i, 1] - vjy)
                 if artificial:
@@ -158,8 +168,17 @@ def continuity_loop(kernel):
 
 
 @functools.cache
-def ppe_loops(kernel):
+def ppe_loops(kernel, multiphase=False):
     """``(fill, compact)``: the pressure Poisson matrix straight from the pair list.
+
+    With ``multiphase`` (several densities) the Laplacian coefficient is
+    c_ab = 4 V_b |r_ab . grad_a W_ab| / ((rho_a + rho_b) (r_ab^2 + eta^2)), V_b = m_b / rho_b,
+    and a wall or body neighbour counts with rho_b = rho_a: equal to (38) for a uniform
+    density, while across a density jump it is the flux form of div(grad p / rho) with the
+    harmonic mean 2 / (rho_a + rho_b) of 1 / rho on the pair (V_a c_ab = V_b c_ba). (38)
+    weights the pair by 8 rho_b / (rho_a + rho_b)^2 instead: 1.79 / rho_w for water next to
+    sand of 1950 kg/m3 and 0.92 / rho_w the other way, so the flux that leaves one side does
+    not enter the other.
 
     Unknowns are numbered 0..n-1; ``rowpart[r]`` is the particle that owns unknown r and
     ``col[b]`` the unknown whose value particle b takes (-1: b has the fixed pressure
@@ -207,8 +226,12 @@ def ppe_loops(kernel):
                     if r2 >= rc2 or r2 == 0.0:
                         continue
                     rr = math.sqrt(r2)
-                    rs = rhoa + rho[j]
-                    c = -8.0 * m[j] * dwdr(rr, h) * rr / (rs * rs * (r2 + eta2))
+                    if multiphase:
+                        rs = rhoa + (rho[j] if kind[j] == 0 else rhoa)
+                        c = -4.0 * m[j] / rho[j] * dwdr(rr, h) * rr / (rs * (r2 + eta2))
+                    else:
+                        rs = rhoa + rho[j]
+                        c = -8.0 * m[j] * dwdr(rr, h) * rr / (rs * rs * (r2 + eta2))
                     cj = col[j]
                     if cj == r:
                         continue  # an alias of this unknown: p_a - p_a = 0
@@ -285,12 +308,18 @@ def ppe_loops(kernel):
 
 
 @functools.cache
-def pressure_gradient_loop(kernel):
+def pressure_gradient_loop(kernel, multiphase=False):
     """(grad p / rho)_a for a in ``rows``, eq. (40) without -dt, in one of three forms:
 
     * symmetric (the paper's): sum_b m_b (p_a / rho_a^2 + p_b / rho_b^2) grad_a W_ab; for a
       free-surface particle when ``mirror`` is set (eqs. 49-51: a mirror of each neighbour b
-      across a, with p = -p_b, doubles b's term while p_a = 0) the terms of p_a = 0, doubled;
+      across a, with p = -p_b, doubles b's term while p_a = 0) the terms of p_a = 0, doubled.
+      With ``multiphase`` (several densities) in the volume form
+      (1 / rho_a) sum_b V_b (p_a + p_b) grad_a W_ab, V_b = m_b / rho_b (Colagrossi & Landrini
+      2003): equal for a uniform density and as conservative, but exact for a linear
+      pressure across a density jump, where (40) leaves a spurious
+      p (rho_b / rho_a^2 - 1 / rho_b) V_b grad W per neighbour of the other phase (for water
+      next to sand at 1950 kg/m3 and 10 kPa: ~ 10 m/s^2);
     * ``corrected``: L_a^-1 sum_b V_b (p_b - p_a) grad_a W_ab / rho_a with the renormalisation
       matrix L_a = -sum_b V_b r_ab (x) grad_a W_ab (first-order consistent where the support
       is cut; falls back to the uncorrected sum when L_a is near singular);
@@ -401,7 +430,10 @@ def pressure_gradient_loop(kernel):
                 if r2 >= rc2 or r2 == 0.0:
                     continue
                 r = math.sqrt(r2)
-                f = m[j] * (pri + p[j] / (rho[j] * rho[j])) * dwdr(r, h) / r
+                if multiphase:
+                    f = m[j] / rho[j] * (pi + p[j]) * dwdr(r, h) / (r * rho[i])
+                else:
+                    f = m[j] * (pri + p[j] / (rho[j] * rho[j])) * dwdr(r, h) / r
                 gx += f * dx
                 gy += f * dy
             if double:
@@ -513,14 +545,17 @@ def wall_impact_loop(kernel):
 def shepard_density_loop(kernel):
     """Shepard re-initialisation of the density of the fluid particles in ``rows``
     (Colagrossi & Landrini 2003): rho_a = sum_f m_f W_af / sum_f (m_f / rho_f) W_af over fluid
-    neighbours f (self included). A uniform density is kept exactly, including next to free
-    surfaces; particle-scale noise is averaged out. Writes ``out[a]``."""
+    neighbours f of a's own material (self included). A uniform density is kept exactly,
+    including next to free surfaces and interfaces; particle-scale noise is averaged out.
+    (Over every material, a water particle next to sand of 1950 kg/m3 would take up to 24%
+    more than its density and the sand up to 18% less: a compression that the next pressure
+    solve removes by pushing the two materials apart.) Writes ``out[a]``."""
     ops = kernel_ops(kernel)
     w = ops.w
     support = ops.support
 
     @jit(parallel=True)
-    def shepard_density(rows, pos, rho, m, kind, start, index, h, px, py, out):
+    def shepard_density(rows, pos, rho, m, kind, material, start, index, h, px, py, out):
         rc2 = (support * h) ** 2
         w0 = w(0.0, h)
         for t in prange(rows.shape[0]):
@@ -529,7 +564,7 @@ def shepard_density_loop(kernel):
             den = m[i] / rho[i] * w0
             for k in range(start[i], start[i + 1]):
                 j = index[k]
-                if kind[j] != 0:
+                if kind[j] != 0 or material[j] != material[i]:
                     continue
                 dx = min_image(pos[i, 0] - pos[j, 0], px)
                 dy = min_image(pos[i, 1] - pos[j, 1], py)

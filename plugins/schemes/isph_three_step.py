@@ -22,7 +22,7 @@ from pydantic import Field
 
 from sphkit.errors import ConfigError, SolverError
 from sphkit.interfaces import Needs, Options, Scheme, Stage
-from sphkit.particles import FLUID, WALL
+from sphkit.particles import BODY, FLUID, WALL
 from sphkit_plugins.schemes._isph_loops import (
     EXTRAPOLATION_ROW,
     LAPLACE_ROW,
@@ -149,11 +149,16 @@ class ISPHThreeStep(Scheme):
     citation = ("Shao & Lo (2003), Adv. Water Resour. 26:787-800; the reference paper's "
                 "section 2.5 (REFERENCE.md)")
     Options = ISPHOptions
+    supports_bodies = True
+    volume_forms = True  # multi-density scenes (and bodies) use the volume forms
 
     @classmethod
     def stages(cls, options: ISPHOptions, needs: Needs) -> list[Stage]:
         st = [Stage("neighbour list", ("verlet_list",), "checked at x_t and at x*"),
               Stage("body force", ("gravity",), "u* = u_t + g dt")]
+        if needs.bodies:
+            st.insert(0, Stage("bodies", ("body plugins", "body_force"),
+                               "moved over the step with the last step's fluid force"))
         if needs.walls:
             st.append(Stage("wall velocity", ("boundary plugin",)))
         if needs.strain_rate:
@@ -197,9 +202,11 @@ class ISPHThreeStep(Scheme):
             raise ConfigError(
                 f"boundary.name = {sim.config.boundary.name!r}: isph_three_step works with "
                 "the boundary dummy_particles only")
-        if needs.bodies:
-            raise ConfigError("isph_three_step does not move rigid bodies yet; use scheme "
-                              "wcsph for scenes with [[bodies]]")
+        if needs.bodies and options.wall_pressure == "ppe":
+            raise ConfigError(
+                "scheme.wall_pressure = 'ppe' with rigid bodies ([[bodies]]): body particles "
+                "have no edge/dummy rows; use wall_pressure = 'extrapolated' (the default), "
+                "which gives walls and body particles the Adami extrapolation rows")
         ps = sim.particles
         for name in ("pos_t", "vel_t", "acc", "grad_p"):
             ps.add_field(name, (2,))
@@ -213,13 +220,16 @@ class ISPHThreeStep(Scheme):
         self.c_lattice = lattice_number_density(sim.kernel, sim.config.kernel.h_over_dx)
         artificial = options.artificial_viscosity > 0
         self.c_art = float(options.artificial_speed_factor * sim.setup.velocity_scale)
-        self._viscous = (viscous_loop(sim.kernel, needs.viscous, artificial)
+        # several densities (materials, or rigid bodies whose particles carry the body's):
+        # the volume forms of the viscous term, the Laplacian and the pressure gradient
+        self.multiphase = bool(needs.multi_material or needs.bodies)
+        self._viscous = (viscous_loop(sim.kernel, needs.viscous, artificial, self.multiphase)
                          if needs.viscous or artificial else None)
         self._mu_dummy = np.zeros(len(sim.particles))
         self._numdens = number_density_loop(sim.kernel)
         self._continuity = continuity_loop(sim.kernel) if options.density == "continuity" \
             else None
-        self._gradient = pressure_gradient_loop(sim.kernel)
+        self._gradient = pressure_gradient_loop(sim.kernel, self.multiphase)
         self._touches = touches_loop(sim.kernel)
         ps.add_field("p_fixed", dtype=np.bool_, fill=False)
         ps.add_field("fit", dtype=np.bool_, fill=False)
@@ -228,6 +238,11 @@ class ISPHThreeStep(Scheme):
         from sphkit_plugins.schemes._isph_ppe import PressureSystem  # scipy.sparse: lazily
 
         self.ppe = PressureSystem(sim.kernel, options.ppe)
+        if self.multiphase:
+            # PressureSystem builds (38)'s loops; the volume form has the same signature
+            from sphkit_plugins.schemes._isph_loops import ppe_loops
+
+            self.ppe._fill, self.ppe._compact = ppe_loops(sim.kernel, True)
         if options.ppe.solver == "cg" and (needs.walls or needs.multi_material):
             raise ConfigError(
                 "scheme.ppe.solver = 'cg': conjugate gradients need a symmetric matrix, and "
@@ -289,8 +304,9 @@ class ISPHThreeStep(Scheme):
         return rho0 * self.c_lattice if self.options.density == "summation" else rho0
 
     def _set_wall_density(self) -> None:
+        """Walls and body particles: rho = m / dx^2 (volume dx^2; a body's own density)."""
         ps = self.sim.particles
-        walls = ps.indices(WALL)
+        walls = ps.solids()
         if len(walls):
             ps.rho[walls] = self._rho_ref(walls)
 
@@ -359,6 +375,15 @@ class ISPHThreeStep(Scheme):
             proposed = self.dt_last if math.isfinite(self.dt_last) else dt
         self._tau = max(dt, proposed)
         self._dt_proposed = None
+        stage = sim.body_stage
+        if stage is not None:
+            # body velocity over this step from the last step's force; the body moves to its
+            # end-of-step position first, so the pressure solve sees it there
+            stage.advance(sim.t, dt, stage.last_force)
+            bodies = ps.indices(BODY)
+            ps.pos[bodies] += dt * ps.vel[bodies]
+            ps.u_prime[bodies] = ps.vel[bodies]
+            nb.wrap(ps.pos)
         nb.update(ps)
         t0 = self._tick("neighbours", t0)
         fluid = ps.indices(FLUID)
@@ -409,6 +434,8 @@ class ISPHThreeStep(Scheme):
                        self.options.pressure_gradient == "corrected",
                        ps.fit if mode == "fit" else self._no_fit, ps.p_fixed, ps.pos, ps.rho,
                        ps.p, ps.m, nb.start, nb.index, sim.h, nb.px, nb.py, ps.grad_p)
+        if stage is not None:  # the fluid's pressure and viscous force on each body, at x*
+            stage.forces(ps.vel_wall if sim.needs.walls else ps.vel, self.eta2)
         ps.vel[fluid] -= dt * ps.grad_p[fluid]
         ps.pos[fluid] = ps.pos_t[fluid] + (0.5 * dt) * (ps.vel[fluid] + ps.vel_t[fluid])
         nb.wrap(ps.pos)
@@ -463,8 +490,8 @@ class ISPHThreeStep(Scheme):
         k = self.options.density_filter
         if k and (self.sim.step + 1) % k == 0:
             out = ps.rho.copy()
-            self._shepard(fluid, ps.pos, ps.rho, ps.m, ps.kind, nb.start, nb.index, sim.h,
-                          nb.px, nb.py, out)
+            self._shepard(fluid, ps.pos, ps.rho, ps.m, ps.kind, ps.material, nb.start,
+                          nb.index, sim.h, nb.px, nb.py, out)
             ps.rho[fluid] = out[fluid]
 
     def _density_pass(self) -> None:
@@ -499,7 +526,8 @@ class ISPHThreeStep(Scheme):
         t0 = time.perf_counter()
         n = len(ps)
         fluid = ps.indices(FLUID)
-        walls = ps.indices(WALL)
+        # body particles are walls that move: extrapolation rows like the walls
+        walls = ps.solids() if self._wall_mode == "extrapolated" else ps.indices(WALL)
         col = np.full(n, -1, dtype=np.int64)
         rowtype = np.zeros(n, dtype=np.int8)
         pfix = np.zeros(n)

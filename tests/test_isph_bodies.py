@@ -1,0 +1,48 @@
+"""Rigid bodies with isph_three_step: the Heinrich (1992) prism against its own 1-DOF
+equation with the computed fluid force (the approach of tests/test_bodies.py)."""
+
+import math
+
+import numpy as np
+import pytest
+
+import sphkit
+from sphkit.errors import ConfigError
+
+DX = 0.04
+ISPH = {"name": "isph_three_step", "artificial_viscosity": 0.05, "density_relaxation": 0.0}
+QUICK = {"scene.length": 3.0, "scene.dx": DX, "run.progress": False, "scheme": ISPH}
+
+
+def test_incline_slide_with_isph_follows_its_equation_and_stops_at_the_foot(examples,
+                                                                           tmp_path):
+    """The prism's speed along the slope equals the integral of g . t + F . t / M over the
+    recorded fluid force within 1% (measured 0.16% at 0.8 of the slide); it stops exactly at
+    ``travel`` and stays there, slower than a free fall along the slope."""
+    ds = sphkit.run(examples / "heinrich.toml", output=tmp_path / "isph_slide.nc",
+                    overrides={**QUICK, "run.end_time": 1.0, "run.probe_interval": 0.0005})
+    t = ds.probe_time.values
+    tan = np.array([math.cos(math.pi / 4), -math.sin(math.pi / 4)])
+    mass = 2000.0 * np.sum(ds.kind.values == "body") * DX**2
+    force = np.column_stack([ds.prism_force_x.values, ds.prism_force_y.values])
+    speed = np.column_stack([ds.prism_velocity_x.values, ds.prism_velocity_y.values]) @ tan
+    stop = np.flatnonzero(speed > 0)[-1]
+    acc = 9.81 * math.sin(math.pi / 4) + force @ tan / mass
+    predicted = np.concatenate([[0.0], np.cumsum(0.5 * (acc[1:] + acc[:-1]) * np.diff(t))])
+    k = int(0.8 * stop)
+    print(f"\nISPH: speed at t = {t[k]:.3f} s: {speed[k]:.4f} m/s, integral of the 1-DOF "
+          f"equation {predicted[k]:.4f} m/s; stops at t = {t[stop]:.3f} s")
+    assert speed[k] == pytest.approx(predicted[k], rel=0.01)
+    disp = np.hypot(ds.prism_displacement_x.values, ds.prism_displacement_y.values)
+    assert disp[-1] == pytest.approx(0.693, abs=1e-9)
+    assert np.all(speed[stop + 2:] == 0.0)
+    assert speed[k] < 9.81 * math.sin(math.pi / 4) * t[k]
+    assert stop < len(t) - 10  # it reached the foot before the end of the run
+    fluid = ds.kind.values == "fluid"
+    assert np.isfinite(ds.p.values[:, fluid]).all()
+
+
+def test_isph_bodies_need_extrapolated_walls(examples):
+    with pytest.raises(ConfigError, match="wall_pressure = 'ppe' with rigid bodies"):
+        sphkit.assembly.assemble(sphkit.load_config(examples / "heinrich.toml", overrides={
+            **QUICK, "scheme": {**ISPH, "wall_pressure": "ppe", "density": "summation"}}))
