@@ -22,6 +22,8 @@ import xarray as xr  # noqa: E402
 
 import sphkit  # noqa: E402
 from sphkit.compare import format_metrics  # noqa: E402
+from sphkit.config import read_file  # noqa: E402
+from sphkit.study import study_from_dict  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
 EX = ROOT / "examples"
@@ -58,6 +60,16 @@ def features_table(ds: xr.Dataset, label: str, times=(0.4, 0.8)) -> list[str]:
     return rows
 
 
+def case_features(ds: xr.Dataset, times=(0.4, 0.8)) -> dict[float, dict[str, float]]:
+    """Wave features and sand front of a single run at ``times``."""
+    out = {}
+    for t in times:
+        k = int(np.argmin(np.abs(ds.probe_time.values - t)))
+        f = wave_features(ds.surface.isel(probe_time=k).values, ds.surface_x.values)
+        out[t] = {**f, "front": float(ds.sand_front.isel(probe_time=k))}
+    return out
+
+
 HEAD = ["| scheme | case | t (s) | trough (m) | trough x (m) | crest (m) | crest x (m) | "
         "sand front x (m) |", "|---|---|---|---|---|---|---|---|"]
 
@@ -79,10 +91,10 @@ def profile_plot(ds: xr.Dataset, name: str, title: str) -> str:
     return name
 
 
-def heinrich(tmp: Path, quick: bool) -> list[str]:
+def heinrich(tmp: Path, quick: bool, scheme: str, table: dict) -> list[str]:
     over = {"scene.dx": 0.04, "scene.length": 3.0} if quick else {}
-    ds = sphkit.run(EX / "heinrich.toml", output=tmp / "heinrich.nc", progress=False,
-                    overrides=over)
+    ds = sphkit.run(EX / "heinrich.toml", output=tmp / f"heinrich_{scheme}.nc",
+                    progress=False, overrides={**over, "scheme": table})
     t = ds.probe_time.values
     s = np.hypot(ds.prism_displacement_x.values, ds.prism_displacement_y.values)
     v = np.hypot(ds.prism_velocity_x.values, ds.prism_velocity_y.values)
@@ -98,20 +110,26 @@ def heinrich(tmp: Path, quick: bool) -> list[str]:
     b.set(xlabel="x from the shoreline (m)", ylabel="elevation (m)")
     b.legend()
     fig.tight_layout()
-    fig.savefig(OUT / "heinrich.png", dpi=110)
+    fig.savefig(OUT / f"heinrich_{scheme}.png", dpi=110)
     plt.close(fig)
     k5 = int(np.argmin(np.abs(t - 0.5)))
     f5 = wave_features(ds.surface.isel(probe_time=k5).values, ds.surface_x.values)
-    return ["## Heinrich (1992) rigid slide (examples/heinrich.toml)", "",
-            f"{ds.sizes['particle']} particles, WCSPH, {ds.attrs['steps']} steps in "
+    return [f"## Heinrich (1992) rigid slide with {scheme} (examples/heinrich.toml)", "",
+            f"{ds.sizes['particle']} particles, {scheme} ({_settings(table)}), "
+            f"{ds.attrs['steps']} steps in "
             f"{ds.attrs['wall_time']:.0f} s. The prism (250 kg per m) slides without friction "
             f"and stops at the foot after {s[-1]:.3f} m at t = {stop:.2f} s; its top speed is "
             f"{v.max():.3f} m/s. At t = 0.5 s the surface shows a trough of "
             f"{f5['trough']:.3f} m at x = {f5['x_trough']:.2f} m and a crest of "
             f"{f5['crest']:.3f} m at x = {f5['x_crest']:.2f} m. No digitised measurement is "
             "public, so the paper's r = 0.95 / RMSE = 0.0071 m cannot be recomputed here; the "
-            "motion is checked against its own 1-DOF equation in tests/test_bodies.py.", "",
-            "![Heinrich](heinrich.png)", ""]
+            "motion is checked against its own 1-DOF equation in tests/test_bodies.py and "
+            "tests/test_isph_bodies.py.", "", f"![Heinrich, {scheme}](heinrich_{scheme}.png)",
+            ""]
+
+
+def _settings(table: dict) -> str:
+    return ", ".join(f"{k} = {v}" for k, v in table.items() if k != "name")
 
 
 def main() -> None:
@@ -133,12 +151,16 @@ def main() -> None:
         tables = {"wcsph": {"name": "wcsph", "artificial_viscosity": 0.05, "delta": 0.1},
                   "isph_three_step": {"name": "isph_three_step", "artificial_viscosity": 0.05,
                                       "density_relaxation": 0.0}}
-        studies = [(name, EX / "landslide_rheologies.toml", {**coarse, "scheme": tables[name]})
+        studies = [(name, EX / "landslide_rheologies.toml", {"scheme": tables[name]})
                    for name in wanted]
         table = [*HEAD]
         for scheme, path, over in studies:
-            ds = sphkit.compare(path, overrides=over, output=tmp / f"rheo_{scheme}.nc",
-                                progress=False)
+            # the study varies the scheme table (one value); swap that value for this scheme's
+            raw = read_file(path)
+            raw["vary"]["scheme"] = [over["scheme"]]
+            study = study_from_dict(raw, path.parent, path=path, overrides=coarse,
+                                    output=tmp / f"rheo_{scheme}.nc")
+            ds = sphkit.compare(study, progress=False)
             table += features_table(ds, scheme)
             png = profile_plot(ds, f"landslide_rheologies_{scheme}.png",
                                f"four sand rheologies, {scheme}")
@@ -147,21 +169,31 @@ def main() -> None:
         lines += ["## Wave features", "",
                   "Trough: the lowest free surface; crest: the highest ahead of the trough; sand "
                   "front: the largest x reached by sand.", "", *table, ""]
-        # two resolutions of the Carreau-Yasuda case
+        # two resolutions of the Carreau-Yasuda case, with each scheme
         conv = [*HEAD]
-        scheme = studies[0][0]
-        for dx in ((0.05, 0.1) if quick else (0.04, 0.02)):
-            ds = sphkit.run(EX / "landslide.toml", output=tmp / f"cy{dx}.nc", progress=False,
-                            overrides={"scene.dx": dx, "scheme": studies[0][2]["scheme"]})
-            ds = ds.expand_dims(case=[f"dx={dx}"])
-            conv += features_table(ds, scheme)
+        spread = []
+        for scheme, _, over in studies:
+            feats = []
+            for dx in ((0.05, 0.1) if quick else (0.04, 0.02)):
+                ds = sphkit.run(EX / "landslide.toml", output=tmp / f"cy{scheme}{dx}.nc",
+                                progress=False, overrides={"scene.dx": dx, "run.end_time": 0.8,
+                                                           "scheme": over["scheme"]})
+                feats.append(case_features(ds))
+                ds = ds.expand_dims(case=[f"dx={dx}"])
+                conv += features_table(ds, scheme)
+            d = {key: max(abs(a[t][key] - b[t][key]) for t in a)
+                 for a, b in [feats] for key in ("crest", "x_crest", "front", "trough")}
+            spread.append(f"{scheme}: crest height within {d['crest']:.3f} m, crest position "
+                          f"within {d['x_crest']:.2f} m, sand front within {d['front']:.3f} m, "
+                          f"trough within {d['trough']:.3f} m")
         lines += ["## Carreau-Yasuda at two resolutions", "", *conv, "",
-                  "The crest and the sand front agree within 0.002 m and 0.02 m between the two "
-                  "resolutions. The trough does not converge as simply: near the shoreline the "
-                  "water over the sand is only a few particles thick, and at dx = 0.04 m a gauge "
-                  "can find no water particle within dx of the surface, so its elevation comes "
-                  "from a deeper particle (the -0.52 m trough at 0.4 s is that artefact).", ""]
-        lines += heinrich(tmp, quick)
+                  "Largest difference between the two resolutions over t = 0.4 and 0.8 s: "
+                  + "; ".join(spread) + ". The trough converges least simply: near the "
+                  "shoreline the water over the sand is only a few particles thick, and where a "
+                  "gauge finds no water particle within dx of the surface its elevation comes "
+                  "from a deeper particle.", ""]
+        for scheme, _, over in studies:
+            lines += heinrich(tmp, quick, scheme, over["scheme"])
     (OUT / "landslide.md").write_text("\n".join(lines) + "\n")
     print(f"wrote {OUT / 'landslide.md'}")
 

@@ -195,7 +195,9 @@ def ppe_loops(kernel, multiphase=False):
       wall, so the fluid's density source must not count it again).
 
     ``fill`` writes row r into the padded slice [pstart[r], pstart[r+1]) of ``pcols`` /
-    ``pvals`` with the diagonal first and repeated columns merged, its length into
+    ``pvals`` with the diagonal first and, when ``aliased`` (some unknown is shared by
+    several particles), repeated columns merged (a linear search per entry that costs about
+    a third of the assembly, so it is skipped when every unknown has one particle), its length into
     ``rowlen``, its right-hand side into ``rhs`` and its diagonal into ``diag``;
     ``compact`` copies the rows into CSR arrays given ``indptr`` = cumsum(rowlen).
     """
@@ -206,7 +208,7 @@ def ppe_loops(kernel, multiphase=False):
 
     @jit(parallel=True)
     def fill(rowpart, rowtype, col, pfix, src, pos, rho, m, kind, start, index, h, px, py,
-             eta2, gx, gy, pstart, pcols, pvals, rowlen, rhs, diag):
+             eta2, gx, gy, pstart, pcols, pvals, rowlen, rhs, diag, aliased):
         rc2 = (support * h) ** 2
         for r in prange(rowpart.shape[0]):
             a = rowpart[r]
@@ -240,11 +242,12 @@ def ppe_loops(kernel, multiphase=False):
                         b_r += c * pfix[j]
                         continue
                     found = False
-                    for q in range(base + 1, base + n):
-                        if pcols[q] == cj:
-                            pvals[q] -= c
-                            found = True
-                            break
+                    if aliased:  # several particles may share an unknown: merge repeats
+                        for q in range(base + 1, base + n):
+                            if pcols[q] == cj:
+                                pvals[q] -= c
+                                found = True
+                                break
                     if not found:
                         pcols[base + n] = cj
                         pvals[base + n] = -c
@@ -279,11 +282,12 @@ def ppe_loops(kernel, multiphase=False):
                             b_r += c * pfix[j]
                             continue
                         found = False
-                        for q in range(base + 1, base + n):
-                            if pcols[q] == cj:
-                                pvals[q] -= c
-                                found = True
-                                break
+                        if aliased:
+                            for q in range(base + 1, base + n):
+                                if pcols[q] == cj:
+                                    pvals[q] -= c
+                                    found = True
+                                    break
                         if not found:
                             pcols[base + n] = cj
                             pvals[base + n] = -c

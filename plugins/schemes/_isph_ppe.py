@@ -89,9 +89,11 @@ class SolveResult:
 class PressureSystem:
     """Assembles and solves the PPE for one simulation (buffers persist across steps)."""
 
-    def __init__(self, kernel, options) -> None:
+    def __init__(self, kernel, options, multiphase: bool = False) -> None:
+        """``multiphase``: several densities (materials or bodies), assembled with the
+        volume form of the Laplacian (see ``ppe_loops``)."""
         self.options = options
-        self._fill, self._compact = ppe_loops(kernel)
+        self._fill, self._compact = ppe_loops(kernel, multiphase)
         self._pcols = np.zeros(0, dtype=np.int32)
         self._pvals = np.zeros(0)
         self._indices = np.zeros(0, dtype=np.int32)
@@ -124,8 +126,12 @@ class PressureSystem:
         rowlen = np.empty(n, dtype=np.int64)
         rhs = np.empty(n)
         diag = np.empty(n)
+        # unknowns are numbered 0..n-1 by their owners; more particles mapped to unknowns
+        # than unknowns means some share one (dummy walls copying their edge particle)
+        aliased = bool(np.count_nonzero(col >= 0) > n)
         self._fill(rowpart, rowtype, col, pfix, src, pos, rho, m, kind, start, index, h, px,
-                   py, eta2, gx, gy, pstart, self._pcols, self._pvals, rowlen, rhs, diag)
+                   py, eta2, gx, gy, pstart, self._pcols, self._pvals, rowlen, rhs, diag,
+                   aliased)
         indptr = np.zeros(n + 1, dtype=np.int32)
         np.cumsum(rowlen, out=indptr[1:])
         nnz = int(indptr[-1])

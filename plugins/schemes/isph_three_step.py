@@ -237,12 +237,7 @@ class ISPHThreeStep(Scheme):
         self._shepard = shepard_density_loop(sim.kernel)
         from sphkit_plugins.schemes._isph_ppe import PressureSystem  # scipy.sparse: lazily
 
-        self.ppe = PressureSystem(sim.kernel, options.ppe)
-        if self.multiphase:
-            # PressureSystem builds (38)'s loops; the volume form has the same signature
-            from sphkit_plugins.schemes._isph_loops import ppe_loops
-
-            self.ppe._fill, self.ppe._compact = ppe_loops(sim.kernel, True)
+        self.ppe = PressureSystem(sim.kernel, options.ppe, multiphase=self.multiphase)
         if options.ppe.solver == "cg" and (needs.walls or needs.multi_material):
             raise ConfigError(
                 "scheme.ppe.solver = 'cg': conjugate gradients need a symmetric matrix, and "
