@@ -32,15 +32,23 @@ def layout(depth: float, angle: float, length: float, dx: float, layers: int,
     pts = fill_polygon(solid, dx)
     surface = np.array([[x_beach, top], [run, 0.0], [length, 0.0], [length, top]])
     d = distance_to_polygon(pts, np.vstack([surface, surface[::-1]]))
-    # lattice points on the slope line (every one at 45 degrees) are water: decided by the
-    # distance to the line, not by the even-odd test, whose answer there is rounding luck (it
-    # left random one-particle holes along the slope, and water particles under the sand)
-    walls = pts[(d < t) & ~on_slope(pts, depth, angle, x_beach, run, dx)]
+    # lattice points on the slope line (every one at 45 degrees) are wall: decided by the
+    # distance to the line, not by the even-odd tests of fill_polygon / inside_polygon, whose
+    # answer there is rounding luck (it left random one-particle holes along the slope).
+    # Wall, not water: with water on the line the Heinrich prism's first fluid row sat a
+    # spacing closer to the slope and its WCSPH run at dx = 0.02 m blew up at t = 0.25 s.
     water = lattice(x_beach, 0.0, length, depth, dx)
+    line = on_slope(water, depth, angle, x_beach, run, dx)
+    walls = pts[d < t]
+    if len(walls):
+        from scipy.spatial import cKDTree
+
+        gap, _ = cKDTree(walls).query(water[line])
+        walls = np.vstack([walls, water[line][gap > 0.5 * dx]])
     fluid_region = np.array([[x_beach, top], [run, 0.0], [length, 0.0], [length, top]])
     above = inside_polygon(water, np.vstack([fluid_region[:2], [[length, 0.0]],
                                              [[length, depth + 1.0]], [[x_beach, depth + 1.0]]]))
-    water = water[above | on_slope(water, depth, angle, x_beach, run, dx)]
+    water = water[above & ~line]
     # keep water a lattice step away from wall particles
     from scipy.spatial import cKDTree
 
