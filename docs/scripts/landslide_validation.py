@@ -193,7 +193,16 @@ def main() -> None:
                   "gauge finds no water particle within dx of the surface its elevation comes "
                   "from a deeper particle.", ""]
         for scheme, _, over in studies:
-            lines += heinrich(tmp, quick, scheme, over["scheme"])
+            table = dict(over["scheme"])
+            if scheme == "isph_three_step":
+                # at dx = 0.02 m the default alpha = 0.25 lets a bed particle of this scene
+                # blow up at t = 0.065 s (docs/schemes/isph.md, Known limits)
+                table["alpha"] = 0.1
+            try:
+                lines += heinrich(tmp, quick, scheme, table)
+            except sphkit.SphkitError as exc:  # the page records a failed run
+                lines += [f"## Heinrich (1992) rigid slide with {scheme}", "",
+                          f"Failed: {exc}", ""]
     (OUT / "landslide.md").write_text("\n".join(lines) + "\n")
     print(f"wrote {OUT / 'landslide.md'}")
 
