@@ -21,7 +21,7 @@ import math
 
 import numpy as np
 
-from sphkit.jit import jit, prange
+from sphkit.jit import jit
 
 
 @jit
@@ -32,24 +32,6 @@ def _spmv(indptr, indices, data, x, out):
         for k in range(indptr[i], indptr[i + 1]):
             s += data[k] * x[indices[k]]
         out[i] = s
-
-
-@jit(parallel=True)
-def _spmv_threads(indptr, indices, data, x, out):
-    n = out.shape[0]
-    for i in prange(n):
-        s = 0.0
-        for k in range(indptr[i], indptr[i + 1]):
-            s += data[k] * x[indices[k]]
-        out[i] = s
-
-
-@jit
-def _product(indptr, indices, data, x, out, threaded):
-    if threaded:
-        _spmv_threads(indptr, indices, data, x, out)
-    else:
-        _spmv(indptr, indices, data, x, out)
 
 
 @jit
@@ -112,11 +94,11 @@ def _axpy_half(x, alpha, phat):
 
 
 @jit
-def bicgstab_jacobi(indptr, indices, data, diag, b, x, tol, maxiter, threaded=False):
+def bicgstab_jacobi(indptr, indices, data, diag, b, x, tol, maxiter):
     """Solve A x = b in place on ``x`` (the initial guess on entry) to the relative residual
-    ``tol`` (of ||b||), preconditioned by diag (all ones: none); ``threaded``: the
-    matrix-vector products on numba's threads. Returns (iterations, status): status 0
-    converged, 1 iteration cap reached, 2 breakdown (rho or omega vanished)."""
+    ``tol`` (of ||b||), preconditioned by diag (all ones: none). Returns (iterations,
+    status): status 0 converged, 1 iteration cap reached, 2 breakdown (rho or omega
+    vanished)."""
     n = b.shape[0]
     dinv = np.empty(n)
     for i in range(n):
@@ -146,7 +128,7 @@ def bicgstab_jacobi(indptr, indices, data, diag, b, x, tol, maxiter, threaded=Fa
             return it - 1, 2
         beta = (rho / rho_old) * (alpha / omega)
         _direction(p, r, v, beta, omega, dinv, phat)
-        _product(indptr, indices, data, phat, v, threaded)
+        _spmv(indptr, indices, data, phat, v)
         r0v = _dot(r0, v)
         if r0v == 0.0:
             return it - 1, 2
@@ -155,7 +137,7 @@ def bicgstab_jacobi(indptr, indices, data, diag, b, x, tol, maxiter, threaded=Fa
         if ss <= target2:
             _axpy_half(x, alpha, phat)
             return it, 0
-        _product(indptr, indices, data, shat, t, threaded)
+        _spmv(indptr, indices, data, shat, t)
         ts, tt = _ts_tt(t, s)
         omega = ts / tt if tt > 0.0 else 0.0
         rho_old = rho
