@@ -187,7 +187,8 @@ def plot_vector_probe(ds: xr.Dataset, probe: str, refs: Sequence[Reference], pat
     for ax in axes[len(times):]:
         ax.set_visible(False)
     _legend_failed(axes[0], ds, ok)
-    axes[0].legend(fontsize="small")
+    if axes[0].get_legend_handles_labels()[0]:  # nothing to label when no case has data
+        axes[0].legend(fontsize="small")
     fig.suptitle(ds[probe].attrs.get("long_name", probe))
     fig.savefig(path, dpi=110)
     return path
