@@ -125,10 +125,9 @@ class BodyStage:
             mass = float(ps.m[rows].sum())
             centroid = ps.pos[rows].mean(axis=0)
             self.bodies.append(choice.cls(choice.options, sim, mass, centroid))
-        # a scheme that declares volume_forms = True uses the volume (multi-density) forms
-        # of the pressure and viscous terms; the body force is then their reaction
-        volume = bool(getattr(sim.config.scheme.cls, "volume_forms", False))
-        self._loop = body_force_loop(sim.kernel, sim.needs.viscous, volume)
+        # the body force is the reaction of the scheme's own form of the fluid terms
+        self._loop = body_force_loop(sim.kernel, sim.needs.viscous,
+                                     sim.config.scheme.cls.volume_forms)
         sim.setup.probes.extend(_BodyProbe(f"{b.options.body}_{q}", units, long, k, q)
                                 for k, b in enumerate(self.bodies)
                                 for q, units, long in _BODY_PROBES)

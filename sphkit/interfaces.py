@@ -99,6 +99,9 @@ class Scheme(Plugin):
     #: whether the scheme moves rigid bodies (calls the body stage); assembly refuses
     #: [[bodies]] for a scheme that does not
     supports_bodies: ClassVar[bool] = False
+    #: whether, in scenes with bodies, the scheme's pressure and viscous terms are the volume
+    #: (V = m / rho) forms; the body stage then sums their reaction on body particles
+    volume_forms: ClassVar[bool] = False
 
     def __init__(self, options: Options, sim: Simulation) -> None:
         self.options = options

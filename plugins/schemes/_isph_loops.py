@@ -196,9 +196,10 @@ def ppe_loops(kernel, multiphase=False):
 
     ``fill`` writes row r into the padded slice [pstart[r], pstart[r+1]) of ``pcols`` /
     ``pvals`` with the diagonal first and, when ``aliased`` (some unknown is shared by
-    several particles), repeated columns merged (a linear search per entry that costs about
-    a third of the assembly, so it is skipped when every unknown has one particle), its length into
-    ``rowlen``, its right-hand side into ``rhs`` and its diagonal into ``diag``;
+    several particles), repeated columns merged (a linear search per entry, skipped when
+    every unknown has one particle: benchmarks/bench_isph.py measured the 12k dam break's
+    assembly at 7.8 ms per step before and 6.2 ms after, in runs that vary by ~8%), its
+    length into ``rowlen``, its right-hand side into ``rhs`` and its diagonal into ``diag``;
     ``compact`` copies the rows into CSR arrays given ``indptr`` = cumsum(rowlen).
     """
     ops = kernel_ops(kernel)

@@ -150,7 +150,7 @@ class ISPHThreeStep(Scheme):
                 "section 2.5 (REFERENCE.md)")
     Options = ISPHOptions
     supports_bodies = True
-    volume_forms = True  # multi-density scenes (and bodies) use the volume forms
+    volume_forms = True  # bodies make a scene multi-density: see self.multiphase
 
     @classmethod
     def stages(cls, options: ISPHOptions, needs: Needs) -> list[Stage]:
