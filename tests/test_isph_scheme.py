@@ -136,36 +136,50 @@ def one_step_system(examples, steps=12, dx_fraction=24):
 
 
 def test_three_solvers_agree_on_one_dam_break_step(examples):
-    """bicgstab (Jacobi-preconditioned), sparse LU and the paper's Jacobi iteration (39) on
-    the same assembled system: each meets its tolerance on the true residual, and the
-    pressures agree to the accuracy that tolerance implies (relative residual 1e-8 times a
-    condition-number allowance of 1e3); their costs are printed."""
+    """bicgstab (aggregation-multigrid and Jacobi preconditioned), sparse LU and the paper's
+    Jacobi iteration (39) on the same assembled system: each meets its tolerance on the true
+    residual, and the pressures agree to the accuracy that tolerance implies (relative
+    residual 1e-8 times a condition-number allowance of 1e3); their costs are printed."""
     ppe, x0 = one_step_system(examples)
     results = {}
-    for solver, tol in [("bicgstab", 1e-8), ("direct", 1e-8), ("jacobi", 1e-8)]:
+    for label, solver, pre in [("bicgstab+aggregation", "bicgstab", "aggregation"),
+                               ("bicgstab+jacobi", "bicgstab", "jacobi"),
+                               ("direct", "direct", "none"), ("jacobi", "jacobi", "none")]:
         x = x0.copy()
         t0 = time.perf_counter()
-        res = ppe.solve(x, PPEOptions(solver=solver, tolerance=tol, max_iterations=200000))
-        results[solver] = (x, res, time.perf_counter() - t0)
-        assert res.converged, (solver, res)
-        assert res.residual <= tol * (1 + 1e-6) or solver == "direct"
+        res = ppe.solve(x, PPEOptions(solver=solver, preconditioner=pre, tolerance=1e-8,
+                                      max_iterations=200000))
+        results[label] = (x, res, time.perf_counter() - t0)
+        assert res.converged, (label, res)
+        assert res.residual <= 1e-8 * (1 + 1e-6) or solver == "direct"
+    # the multigrid cycle takes a fraction of the Jacobi-preconditioned iterations
+    assert (results["bicgstab+aggregation"][1].iterations
+            <= 0.25 * results["bicgstab+jacobi"][1].iterations)
     ref = results["direct"][0]
     print(f"\nPPE of {len(ref)} unknowns, nnz {ppe.matrix.nnz}:")
     for solver, (x, res, wall) in results.items():
         err = np.linalg.norm(x - ref) / np.linalg.norm(ref)
-        print(f"  {solver:9s} iterations {res.iterations:6d}  residual {res.residual:.2e}  "
+        print(f"  {solver:20s} iterations {res.iterations:6d}  residual {res.residual:.2e}  "
               f"|p - p_direct| / |p_direct| {err:.2e}  {1e3 * wall:8.2f} ms")
         assert err <= 1e3 * 1e-8
 
 
 def test_compiled_bicgstab_matches_scipys_on_one_dam_break_step(examples):
-    """sphkit's compiled BiCGSTAB (the default) and scipy's, both Jacobi-preconditioned from
-    the same warm start, meet the tolerance on the true residual and agree with the LU
+    """sphkit's compiled BiCGSTAB (the default) and scipy's, with the same preconditioner
+    (the multigrid cycle, then the inverse diagonal) from the same warm start, meet the tolerance on the true residual and agree with the LU
     solution to within what that tolerance allows (1e-8 residual, condition allowance 1e3);
     their iteration counts agree within 20% (the same algorithm; rounding differs)."""
     ppe, x0 = one_step_system(examples)
-    opts = PPEOptions(solver="bicgstab", tolerance=1e-8, max_iterations=5000)
     ref = spla.spsolve(ppe.matrix.tocsc(), ppe.rhs)
+    for pre in ("aggregation", "jacobi"):
+        _compiled_matches_scipy(ppe, x0, ref, pre)
+    with pytest.raises(ValueError, match="backend 'cupy'"):
+        ppe.solve(x0.copy(), PPEOptions(), backend="cupy")
+
+
+def _compiled_matches_scipy(ppe, x0, ref, preconditioner):
+    opts = PPEOptions(solver="bicgstab", preconditioner=preconditioner, tolerance=1e-8,
+                      max_iterations=5000)
     out = {}
     for backend in ("numba", "scipy"):
         x = x0.copy()
@@ -174,10 +188,8 @@ def test_compiled_bicgstab_matches_scipys_on_one_dam_break_step(examples):
         assert res.converged and res.residual <= 1e-8 * (1 + 1e-6), (backend, res)
         assert np.linalg.norm(x - ref) / np.linalg.norm(ref) <= 1e3 * 1e-8
     n, s = out["numba"].iterations, out["scipy"].iterations
-    print(f"\niterations: compiled {n}, scipy {s}")
+    print(f"\n{preconditioner}: iterations compiled {n}, scipy {s}")
     assert abs(n - s) <= 0.2 * s + 2
-    with pytest.raises(ValueError, match="backend 'cupy'"):
-        ppe.solve(x0.copy(), opts, backend="cupy")
 
 
 def test_unconverged_solve_is_reported_then_stops_past_the_bound(examples, tmp_path):

@@ -4,9 +4,10 @@ Assembly goes straight from the neighbour pair list into CSR in two jitted passe
 a padded buffer sized from the pair list, then a compaction), with int32 indices so that
 scipy.sparse wraps the arrays without a copy; the buffers are kept and grown, never rebuilt
 per step. Solvers: scipy's preconditioned Krylov methods, a sparse direct solve, and the
-paper's explicit Jacobi iteration (eq. 39). BiCGSTAB with the Jacobi preconditioner (or
-none), the default, runs sphkit's compiled iteration (plugins/schemes/_krylov.py; scipy's is
-kept for comparison, ``backend="scipy"``), the other combinations run scipy's. Every solve
+paper's explicit Jacobi iteration (eq. 39). BiCGSTAB with the aggregation-multigrid
+preconditioner (the default; plugins/schemes/_amg.py), the Jacobi one or none runs sphkit's
+compiled iteration (plugins/schemes/_krylov.py; scipy's is kept for comparison,
+``backend="scipy"``), the other combinations run scipy's. Every solve
 reports its iterations and the true relative residual ||b - A x|| / ||b||, computed after
 the solve.
 """
@@ -21,6 +22,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from sphkit.errors import ConfigError
+from sphkit_plugins.schemes._amg import build_hierarchy, solve_amg, vcycle
 from sphkit_plugins.schemes._isph_loops import jacobi_solve, ppe_loops
 from sphkit_plugins.schemes._krylov import bicgstab_jacobi
 
@@ -109,6 +111,7 @@ class PressureSystem:
         self.matrix: sp.csr_matrix | None = None
         self.rhs: np.ndarray | None = None
         self.diag: np.ndarray | None = None
+        self.hierarchy = None  # the last solve's multigrid hierarchy (aggregation)
 
     # -- assembly ----------------------------------------------------------------------------
     def assemble(self, rowpart, rowtype, col, pfix, src, pos, rho, m, kind, start, index, h,
@@ -153,6 +156,9 @@ class PressureSystem:
             return None
         if kind == "jacobi":
             return sp.dia_matrix((1.0 / diag, [0]), shape=A.shape)
+        if kind == "aggregation":
+            hier = build_hierarchy(A.indptr, A.indices, A.data, diag)
+            return spla.LinearOperator(A.shape, lambda r: vcycle(hier, r))
         if kind == "ilu":
             ilu = spla.spilu(A.tocsc(), drop_tol=o.ilu_drop_tolerance,
                              fill_factor=o.ilu_fill_factor)
@@ -185,6 +191,12 @@ class PressureSystem:
         if o.solver == "jacobi":
             it, _ = jacobi_solve(A.indptr, A.indices, A.data, diag, b, x, o.tolerance,
                                  o.max_iterations)
+        elif (o.solver == "bicgstab" and o.preconditioner == "aggregation"
+              and backend == "numba"):
+            hier = build_hierarchy(A.indptr, A.indices, A.data, diag)
+            setup = time.perf_counter() - t0
+            it, _ = solve_amg(hier, b, x, o.tolerance, o.max_iterations)
+            self.hierarchy = hier
         elif (o.solver == "bicgstab" and o.preconditioner in ("jacobi", "none")
               and backend == "numba"):
             d = diag if o.preconditioner == "jacobi" else np.ones_like(diag)

@@ -56,8 +56,10 @@ class PPEOptions(Options):
     solver: Literal["bicgstab", "cg", "gmres", "direct", "jacobi"] = Field(
         "bicgstab", description="bicgstab, cg, gmres (scipy, preconditioned), direct "
         "(sparse LU) or jacobi (the paper's explicit iteration, eq. 39)")
-    preconditioner: Literal["jacobi", "ilu", "amg", "none"] = Field(
-        "jacobi", description="preconditioner of the Krylov solvers (amg needs pyamg)")
+    preconditioner: Literal["aggregation", "jacobi", "ilu", "amg", "none"] = Field(
+        "aggregation", description="preconditioner of the Krylov solvers: aggregation "
+        "(sphkit's compiled aggregation multigrid, one V-cycle), jacobi (inverse diagonal), "
+        "ilu (scipy's spilu), amg (pyamg's smoothed aggregation; needs pyamg) or none")
     tolerance: float = Field(1e-4, gt=0, lt=1,
                              description="relative residual ||b - Ax|| / ||b|| to reach")
     max_iterations: int = Field(

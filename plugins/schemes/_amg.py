@@ -1,0 +1,367 @@
+"""Aggregation multigrid preconditioner for the PPE, and BiCGSTAB preconditioned by it,
+compiled with numba.
+
+Why: with the Jacobi preconditioner BiCGSTAB needs 90-170 iterations per step on the
+10k-unknown PPE of the 12k-particle dam break, because the diagonal does nothing for the
+smooth (long-wave) part of the error, and the warm start helps little: the previous step's
+pressure leaves a residual of 0.5-0.9 ||b|| (the particle-scale part of the pressure changes
+every step). A multigrid cycle removes smooth and rough error alike, so the iteration count
+no longer grows with the resolution.
+
+The hierarchy is rebuilt every solve, since the matrix changes every step, so its setup
+must cost a few matrix-vector products, not the ~100 ms of a smoothed-aggregation setup
+(pyamg, measured). It is therefore the plain (unsmoothed) aggregation of Notay (2010,
+Electron. Trans. Numer. Anal. 37:123-146; "Aggregation-based algebraic multigrid"): each
+level pairs every unknown with its most strongly coupled unpaired neighbour, twice, so that
+aggregates hold about four unknowns; the coarse matrix is the Galerkin product P^T A P with
+the piecewise-constant prolongation P (a sum over aggregates, one pass over the non-zeros);
+the coarsest level (at most ``COARSEST`` unknowns) is solved by a dense inverse. The cycle
+is a V-cycle with one forward Gauss-Seidel sweep before and one backward sweep after the
+coarse correction, and the coarse correction scaled by ``OVERCORRECTION`` (a piecewise-
+constant prolongation under-estimates the smooth error; Blaheta 1986, Vanek et al. 1996),
+values chosen by measurement (docs/schemes/isph.md, Speed). The matrix need not be
+symmetric: the pairing reads each row's own couplings, and the outer BiCGSTAB (right-
+preconditioned, so its residual is that of the original system) does not need a symmetric
+preconditioner.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from sphkit.jit import jit
+from sphkit_plugins.schemes._krylov import _dot, _spmv, _ts_tt
+
+#: a level with at most this many unknowns is solved exactly (dense inverse)
+COARSEST = 150
+#: scale of the coarse-grid correction in the V-cycle
+OVERCORRECTION = 1.6
+#: most levels of a hierarchy
+MAX_LEVELS = 12
+
+
+@jit
+def _pairing(indptr, indices, data, diag):
+    """Pair each unknown with its unpaired neighbour of the most negative coupling relative to
+    the diagonal (a_ij / a_ii, row i's own entries); an unknown with no negative coupling to
+    an unpaired neighbour stays alone. Returns (aggregate of each unknown (uint32),
+    aggregates)."""
+    n = indptr.shape[0] - 1
+    paired = np.zeros(n, dtype=np.bool_)
+    agg = np.empty(n, dtype=np.uint32)
+    nc = 0
+    for i in range(n):
+        if paired[i]:
+            continue
+        best = n
+        strongest = 0.0
+        scale = 1.0 / diag[i] if diag[i] != 0.0 else 0.0
+        for k in range(indptr[i], indptr[i + 1]):
+            j = indices[k]
+            if paired[j] or j == i:
+                continue
+            c = data[k] * scale
+            if c < strongest:
+                strongest = c
+                best = j
+        paired[i] = True
+        agg[i] = nc
+        if best < n:
+            paired[best] = True
+            agg[best] = nc
+        nc += 1
+    return agg, nc
+
+
+@jit
+def _galerkin(indptr, indices, data, agg, nc):
+    """P^T A P for the piecewise-constant prolongation of ``agg``: entry (I, J) is the sum of
+    a_ij over i in aggregate I and j in aggregate J. Returns the coarse CSR arrays (uint32
+    indices) and its diagonal."""
+    n = indptr.shape[0] - 1
+    # fine rows grouped by aggregate (counting sort)
+    first = np.zeros(nc + 1, dtype=np.int64)
+    for i in range(n):
+        first[agg[i] + 1] += 1
+    for c in range(nc):
+        first[c + 1] += first[c]
+    fill = first[:-1].copy()
+    rows = np.empty(n, dtype=np.uint32)
+    for i in range(n):
+        a = agg[i]
+        rows[fill[a]] = i
+        fill[a] += 1
+    cptr = np.zeros(nc + 1, dtype=np.uint32)
+    cind = np.empty(indptr[n], dtype=np.uint32)
+    cval = np.empty(indptr[n])
+    slot = np.full(nc, -1, dtype=np.int64)
+    cdiag = np.zeros(nc)
+    pos = 0
+    for c in range(nc):
+        row0 = pos
+        for q in range(first[c], first[c + 1]):
+            i = rows[q]
+            for k in range(indptr[i], indptr[i + 1]):
+                col = agg[indices[k]]
+                s = slot[col]
+                if s < row0:
+                    slot[col] = pos
+                    cind[pos] = col
+                    cval[pos] = data[k]
+                    pos += 1
+                else:
+                    cval[s] += data[k]
+        cptr[c + 1] = pos
+        for k in range(row0, pos):
+            if cind[k] == c:
+                cdiag[c] = cval[k]
+    return cptr, cind[:pos].copy(), cval[:pos].copy(), cdiag
+
+
+@jit
+def _compose(agg1, agg2):
+    out = np.empty(agg1.shape[0], dtype=np.uint32)
+    for i in range(agg1.shape[0]):
+        out[i] = agg2[agg1[i]]
+    return out
+
+
+@dataclass
+class Hierarchy:
+    """The levels of an aggregation hierarchy, concatenated: level l's rows are
+    ``row_off[l]:row_off[l+1]`` of every per-row array, its CSR row pointers
+    ``ptr_off[l]:ptr_off[l] + n_l + 1`` (local to the level's non-zeros, which start at
+    ``nnz_off[l]``), ``agg`` maps level l's rows to level l+1's (levels 0..L-2) and
+    ``coarse_inverse`` is the dense inverse of the last level. Index arrays are uint32 (see
+    _krylov.py for why unsigned)."""
+
+    row_off: np.ndarray
+    ptr_off: np.ndarray
+    nnz_off: np.ndarray
+    indptr: np.ndarray
+    indices: np.ndarray
+    data: np.ndarray
+    dinv: np.ndarray
+    agg: np.ndarray
+    coarse_inverse: np.ndarray
+
+    @property
+    def levels(self) -> int:
+        return len(self.row_off) - 1
+
+    @property
+    def sizes(self) -> list[int]:
+        return [int(b - a) for a, b in zip(self.row_off[:-1], self.row_off[1:], strict=True)]
+
+
+def build_hierarchy(indptr: np.ndarray, indices: np.ndarray, data: np.ndarray,
+                    diag: np.ndarray, coarsest: int = COARSEST,
+                    max_levels: int = MAX_LEVELS) -> Hierarchy:
+    """Aggregation hierarchy of the CSR matrix (indices of any integer type below 2^32);
+    ``diag`` its diagonal. Levels are added until one has at most ``coarsest`` unknowns,
+    coarsening stalls (fewer than 1.5 unknowns per aggregate), or ``max_levels`` is
+    reached."""
+    ptr = np.ascontiguousarray(indptr, dtype=np.uint32)
+    ind = np.ascontiguousarray(indices, dtype=np.uint32)
+    val = np.ascontiguousarray(data, dtype=np.float64)
+    d = np.ascontiguousarray(diag, dtype=np.float64)
+    levels = [(ptr, ind, val, d)]
+    aggs = []
+    while len(levels) < max_levels and len(levels[-1][3]) > coarsest:
+        p, i_, v, dg = levels[-1]
+        n = len(dg)
+        a1, n1 = _pairing(p, i_, v, dg)
+        p1, i1, v1, d1 = _galerkin(p, i_, v, a1, n1)
+        a2, n2 = _pairing(p1, i1, v1, d1)
+        if n2 > n / 1.5:
+            break
+        aggs.append(_compose(a1, a2))
+        levels.append(_galerkin(p1, i1, v1, a2, n2))
+    sizes = [len(lv[3]) for lv in levels]
+    row_off = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
+    ptr_off = np.concatenate([[0], np.cumsum([s + 1 for s in sizes])]).astype(np.int64)
+    nnz_off = np.concatenate([[0], np.cumsum([len(lv[1]) for lv in levels])]).astype(np.int64)
+    dg_all = np.concatenate([lv[3] for lv in levels])
+    with np.errstate(divide="ignore"):
+        dinv = np.where(dg_all != 0.0, 1.0 / dg_all, 0.0)
+    last = levels[-1]
+    m = sizes[-1]
+    dense = np.zeros((m, m))
+    rows = np.repeat(np.arange(m), np.diff(last[0].astype(np.int64)))
+    np.add.at(dense, (rows, last[1].astype(np.int64)), last[2])
+    try:
+        cinv = np.linalg.inv(dense)
+    except np.linalg.LinAlgError:
+        cinv = np.linalg.pinv(dense)
+    agg = np.concatenate(aggs) if aggs else np.zeros(0, dtype=np.uint32)
+    return Hierarchy(row_off, ptr_off, nnz_off,
+                     np.concatenate([lv[0] for lv in levels]),
+                     np.concatenate([lv[1] for lv in levels]),
+                     np.concatenate([lv[2] for lv in levels]), dinv, agg, cinv)
+
+
+@jit
+def _smooth_down(ptr, ind, val, dinv, b, x, agg, bc):
+    """Forward Gauss-Seidel from x = 0 on one level, then its residual summed into the next
+    level's right-hand side ``bc``."""
+    n = b.shape[0]
+    for c in range(bc.shape[0]):
+        bc[c] = 0.0
+    for i in range(n):
+        s = b[i]
+        for k in range(ptr[i], ptr[i + 1]):
+            j = ind[k]
+            if j < i:
+                s -= val[k] * x[j]
+        x[i] = s * dinv[i]
+    for i in range(n):
+        s = b[i]
+        for k in range(ptr[i], ptr[i + 1]):
+            s -= val[k] * x[ind[k]]
+        bc[agg[i]] += s
+
+
+@jit
+def _smooth_up(ptr, ind, val, dinv, b, x, agg, xc, omega):
+    """The coarse correction (scaled by ``omega``) added on one level, then a backward
+    Gauss-Seidel sweep."""
+    n = b.shape[0]
+    for i in range(n):
+        x[i] += omega * xc[agg[i]]
+    for i in range(n - 1, -1, -1):
+        s = b[i]
+        for k in range(ptr[i], ptr[i + 1]):
+            s -= val[k] * x[ind[k]]
+        x[i] += s * dinv[i]
+
+
+@jit
+def _vcycle(row_off, ptr_off, nnz_off, indptr, indices, data, dinv, agg, cinv, omega, r, z,
+            bb, xx):
+    """z = M^-1 r by one V-cycle; bb, xx: scratch of the total size of all levels."""
+    nlev = row_off.shape[0] - 1
+    n0 = row_off[1]
+    for i in range(n0):
+        bb[i] = r[i]
+    for lev in range(nlev - 1):
+        r0 = row_off[lev]
+        r1 = row_off[lev + 1]
+        p0 = ptr_off[lev]
+        _smooth_down(indptr[p0:p0 + r1 - r0 + 1], indices[nnz_off[lev]:nnz_off[lev + 1]],
+                     data[nnz_off[lev]:nnz_off[lev + 1]], dinv[r0:r1], bb[r0:r1], xx[r0:r1],
+                     agg[r0:r1], bb[r1:row_off[lev + 2]])
+    rl = row_off[nlev - 1]
+    nl = row_off[nlev] - rl
+    for i in range(nl):
+        s = 0.0
+        for j in range(nl):
+            s += cinv[i, j] * bb[rl + j]
+        xx[rl + i] = s
+    for lev in range(nlev - 2, -1, -1):
+        r0 = row_off[lev]
+        r1 = row_off[lev + 1]
+        p0 = ptr_off[lev]
+        _smooth_up(indptr[p0:p0 + r1 - r0 + 1], indices[nnz_off[lev]:nnz_off[lev + 1]],
+                   data[nnz_off[lev]:nnz_off[lev + 1]], dinv[r0:r1], bb[r0:r1], xx[r0:r1],
+                   agg[r0:r1], xx[r1:row_off[lev + 2]], omega)
+    for i in range(n0):
+        z[i] = xx[i]
+
+
+@jit
+def bicgstab_amg(indptr, indices, data, b, x, tol, maxiter, row_off, ptr_off, nnz_off,
+                 hptr, hind, hval, dinv, agg, cinv, omega):
+    """BiCGSTAB (right-preconditioned by one V-cycle of the hierarchy) on A x = b, in place
+    on ``x`` (the initial guess on entry), to ||b - A x|| <= tol ||b||. Returns (iterations,
+    status): 0 converged, 1 iteration cap reached, 2 breakdown."""
+    n = b.shape[0]
+    total = row_off[row_off.shape[0] - 1]
+    bb = np.empty(total)
+    xx = np.empty(total)
+    r = np.empty(n)
+    _spmv(indptr, indices, data, x, r)
+    for i in range(n):
+        r[i] = b[i] - r[i]
+    bnorm = math.sqrt(_dot(b, b))
+    target2 = (tol * bnorm) ** 2
+    rr = _dot(r, r)
+    if rr <= target2:
+        return 0, 0
+    r0 = r.copy()
+    p = np.zeros(n)
+    v = np.zeros(n)
+    s = np.empty(n)
+    t = np.empty(n)
+    phat = np.empty(n)
+    shat = np.empty(n)
+    rho_old = 1.0
+    alpha = 1.0
+    omega_k = 1.0
+    rho = rr
+    for it in range(1, maxiter + 1):
+        if rho == 0.0 or omega_k == 0.0:
+            return it - 1, 2
+        beta = (rho / rho_old) * (alpha / omega_k)
+        for i in range(n):
+            p[i] = r[i] + beta * (p[i] - omega_k * v[i])
+        _vcycle(row_off, ptr_off, nnz_off, hptr, hind, hval, dinv, agg, cinv, omega, p,
+                phat, bb, xx)
+        _spmv(indptr, indices, data, phat, v)
+        r0v = _dot(r0, v)
+        if r0v == 0.0:
+            return it - 1, 2
+        alpha = rho / r0v
+        ss = 0.0
+        for i in range(n):
+            si = r[i] - alpha * v[i]
+            s[i] = si
+            ss += si * si
+        if ss <= target2:
+            for i in range(n):
+                x[i] += alpha * phat[i]
+            return it, 0
+        _vcycle(row_off, ptr_off, nnz_off, hptr, hind, hval, dinv, agg, cinv, omega, s,
+                shat, bb, xx)
+        _spmv(indptr, indices, data, shat, t)
+        ts, tt = _ts_tt(t, s)
+        omega_k = ts / tt if tt > 0.0 else 0.0
+        rho_old = rho
+        rr = 0.0
+        rho = 0.0
+        for i in range(n):
+            x[i] += alpha * phat[i] + omega_k * shat[i]
+            ri = s[i] - omega_k * t[i]
+            r[i] = ri
+            rr += ri * ri
+            rho += r0[i] * ri
+        if rr <= target2:
+            return it, 0
+    return maxiter, 1
+
+
+def vcycle(hier: Hierarchy, r: np.ndarray, omega: float = OVERCORRECTION) -> np.ndarray:
+    """One V-cycle of ``hier`` applied to ``r`` (the preconditioner as a function, for
+    scipy's solvers)."""
+    total = int(hier.row_off[-1])
+    z = np.empty(len(r))
+    _vcycle(hier.row_off, hier.ptr_off, hier.nnz_off, hier.indptr, hier.indices, hier.data,
+            hier.dinv, hier.agg, hier.coarse_inverse, omega,
+            np.ascontiguousarray(r, dtype=np.float64).ravel(), z, np.empty(total),
+            np.empty(total))
+    return z
+
+
+def solve_amg(hier: Hierarchy, b: np.ndarray, x: np.ndarray, tol: float, maxiter: int,
+              omega: float = OVERCORRECTION) -> tuple[int, int]:
+    """Solve A x = b in place on ``x`` (the initial guess on entry) by BiCGSTAB
+    preconditioned with ``hier`` (built from A by :func:`build_hierarchy`; its level 0 is
+    A). Returns (iterations, status), as :func:`bicgstab_amg`."""
+    n0 = int(hier.row_off[1])
+    nnz0 = int(hier.nnz_off[1])
+    return bicgstab_amg(hier.indptr[:n0 + 1], hier.indices[:nnz0], hier.data[:nnz0], b, x,
+                        tol, maxiter, hier.row_off, hier.ptr_off, hier.nnz_off, hier.indptr,
+                        hier.indices, hier.data, hier.dinv, hier.agg, hier.coarse_inverse,
+                        omega)

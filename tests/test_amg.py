@@ -1,0 +1,139 @@
+"""The aggregation multigrid of the PPE (plugins/schemes/_amg.py): its pieces against their
+definitions, and BiCGSTAB preconditioned by it on model problems with known solutions."""
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from sphkit_plugins.schemes import _amg
+
+
+def poisson(n: int) -> sp.csr_matrix:
+    """The 5-point Laplacian (times h^2) on an n x n grid with Dirichlet walls."""
+    t = sp.diags([-1.0, 2.0, -1.0], [-1, 0, 1], shape=(n, n))
+    eye = sp.identity(n)
+    return sp.csr_matrix(sp.kron(eye, t) + sp.kron(t, eye))
+
+
+def convection_diffusion(n: int, peclet: float) -> sp.csr_matrix:
+    """Upwinded convection-diffusion on an n x n grid (a non-symmetric M-matrix): cell
+    Peclet number ``peclet`` along x."""
+    t = sp.diags([-1.0 - peclet, 2.0 + peclet, -1.0], [-1, 0, 1], shape=(n, n))
+    d = sp.diags([-1.0, 2.0, -1.0], [-1, 0, 1], shape=(n, n))
+    eye = sp.identity(n)
+    return sp.csr_matrix(sp.kron(eye, t) + sp.kron(d, eye))
+
+
+def hierarchy(A):
+    return _amg.build_hierarchy(A.indptr, A.indices, A.data, A.diagonal())
+
+
+def test_pairing_puts_every_unknown_in_one_aggregate_of_at_most_two():
+    A = poisson(20)
+    agg, nc = _amg._pairing(A.indptr.astype(np.uint32), A.indices.astype(np.uint32), A.data,
+                            A.diagonal())
+    sizes = np.bincount(agg, minlength=nc)
+    assert agg.max() == nc - 1 and sizes.min() >= 1 and sizes.max() <= 2
+    # on a connected grid greedy matching leaves few unknowns alone
+    assert nc <= 0.6 * A.shape[0]
+    # a pair is always two coupled unknowns
+    for c in np.flatnonzero(sizes == 2)[:50]:
+        i, j = np.flatnonzero(agg == c)
+        assert A[i, j] != 0
+
+
+def test_galerkin_product_equals_pt_a_p():
+    rng = np.random.default_rng(3)
+    A = convection_diffusion(15, 0.7)
+    n = A.shape[0]
+    agg = rng.integers(0, 40, size=n).astype(np.uint32)
+    agg[:40] = np.arange(40)  # every aggregate used
+    ptr, ind, val, diag = _amg._galerkin(A.indptr.astype(np.uint32),
+                                         A.indices.astype(np.uint32), A.data, agg, 40)
+    coarse = sp.csr_matrix((val, ind, ptr), shape=(40, 40)).toarray()
+    P = sp.csr_matrix((np.ones(n), (np.arange(n), agg.astype(np.int64))), shape=(n, 40))
+    expected = (P.T @ A @ P).toarray()
+    np.testing.assert_allclose(coarse, expected, rtol=1e-13, atol=1e-13)
+    np.testing.assert_allclose(diag, np.diag(expected), rtol=1e-13)
+
+
+def test_hierarchy_coarsens_by_about_four_per_level():
+    h = hierarchy(poisson(96))
+    sizes = h.sizes
+    assert sizes[0] == 96 * 96 and sizes[-1] <= _amg.COARSEST
+    ratios = np.array(sizes[:-1]) / np.array(sizes[1:])
+    assert np.all(ratios > 2.5) and np.all(ratios < 4.5), sizes
+
+
+@pytest.mark.parametrize("n", [32, 64, 128])
+def test_poisson_converges_in_a_size_independent_number_of_iterations(n):
+    """A smooth exact solution: the preconditioned solve meets the tolerance on the true
+    residual, lands within what the tolerance allows of the exact discrete solution, and
+    its iteration count stays bounded as the grid is refined (Jacobi-BiCGSTAB's grows like
+    n); measured 6, 7, 8 iterations at n = 32, 64, 128; asserted at most 12."""
+    A = poisson(n)
+    x_grid = np.linspace(0, 1, n + 2)[1:-1]
+    X, Y = np.meshgrid(x_grid, x_grid, indexing="ij")
+    exact = (np.sin(np.pi * X) * np.sin(2 * np.pi * Y)).ravel() + 0.1 * X.ravel()
+    b = A @ exact
+    x = np.zeros_like(b)
+    it, status = _amg.solve_amg(hierarchy(A), b, x, 1e-8, 200)
+    res = np.linalg.norm(b - A @ x) / np.linalg.norm(b)
+    assert status == 0 and res <= 1e-8
+    # error <= condition number x residual; cond of this Laplacian ~ (2 n / pi)^2
+    cond = (2 * n / np.pi) ** 2
+    assert np.linalg.norm(x - exact) / np.linalg.norm(exact) <= cond * 1e-8
+    assert it <= 12, it
+
+
+def test_non_symmetric_matrix():
+    A = convection_diffusion(60, 2.0)
+    rng = np.random.default_rng(0)
+    b = rng.standard_normal(A.shape[0])
+    x = np.zeros_like(b)
+    it, status = _amg.solve_amg(hierarchy(A), b, x, 1e-10, 200)
+    ref = spla.spsolve(A.tocsc(), b)
+    assert status == 0 and np.linalg.norm(b - A @ x) <= 1e-10 * np.linalg.norm(b)
+    assert np.linalg.norm(x - ref) / np.linalg.norm(ref) <= 1e-6
+    assert it <= 30, it  # 17 measured
+
+
+def test_warm_start_at_the_solution_takes_no_iteration():
+    A = poisson(30)
+    b = A @ np.ones(A.shape[0])
+    x = np.ones(A.shape[0])
+    it, status = _amg.solve_amg(hierarchy(A), b, x, 1e-8, 50)
+    assert (it, status) == (0, 0)
+    np.testing.assert_array_equal(x, 1.0)
+
+
+def test_small_matrix_is_one_exact_level():
+    """Below COARSEST unknowns the hierarchy is the dense inverse alone: one V-cycle is an
+    exact solve, so BiCGSTAB ends in its first half-step."""
+    A = poisson(8)
+    h = hierarchy(A)
+    assert h.levels == 1
+    b = np.arange(64, dtype=float)
+    np.testing.assert_allclose(_amg.vcycle(h, b), spla.spsolve(A.tocsc(), b), rtol=1e-12)
+    x = np.zeros(64)
+    it, status = _amg.solve_amg(h, b, x, 1e-12, 10)
+    assert it == 1 and status == 0
+
+
+def test_vcycle_is_a_convergent_iteration():
+    """As a stand-alone iteration x <- x + M^-1 (b - A x), the V-cycle contracts the error
+    on the Poisson problem (measured about 0.5 per cycle; asserted below 0.6), which a
+    preconditioner that is wrong somewhere (a transposed restriction, a sign) would not."""
+    A = poisson(64)
+    rng = np.random.default_rng(1)
+    exact = rng.standard_normal(A.shape[0])
+    b = A @ exact
+    h = hierarchy(A)
+    x = np.zeros_like(b)
+    errs = []
+    for _ in range(8):
+        x = x + _amg.vcycle(h, b - A @ x)
+        errs.append(np.linalg.norm(x - exact))
+    rate = (errs[-1] / errs[2]) ** (1 / 5)
+    assert rate < 0.6, errs
