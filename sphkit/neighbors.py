@@ -30,11 +30,12 @@ def min_image(d: float, period: float) -> float:
 
 
 @jit(parallel=True)
-def _pairs(pos, cell_start, cx, cy, ncx, ncy, px, py, rc2, offsets, out, fill):
-    """Count (``fill`` False: into ``out[i]``) or list (into ``out[offsets[i]:]``) the
-    neighbours of every particle within sqrt(rc2). Cells are numbered nx * ncy + ny, so the
-    three cells ny - 1 .. ny + 1 of a column are one contiguous run of sorted particles
-    (unless y is periodic and the run wraps): one loop per column instead of one per cell."""
+def _pairs(pos, cell_start, cx, cy, ncx, ncy, px, py, rc2, offsets, room, out, counts):
+    """Count the neighbours of every particle within sqrt(rc2) into ``counts[i]`` and list
+    the first ``room`` of them into ``out[offsets[i]:]`` (room 0: count only). Cells are
+    numbered nx * ncy + ny, so the three cells ny - 1 .. ny + 1 of a column are one
+    contiguous run of sorted particles (unless y is periodic and the run wraps): one loop
+    per column instead of one per cell."""
     n = pos.shape[0]
     for i in prange(n):
         c = 0
@@ -72,11 +73,20 @@ def _pairs(pos, cell_start, cx, cy, ncx, ncy, px, py, rc2, offsets, out, fill):
                     if py > 0.0:
                         dy = min_image(dy, py)
                     if dx * dx + dy * dy < rc2 and j != i:
-                        if fill:
+                        if c < room:
                             out[base + c] = j
                         c += 1
-        if not fill:
-            out[i] = c
+        counts[i] = c
+
+
+@jit(parallel=True)
+def _compact(buf, stride, counts, start, index):
+    """index[start[i]:start[i + 1]] = buf[i * stride:][:counts[i]]."""
+    for i in prange(counts.shape[0]):
+        b = i * stride
+        s = start[i]
+        for c in range(counts[i]):
+            index[s + c] = buf[b + c]
 
 
 @jit(parallel=True)
@@ -116,6 +126,10 @@ class NeighborList:
         self.index = np.zeros(0, dtype=np.int64)
         self.builds = 0
         self._ref: np.ndarray | None = None
+        # one-pass builds: a buffer of ``_stride`` slots per particle, sized from the last
+        # build's largest neighbour count; a particle with more falls back to two passes
+        self._stride = 0
+        self._buf = np.zeros(0, dtype=np.int64)
 
     @property
     def px(self) -> float:
@@ -169,16 +183,30 @@ class NeighborList:
         cell_start = np.searchsorted(cell, np.arange(ncell[0] * ncell[1] + 1)).astype(np.int64)
         n = len(pos)
         counts = np.zeros(n, dtype=np.int64)
-        zero = np.zeros(n + 1, dtype=np.int64)
         cx = np.ascontiguousarray(cxy[:, 0])
         cy = np.ascontiguousarray(cxy[:, 1])
-        _pairs(pos, cell_start, cx, cy, ncell[0], ncell[1], self.px, self.py, rc * rc, zero,
-               counts, False)
+        args = (pos, cell_start, cx, cy, ncell[0], ncell[1], self.px, self.py, rc * rc)
+        stride = self._stride
         start = np.zeros(n + 1, dtype=np.int64)
-        np.cumsum(counts, out=start[1:])
-        index = np.empty(start[-1], dtype=np.int64)
-        _pairs(pos, cell_start, cx, cy, ncell[0], ncell[1], self.px, self.py, rc * rc, start,
-               index, True)
+        if stride and len(self._buf) >= n * stride:
+            _pairs(*args, np.arange(n, dtype=np.int64) * stride, stride, self._buf, counts)
+            np.cumsum(counts, out=start[1:])
+            index = np.empty(start[-1], dtype=np.int64)
+            if n and counts.max() <= stride:
+                _compact(self._buf, stride, counts, start, index)
+            else:
+                _pairs(*args, start, n, index, counts)
+        else:
+            _pairs(*args, start, 0, self._buf, counts)
+            np.cumsum(counts, out=start[1:])
+            index = np.empty(start[-1], dtype=np.int64)
+            _pairs(*args, start, n, index, counts)
+        most = int(counts.max()) if n else 0
+        if most > stride or most < 0.7 * stride:
+            self._stride = int(1.2 * most) + 4
+            self._buf = np.empty(n * self._stride, dtype=np.int64)
+        elif len(self._buf) < n * stride:
+            self._buf = np.empty(int(1.1 * n) * stride, dtype=np.int64)
         self.start, self.index = start, index
         self._ref = pos.copy()
         self.builds += 1

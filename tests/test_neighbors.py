@@ -78,3 +78,22 @@ def test_wrap_moves_positions_into_the_period():
     pos = np.array([[1.2, 3.0], [-0.1, 0.0]])
     nl.wrap(pos)
     np.testing.assert_allclose(pos, [[0.2, 3.0], [0.9, 0.0]])
+
+
+def test_later_builds_list_the_same_pairs_in_one_pass_or_two():
+    """From the second build on, pairs are listed in one pass into per-particle slots sized
+    by the last build; a particle that outgrows its slots (here: the particles squeezed into
+    a quarter of the box, four times the neighbours) falls back to counting first. Both
+    paths give the k-d tree's pairs, each once."""
+    rng = np.random.default_rng(4)
+    pos = rng.random((2000, 2))
+    ps = particle_set(pos.copy())
+    nl = NeighborList(0.05, 0.01, ((0.0, 1.0), None))
+    nl.build(ps)
+    for moved in (np.clip(pos + 0.003 * rng.standard_normal(pos.shape), 0.0, 0.999), 0.5 * pos):
+        moved[:, 0] %= 1.0
+        ps.pos[:] = moved[ps.id]  # rows are in cell order; row r holds particle id[r]
+        nl.build(ps)
+        ref = reference_pairs(moved, 0.06, [1.0, 1e6])
+        assert pair_set(nl, ps) == ref
+        assert nl.pair_count == len(ref)
