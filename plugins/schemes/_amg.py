@@ -15,14 +15,21 @@ Electron. Trans. Numer. Anal. 37:123-146; "Aggregation-based algebraic multigrid
 level pairs every unknown with its most strongly coupled unpaired neighbour, twice, so that
 aggregates hold about four unknowns; the coarse matrix is the Galerkin product P^T A P with
 the piecewise-constant prolongation P (a sum over aggregates, one pass over the non-zeros);
-the coarsest level (at most ``COARSEST`` unknowns) is solved by a dense inverse. The cycle
-is a V-cycle with one forward Gauss-Seidel sweep before and one backward sweep after the
-coarse correction, and the coarse correction scaled by ``OVERCORRECTION`` (a piecewise-
-constant prolongation under-estimates the smooth error; Blaheta 1986, Vanek et al. 1996),
-values chosen by measurement (docs/schemes/isph.md, Speed). The matrix need not be
-symmetric: the pairing reads each row's own couplings, and the outer BiCGSTAB (right-
-preconditioned, so its residual is that of the original system) does not need a symmetric
-preconditioner.
+the coarsest level (at most ``COARSEST`` unknowns) is solved by a dense inverse.
+
+The cycle is a V-cycle whose coarse correction is scaled by ``OVERCORRECTION`` (a
+piecewise-constant prolongation under-corrects the smooth error) and followed by two
+backward Gauss-Seidel sweeps, with no sweep before it (the residual of x = 0 is the
+right-hand side itself, so restricting it costs no product). Measured on the dam-break PPE
+(10k unknowns, tolerance 1e-4; figures in docs/schemes/isph.md, Speed): V(1,1) takes
+5-6 iterations in about 10 ms, V(0,2) 5 iterations in about 8 ms, V(0,1) 7-8 iterations
+(but 39 against 17-21 on tests/test_amg.py's non-symmetric convection-diffusion problem);
+over-correction factors 1.4-1.8 are alike within the run-to-run spread, 1.0 doubles the
+iterations.
+
+The matrix need not be symmetric: the pairing reads each row's own couplings, and the outer
+BiCGSTAB (right-preconditioned, so its residual is that of the original system) does not
+need a symmetric preconditioner.
 """
 
 from __future__ import annotations
@@ -39,6 +46,9 @@ from sphkit_plugins.schemes._krylov import _dot, _spmv, _ts_tt
 COARSEST = 150
 #: scale of the coarse-grid correction in the V-cycle
 OVERCORRECTION = 1.6
+#: Gauss-Seidel sweeps before (0 or 1) and after the coarse correction
+PRE_SWEEPS = 0
+POST_SWEEPS = 2
 #: most levels of a hierarchy
 MAX_LEVELS = 12
 
@@ -131,13 +141,17 @@ def _compose(agg1, agg2):
 
 @dataclass
 class Hierarchy:
-    """The levels of an aggregation hierarchy, concatenated: level l's rows are
-    ``row_off[l]:row_off[l+1]`` of every per-row array, its CSR row pointers
-    ``ptr_off[l]:ptr_off[l] + n_l + 1`` (local to the level's non-zeros, which start at
-    ``nnz_off[l]``), ``agg`` maps level l's rows to level l+1's (levels 0..L-2) and
-    ``coarse_inverse`` is the dense inverse of the last level. Index arrays are uint32 (see
-    _krylov.py for why unsigned)."""
+    """The levels of an aggregation hierarchy. Level 0 is the matrix itself (``fine_*``, its
+    CSR arrays, not copied); the coarse levels are concatenated: level l's rows are
+    ``row_off[l]:row_off[l+1]`` of every per-row array (level 0 included), and for l >= 1
+    its CSR row pointers are ``indptr[ptr_off[l]:ptr_off[l] + n_l + 1]`` (local to the
+    level's non-zeros, which start at ``nnz_off[l]``); ``agg`` maps level l's rows to level
+    l+1's (levels 0..L-2) and ``coarse_inverse`` is the dense inverse of the last level.
+    Index arrays are uint32 (see _krylov.py for why unsigned)."""
 
+    fine_indptr: np.ndarray
+    fine_indices: np.ndarray
+    fine_data: np.ndarray
     row_off: np.ndarray
     ptr_off: np.ndarray
     nnz_off: np.ndarray
@@ -164,8 +178,8 @@ def build_hierarchy(indptr: np.ndarray, indices: np.ndarray, data: np.ndarray,
     ``diag`` its diagonal. Levels are added until one has at most ``coarsest`` unknowns,
     coarsening stalls (fewer than 1.5 unknowns per aggregate), or ``max_levels`` is
     reached."""
-    ptr = np.ascontiguousarray(indptr, dtype=np.uint32)
-    ind = np.ascontiguousarray(indices, dtype=np.uint32)
+    ptr = _unsigned(indptr)
+    ind = _unsigned(indices)
     val = np.ascontiguousarray(data, dtype=np.float64)
     d = np.ascontiguousarray(diag, dtype=np.float64)
     levels = [(ptr, ind, val, d)]
@@ -182,8 +196,10 @@ def build_hierarchy(indptr: np.ndarray, indices: np.ndarray, data: np.ndarray,
         levels.append(_galerkin(p1, i1, v1, a2, n2))
     sizes = [len(lv[3]) for lv in levels]
     row_off = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
-    ptr_off = np.concatenate([[0], np.cumsum([s + 1 for s in sizes])]).astype(np.int64)
-    nnz_off = np.concatenate([[0], np.cumsum([len(lv[1]) for lv in levels])]).astype(np.int64)
+    # coarse CSR arrays: level l >= 1 at ptr_off[l], nnz_off[l] (entry 0 unused)
+    ptr_off = np.concatenate([[0, 0], np.cumsum([s + 1 for s in sizes[1:]])]).astype(np.int64)
+    nnz_off = np.concatenate([[0, 0], np.cumsum([len(lv[1]) for lv in levels[1:]])]
+                             ).astype(np.int64)
     dg_all = np.concatenate([lv[3] for lv in levels])
     with np.errstate(divide="ignore"):
         dinv = np.where(dg_all != 0.0, 1.0 / dg_all, 0.0)
@@ -197,19 +213,35 @@ def build_hierarchy(indptr: np.ndarray, indices: np.ndarray, data: np.ndarray,
     except np.linalg.LinAlgError:
         cinv = np.linalg.pinv(dense)
     agg = np.concatenate(aggs) if aggs else np.zeros(0, dtype=np.uint32)
-    return Hierarchy(row_off, ptr_off, nnz_off,
-                     np.concatenate([lv[0] for lv in levels]),
-                     np.concatenate([lv[1] for lv in levels]),
-                     np.concatenate([lv[2] for lv in levels]), dinv, agg, cinv)
+    coarse = levels[1:] or [(np.zeros(0, np.uint32), np.zeros(0, np.uint32), np.zeros(0))]
+    return Hierarchy(ptr, ind, val, row_off, ptr_off, nnz_off,
+                     np.concatenate([lv[0] for lv in coarse]),
+                     np.concatenate([lv[1] for lv in coarse]),
+                     np.concatenate([lv[2] for lv in coarse]), dinv, agg, cinv)
+
+
+def _unsigned(a: np.ndarray) -> np.ndarray:
+    """A non-negative integer index array as uint32 (a view of an int32 array, no copy)."""
+    a = np.ascontiguousarray(a)
+    if a.dtype == np.uint32:
+        return a
+    if a.dtype == np.int32:
+        return a.view(np.uint32)
+    return a.astype(np.uint32)
 
 
 @jit
-def _smooth_down(ptr, ind, val, dinv, b, x, agg, bc):
-    """Forward Gauss-Seidel from x = 0 on one level, then its residual summed into the next
-    level's right-hand side ``bc``."""
+def _smooth_down(ptr, ind, val, dinv, b, x, agg, bc, sweeps):
+    """``sweeps`` (0 or 1) forward Gauss-Seidel sweeps from x = 0 on one level, then its
+    residual summed into the next level's right-hand side ``bc``."""
     n = b.shape[0]
     for c in range(bc.shape[0]):
         bc[c] = 0.0
+    if sweeps == 0:
+        for i in range(n):
+            x[i] = 0.0
+            bc[agg[i]] += b[i]
+        return
     for i in range(n):
         s = b[i]
         for k in range(ptr[i], ptr[i + 1]):
@@ -225,22 +257,34 @@ def _smooth_down(ptr, ind, val, dinv, b, x, agg, bc):
 
 
 @jit
-def _smooth_up(ptr, ind, val, dinv, b, x, agg, xc, omega):
-    """The coarse correction (scaled by ``omega``) added on one level, then a backward
-    Gauss-Seidel sweep."""
+def _smooth_up(ptr, ind, val, dinv, b, x, agg, xc, omega, sweeps):
+    """The coarse correction (scaled by ``omega``) added on one level, then ``sweeps``
+    backward Gauss-Seidel sweeps."""
     n = b.shape[0]
     for i in range(n):
         x[i] += omega * xc[agg[i]]
-    for i in range(n - 1, -1, -1):
-        s = b[i]
-        for k in range(ptr[i], ptr[i + 1]):
-            s -= val[k] * x[ind[k]]
-        x[i] += s * dinv[i]
+    for _ in range(sweeps):
+        for i in range(n - 1, -1, -1):
+            s = b[i]
+            for k in range(ptr[i], ptr[i + 1]):
+                s -= val[k] * x[ind[k]]
+            x[i] += s * dinv[i]
 
 
 @jit
-def _vcycle(row_off, ptr_off, nnz_off, indptr, indices, data, dinv, agg, cinv, omega, r, z,
-            bb, xx):
+def _level(lev, row_off, ptr_off, nnz_off, fptr, find, fval, indptr, indices, data):
+    """The CSR arrays of level ``lev``."""
+    if lev == 0:
+        return fptr, find, fval
+    n = row_off[lev + 1] - row_off[lev]
+    p0 = ptr_off[lev]
+    return (indptr[p0:p0 + n + 1], indices[nnz_off[lev]:nnz_off[lev + 1]],
+            data[nnz_off[lev]:nnz_off[lev + 1]])
+
+
+@jit
+def _vcycle(fptr, find, fval, row_off, ptr_off, nnz_off, indptr, indices, data, dinv, agg,
+            cinv, omega, r, z, bb, xx, pre, post):
     """z = M^-1 r by one V-cycle; bb, xx: scratch of the total size of all levels."""
     nlev = row_off.shape[0] - 1
     n0 = row_off[1]
@@ -249,10 +293,10 @@ def _vcycle(row_off, ptr_off, nnz_off, indptr, indices, data, dinv, agg, cinv, o
     for lev in range(nlev - 1):
         r0 = row_off[lev]
         r1 = row_off[lev + 1]
-        p0 = ptr_off[lev]
-        _smooth_down(indptr[p0:p0 + r1 - r0 + 1], indices[nnz_off[lev]:nnz_off[lev + 1]],
-                     data[nnz_off[lev]:nnz_off[lev + 1]], dinv[r0:r1], bb[r0:r1], xx[r0:r1],
-                     agg[r0:r1], bb[r1:row_off[lev + 2]])
+        ptr, ind, val = _level(lev, row_off, ptr_off, nnz_off, fptr, find, fval, indptr,
+                               indices, data)
+        _smooth_down(ptr, ind, val, dinv[r0:r1], bb[r0:r1], xx[r0:r1], agg[r0:r1],
+                     bb[r1:row_off[lev + 2]], pre)
     rl = row_off[nlev - 1]
     nl = row_off[nlev] - rl
     for i in range(nl):
@@ -263,17 +307,17 @@ def _vcycle(row_off, ptr_off, nnz_off, indptr, indices, data, dinv, agg, cinv, o
     for lev in range(nlev - 2, -1, -1):
         r0 = row_off[lev]
         r1 = row_off[lev + 1]
-        p0 = ptr_off[lev]
-        _smooth_up(indptr[p0:p0 + r1 - r0 + 1], indices[nnz_off[lev]:nnz_off[lev + 1]],
-                   data[nnz_off[lev]:nnz_off[lev + 1]], dinv[r0:r1], bb[r0:r1], xx[r0:r1],
-                   agg[r0:r1], xx[r1:row_off[lev + 2]], omega)
+        ptr, ind, val = _level(lev, row_off, ptr_off, nnz_off, fptr, find, fval, indptr,
+                               indices, data)
+        _smooth_up(ptr, ind, val, dinv[r0:r1], bb[r0:r1], xx[r0:r1], agg[r0:r1],
+                   xx[r1:row_off[lev + 2]], omega, post)
     for i in range(n0):
         z[i] = xx[i]
 
 
 @jit
 def bicgstab_amg(indptr, indices, data, b, x, tol, maxiter, row_off, ptr_off, nnz_off,
-                 hptr, hind, hval, dinv, agg, cinv, omega):
+                 hptr, hind, hval, dinv, agg, cinv, omega, pre, post):
     """BiCGSTAB (right-preconditioned by one V-cycle of the hierarchy) on A x = b, in place
     on ``x`` (the initial guess on entry), to ||b - A x|| <= tol ||b||. Returns (iterations,
     status): 0 converged, 1 iteration cap reached, 2 breakdown."""
@@ -307,8 +351,8 @@ def bicgstab_amg(indptr, indices, data, b, x, tol, maxiter, row_off, ptr_off, nn
         beta = (rho / rho_old) * (alpha / omega_k)
         for i in range(n):
             p[i] = r[i] + beta * (p[i] - omega_k * v[i])
-        _vcycle(row_off, ptr_off, nnz_off, hptr, hind, hval, dinv, agg, cinv, omega, p,
-                phat, bb, xx)
+        _vcycle(indptr, indices, data, row_off, ptr_off, nnz_off, hptr, hind, hval, dinv,
+                agg, cinv, omega, p, phat, bb, xx, pre, post)
         _spmv(indptr, indices, data, phat, v)
         r0v = _dot(r0, v)
         if r0v == 0.0:
@@ -323,8 +367,8 @@ def bicgstab_amg(indptr, indices, data, b, x, tol, maxiter, row_off, ptr_off, nn
             for i in range(n):
                 x[i] += alpha * phat[i]
             return it, 0
-        _vcycle(row_off, ptr_off, nnz_off, hptr, hind, hval, dinv, agg, cinv, omega, s,
-                shat, bb, xx)
+        _vcycle(indptr, indices, data, row_off, ptr_off, nnz_off, hptr, hind, hval, dinv,
+                agg, cinv, omega, s, shat, bb, xx, pre, post)
         _spmv(indptr, indices, data, shat, t)
         ts, tt = _ts_tt(t, s)
         omega_k = ts / tt if tt > 0.0 else 0.0
@@ -342,26 +386,27 @@ def bicgstab_amg(indptr, indices, data, b, x, tol, maxiter, row_off, ptr_off, nn
     return maxiter, 1
 
 
-def vcycle(hier: Hierarchy, r: np.ndarray, omega: float = OVERCORRECTION) -> np.ndarray:
+def vcycle(hier: Hierarchy, r: np.ndarray, omega: float = OVERCORRECTION,
+           pre: int = PRE_SWEEPS, post: int = POST_SWEEPS) -> np.ndarray:
     """One V-cycle of ``hier`` applied to ``r`` (the preconditioner as a function, for
     scipy's solvers)."""
     total = int(hier.row_off[-1])
     z = np.empty(len(r))
-    _vcycle(hier.row_off, hier.ptr_off, hier.nnz_off, hier.indptr, hier.indices, hier.data,
-            hier.dinv, hier.agg, hier.coarse_inverse, omega,
+    _vcycle(hier.fine_indptr, hier.fine_indices, hier.fine_data, hier.row_off, hier.ptr_off,
+            hier.nnz_off, hier.indptr, hier.indices, hier.data, hier.dinv, hier.agg,
+            hier.coarse_inverse, omega,
             np.ascontiguousarray(r, dtype=np.float64).ravel(), z, np.empty(total),
-            np.empty(total))
+            np.empty(total), pre, post)
     return z
 
 
 def solve_amg(hier: Hierarchy, b: np.ndarray, x: np.ndarray, tol: float, maxiter: int,
-              omega: float = OVERCORRECTION) -> tuple[int, int]:
+              omega: float = OVERCORRECTION, pre: int = PRE_SWEEPS,
+              post: int = POST_SWEEPS) -> tuple[int, int]:
     """Solve A x = b in place on ``x`` (the initial guess on entry) by BiCGSTAB
     preconditioned with ``hier`` (built from A by :func:`build_hierarchy`; its level 0 is
     A). Returns (iterations, status), as :func:`bicgstab_amg`."""
-    n0 = int(hier.row_off[1])
-    nnz0 = int(hier.nnz_off[1])
-    return bicgstab_amg(hier.indptr[:n0 + 1], hier.indices[:nnz0], hier.data[:nnz0], b, x,
-                        tol, maxiter, hier.row_off, hier.ptr_off, hier.nnz_off, hier.indptr,
+    return bicgstab_amg(hier.fine_indptr, hier.fine_indices, hier.fine_data, b, x, tol,
+                        maxiter, hier.row_off, hier.ptr_off, hier.nnz_off, hier.indptr,
                         hier.indices, hier.data, hier.dinv, hier.agg, hier.coarse_inverse,
-                        omega)
+                        omega, pre, post)

@@ -499,6 +499,51 @@ def max_norm(v, rows):
     return out.max() if rows.shape[0] else 0.0
 
 
+@jit
+def predict(rows, vel, acc, with_acc, dt, gx, gy, u_prime):
+    """Steps 1-2 on the particles in ``rows``: u** = u_t + dt (a_visc + g) (a_visc = acc
+    when ``with_acc``), and u' = u** - g dt."""
+    for t in range(rows.shape[0]):
+        i = rows[t]
+        ux = vel[i, 0]
+        uy = vel[i, 1]
+        if with_acc:
+            ux += dt * acc[i, 0]
+            uy += dt * acc[i, 1]
+        u_prime[i, 0] = ux
+        u_prime[i, 1] = uy
+        vel[i, 0] = ux + dt * gx
+        vel[i, 1] = uy + dt * gy
+
+
+@jit
+def drift(rows, pos, vel, dt):
+    """x* = x_t + dt u** for the particles in ``rows``."""
+    for t in range(rows.shape[0]):
+        i = rows[t]
+        pos[i, 0] += dt * vel[i, 0]
+        pos[i, 1] += dt * vel[i, 1]
+
+
+@jit
+def correct(rows, vel, grad_p, pos, pos_t, vel_t, dt):
+    """Step 3's projection for the particles in ``rows``: u_{t+1} = u** - dt grad_p,
+    x_{t+1} = x_t + dt (u_{t+1} + u_t) / 2; returns the largest |u_{t+1} - u_t| (m/s)."""
+    most = 0.0
+    for t in range(rows.shape[0]):
+        i = rows[t]
+        ux = vel[i, 0] - dt * grad_p[i, 0]
+        uy = vel[i, 1] - dt * grad_p[i, 1]
+        vel[i, 0] = ux
+        vel[i, 1] = uy
+        pos[i, 0] = pos_t[i, 0] + 0.5 * dt * (ux + vel_t[i, 0])
+        pos[i, 1] = pos_t[i, 1] + 0.5 * dt * (uy + vel_t[i, 1])
+        dx = ux - vel_t[i, 0]
+        dy = uy - vel_t[i, 1]
+        most = max(most, dx * dx + dy * dy)
+    return math.sqrt(most)
+
+
 @functools.cache
 def wall_impact_loop(kernel):
     """Explicit pressure of wall particles outside the implicit system (walls whose kernel

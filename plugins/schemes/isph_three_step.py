@@ -27,8 +27,11 @@ from sphkit_plugins.schemes._isph_loops import (
     EXTRAPOLATION_ROW,
     LAPLACE_ROW,
     continuity_loop,
+    correct,
+    drift,
     max_norm,
     number_density_loop,
+    predict,
     pressure_gradient_loop,
     shepard_density_loop,
     touches_loop,
@@ -405,13 +408,13 @@ class ISPHThreeStep(Scheme):
             self._viscous(fluid, ps.pos, ps.vel, vwall, ps.rho, ps.m, mu, ps.kind, nb.start,
                           nb.index, sim.h, nb.px, nb.py, self.eta2,
                           self.options.artificial_viscosity, self.c_art, ps.acc)
-            ps.vel[fluid] += dt * ps.acc[fluid]
-        ps.vel[fluid] += dt * sim.gravity
-        # u' = u** - g dt: what the walls' Neumann term sees (the hydrostatic term carries g)
-        ps.u_prime[fluid] = ps.vel[fluid] - dt * sim.gravity
+        # u** = u_t + dt (a_visc + g), and u' = u** - g dt: what the walls' Neumann term sees
+        # (the hydrostatic term carries g)
+        predict(fluid, ps.vel, ps.acc, self._viscous is not None, dt, float(sim.gravity[0]),
+                float(sim.gravity[1]), ps.u_prime)
         if self._continuity is not None:
             self._continuity_star(dt, fluid)
-        ps.pos[fluid] += dt * ps.vel[fluid]
+        drift(fluid, ps.pos, ps.vel, dt)
         nb.wrap(ps.pos)
         t0 = self._tick("viscosity", t0)
         # 3. density at x*, PPE, projection
@@ -433,12 +436,11 @@ class ISPHThreeStep(Scheme):
                        ps.p, ps.m, nb.start, nb.index, sim.h, nb.px, nb.py, ps.grad_p)
         if stage is not None:  # the fluid's pressure and viscous force on each body, at x*
             stage.forces(ps.vel_wall if sim.needs.walls else ps.vel, self.eta2)
-        ps.vel[fluid] -= dt * ps.grad_p[fluid]
-        ps.pos[fluid] = ps.pos_t[fluid] + (0.5 * dt) * (ps.vel[fluid] + ps.vel_t[fluid])
+        dv = correct(fluid, ps.vel, ps.grad_p, ps.pos, ps.pos_t, ps.vel_t, dt)
         nb.wrap(ps.pos)
         if self._continuity is not None:
             self._continuity_after(dt, fluid)
-        self._amax = max_norm(ps.vel - ps.vel_t, fluid) / dt
+        self._amax = dv / dt
         self._tick("correction", t0)
         self.dt_last = dt
 
