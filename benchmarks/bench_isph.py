@@ -179,8 +179,13 @@ def solver_worker(dx: float, geometry: str) -> list[dict]:
     sc.step(sc.time_step())
     del sc.ppe.solve  # back to the method
     ppe, x0 = sc.ppe, captured["x0"]
-    # bicgstab with jacobi / none runs sphkit's compiled iteration; "scipy" rows run scipy's
-    cases = [("direct", "none", 1e-4, "numba"), ("bicgstab", "jacobi", 1e-4, "numba"),
+    # bicgstab with aggregation / jacobi / none runs sphkit's compiled iteration; "scipy"
+    # rows run scipy's (with the same preconditioner)
+    cases = [("direct", "none", 1e-4, "numba"), ("bicgstab", "aggregation", 1e-4, "numba"),
+             ("bicgstab", "aggregation", 1e-4, "scipy"),
+             ("bicgstab", "aggregation", 1e-3, "numba"),
+             ("bicgstab", "aggregation", 1e-6, "numba"), ("gmres", "aggregation", 1e-4, "numba"),
+             ("bicgstab", "jacobi", 1e-4, "numba"),
              ("bicgstab", "jacobi", 1e-4, "scipy"), ("bicgstab", "jacobi", 1e-3, "numba"),
              ("bicgstab", "jacobi", 1e-6, "numba"), ("gmres", "jacobi", 1e-4, "numba"),
              ("bicgstab", "ilu", 1e-4, "numba"), ("bicgstab", "none", 1e-4, "numba"),
@@ -201,16 +206,48 @@ def solver_worker(dx: float, geometry: str) -> list[dict]:
             res = ppe.solve(x, PPEOptions(solver=solver, preconditioner=pre, tolerance=tol,
                                           max_iterations=200000), backend=backend)
             wall = time.perf_counter() - t0
-            best = wall if best is None else min(best, wall)
+            if best is None or wall < best:
+                best, setup = wall, res.setup_time
         if ref is None:
             ref = x.copy()
         if backend == "scipy":
             solver = f"{solver} (scipy)"
         rows.append({"solver": solver, "preconditioner": pre, "tolerance": tol,
                      "iterations": res.iterations, "residual": res.residual,
-                     "ms": 1e3 * best,
+                     "ms": 1e3 * best, "setup_ms": 1e3 * setup,
                      "error_vs_direct": float(np.linalg.norm(x - ref) / np.linalg.norm(ref))})
+    rows += cycle_variants(ppe, x0, ref)
     return [{"unknowns": ppe.matrix.shape[0], "nnz": int(ppe.matrix.nnz)}, *rows]
+
+
+def cycle_variants(ppe, x0, ref) -> list[dict]:
+    """The multigrid cycle's choices on the same system (tolerance 1e-4): Gauss-Seidel
+    sweeps before/after the coarse correction and the over-correction factor; the default
+    is V(0,2) with 1.6."""
+    import numpy as np
+
+    from sphkit_plugins.schemes import _amg
+
+    A, b = ppe.matrix, ppe.rhs
+    rows = []
+    for pre, post, omega in [(0, 2, 1.6), (1, 1, 1.6), (0, 1, 1.6), (1, 2, 1.6), (0, 2, 1.0),
+                             (0, 2, 1.3), (0, 2, 2.0)]:
+        best = None
+        for _ in range(3):
+            x = x0.copy()
+            t0 = time.perf_counter()
+            hier = _amg.build_hierarchy(A.indptr, A.indices, A.data, ppe.diag)
+            t1 = time.perf_counter()
+            it, _ = _amg.solve_amg(hier, b, x, 1e-4, 1000, omega, pre, post)
+            wall = time.perf_counter() - t0
+            if best is None or wall < best:
+                best, setup = wall, t1 - t0
+        rows.append({"solver": f"V({pre},{post}) x{omega:g}", "preconditioner": "aggregation",
+                     "tolerance": 1e-4, "iterations": int(it),
+                     "residual": float(np.linalg.norm(b - A @ x) / np.linalg.norm(b)),
+                     "ms": 1e3 * best, "setup_ms": 1e3 * setup,
+                     "error_vs_direct": float(np.linalg.norm(x - ref) / np.linalg.norm(ref))})
+    return rows
 
 
 def _parse_set(item: str) -> tuple[str, object]:
@@ -295,12 +332,12 @@ def main() -> None:
         info, *rows = child(["--solver-worker", repr(dx), args.geometry], args.threads)
         results["solvers"] = [info, *rows]
         print(f"\nPPE of one step: {info['unknowns']} unknowns, {info['nnz']} non-zeros")
-        print(f"{'solver':>9} {'precond':>8} {'tol':>7} {'its':>6} {'residual':>9} "
-              f"{'ms':>8} {'|p - p_LU|/|p_LU|':>18}")
+        print(f"{'solver':>16} {'precond':>11} {'tol':>7} {'its':>6} {'residual':>9} "
+              f"{'ms':>8} {'setup ms':>8} {'|p - p_LU|/|p_LU|':>18}")
         for r in rows:
-            print(f"{r['solver']:>9} {r['preconditioner']:>8} {r['tolerance']:>7.0e} "
+            print(f"{r['solver']:>16} {r['preconditioner']:>11} {r['tolerance']:>7.0e} "
                   f"{r['iterations']:>6} {r['residual']:>9.1e} {r['ms']:>8.1f} "
-                  f"{r['error_vs_direct']:>18.1e}")
+                  f"{r['setup_ms']:>8.1f} {r['error_vs_direct']:>18.1e}")
     if args.json:
         args.json.write_text(json.dumps(results, indent=1))
 

@@ -30,12 +30,14 @@ def min_image(d: float, period: float) -> float:
 
 
 @jit(parallel=True)
-def _pairs(pos, cell_start, cx, cy, ncx, ncy, px, py, rc2, offsets, room, out, counts):
+def _pairs(pos, order, cell_start, cx, cy, ncx, ncy, px, py, rc2, offsets, room, out,
+           counts):
     """Count the neighbours of every particle within sqrt(rc2) into ``counts[i]`` and list
-    the first ``room`` of them into ``out[offsets[i]:]`` (room 0: count only). Cells are
-    numbered nx * ncy + ny, so the three cells ny - 1 .. ny + 1 of a column are one
-    contiguous run of sorted particles (unless y is periodic and the run wraps): one loop
-    per column instead of one per cell."""
+    the first ``room`` of them into ``out[offsets[i]:]`` (room 0: count only). ``order``
+    lists the rows sorted by cell, ``cell_start`` where each cell's run starts in it. Cells
+    are numbered nx * ncy + ny, so the three cells ny - 1 .. ny + 1 of a column are one
+    contiguous run of ``order`` (unless y is periodic and the run wraps): one loop per
+    column instead of one per cell."""
     n = pos.shape[0]
     for i in prange(n):
         c = 0
@@ -65,7 +67,8 @@ def _pairs(pos, cell_start, cx, cy, ncx, ncy, px, py, rc2, offsets, room, out, c
                     cell = col + (cy[i] + run - 1) % ncy
                     j0 = cell_start[cell]
                     j1 = cell_start[cell + 1]
-                for j in range(j0, j1):
+                for q in range(j0, j1):
+                    j = order[q]
                     dx = xi - pos[j, 0]
                     dy = yi - pos[j, 1]
                     if px > 0.0:
@@ -108,10 +111,18 @@ class NeighborList:
 
     def __init__(self, cutoff: float, skin: float,
                  periodic: tuple[tuple[float, float] | None, tuple[float, float] | None]
-                 = (None, None)) -> None:
+                 = (None, None), reorder_every: int = 10) -> None:
+        """``reorder_every``: sort the particles themselves into cell order at every this
+        many builds (1: at every build); the builds between find neighbours through a
+        sorted index instead, since particles drift only a fraction of a cell per build
+        and the memory order stays close to the cell order."""
         if cutoff <= 0 or skin < 0:
             raise ConfigError(f"neighbour search: cutoff {cutoff} must be > 0 and skin {skin} "
                               ">= 0 (m)")
+        if reorder_every < 1:
+            raise ConfigError(f"neighbour search: reorder_every = {reorder_every}; allowed: "
+                              "an integer >= 1")
+        self.reorder_every = reorder_every
         self.cutoff = cutoff
         self.skin = skin
         self.periodic = periodic
@@ -130,6 +141,7 @@ class NeighborList:
         # build's largest neighbour count; a particle with more falls back to two passes
         self._stride = 0
         self._buf = np.zeros(0, dtype=np.int64)
+        self._ref_order = np.zeros(0, dtype=np.int64)
 
     @property
     def px(self) -> float:
@@ -156,7 +168,8 @@ class NeighborList:
         return True
 
     def build(self, ps: ParticleSet) -> None:
-        """Sort particles into cell order (in place) and build the pair list."""
+        """Build the pair list; at every ``reorder_every``-th build (the first included) the
+        particles are first sorted into cell order, in place."""
         pos = ps.pos
         self.wrap(pos)
         rc = self.cutoff + self.skin
@@ -176,16 +189,21 @@ class NeighborList:
         cxy = np.floor((pos - lo) / size).astype(np.int64)
         np.clip(cxy, 0, ncell - 1, out=cxy)
         cell = cxy[:, 0] * ncell[1] + cxy[:, 1]
-        perm = np.argsort(cell, kind="stable")
-        ps.reorder(perm)
-        cell = cell[perm]
-        cxy = cxy[perm]
-        cell_start = np.searchsorted(cell, np.arange(ncell[0] * ncell[1] + 1)).astype(np.int64)
         n = len(pos)
+        order = np.argsort(cell, kind="stable")
+        if self.builds % self.reorder_every == 0 or len(self._ref_order) != n:
+            ps.reorder(order)
+            cxy = cxy[order]
+            cell = cell[order]
+            order = np.arange(n, dtype=np.int64)
+            self._ref_order = order
+        else:
+            cell = cell[order]
+        cell_start = np.searchsorted(cell, np.arange(ncell[0] * ncell[1] + 1)).astype(np.int64)
         counts = np.zeros(n, dtype=np.int64)
         cx = np.ascontiguousarray(cxy[:, 0])
         cy = np.ascontiguousarray(cxy[:, 1])
-        args = (pos, cell_start, cx, cy, ncell[0], ncell[1], self.px, self.py, rc * rc)
+        args = (pos, order, cell_start, cx, cy, ncell[0], ncell[1], self.px, self.py, rc * rc)
         stride = self._stride
         start = np.zeros(n + 1, dtype=np.int64)
         if stride and len(self._buf) >= n * stride:

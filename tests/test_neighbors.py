@@ -97,3 +97,44 @@ def test_later_builds_list_the_same_pairs_in_one_pass_or_two():
         ref = reference_pairs(moved, 0.06, [1.0, 1e6])
         assert pair_set(nl, ps) == ref
         assert nl.pair_count == len(ref)
+
+
+@pytest.mark.parametrize("moved", [0, 6, 300])
+def test_reorder_permutes_every_field(moved):
+    """ParticleSet.reorder gives new[i] = old[perm[i]] for every field (vector, scalar,
+    boolean and integer), whether no row, a few rows or most rows move; the arrays stay the
+    same objects (references held by stages remain valid)."""
+    rng = np.random.default_rng(5)
+    n = 400
+    ps = particle_set(rng.random((n, 2)))
+    extra = ps.add_field("extra", (2,))
+    extra[:] = rng.random((n, 2))
+    ps.add_field("flag", dtype=np.bool_)[:] = rng.random(n) < 0.5
+    perm = np.arange(n)
+    rows = rng.choice(n, size=moved, replace=False)
+    perm[rows] = rows[rng.permutation(moved)]
+    before = {k: v.copy() for k, v in ps.fields.items()}
+    objects = {k: v for k, v in ps.fields.items()}
+    ps.reorder(perm)
+    for k, v in ps.fields.items():
+        assert v is objects[k]
+        np.testing.assert_array_equal(v, before[k][perm], err_msg=k)
+
+
+def test_particles_are_sorted_only_every_reorder_every_builds():
+    """With reorder_every = 3 the rows are sorted into cell order at builds 1 and 4 only;
+    the builds between find the same pairs as a k-d tree through a sorted index."""
+    rng = np.random.default_rng(6)
+    pos = rng.random((1500, 2))
+    ps = particle_set(pos.copy())
+    nl = NeighborList(0.05, 0.01, reorder_every=3)
+    versions = []
+    for build in range(5):
+        moved = np.clip(pos + 0.02 * build * rng.standard_normal(pos.shape), 0.0, 1.0)
+        ps.pos[:] = moved[ps.id]
+        nl.build(ps)
+        versions.append(ps.version)
+        assert pair_set(nl, ps) == reference_pairs(moved, 0.06)
+    assert np.diff(versions).tolist() == [0, 0, 1, 0]
+    with pytest.raises(ConfigError, match="reorder_every = 0"):
+        NeighborList(0.05, 0.01, reorder_every=0)
