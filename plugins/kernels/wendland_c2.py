@@ -5,21 +5,19 @@ import math
 from sphkit.interfaces import Kernel
 from sphkit.jit import jit
 
+# branch-free (max(., 0) instead of a test on q < 2), as the cubic spline and for its reason
+
 
 @jit
 def _f(q):
-    if q < 2.0:
-        t = 1.0 - 0.5 * q
-        return t * t * t * t * (2.0 * q + 1.0)
-    return 0.0
+    t = max(1.0 - 0.5 * q, 0.0)
+    return t * t * t * t * (2.0 * q + 1.0)
 
 
 @jit
 def _df(q):
-    if q < 2.0:
-        t = 1.0 - 0.5 * q
-        return -5.0 * q * t * t * t
-    return 0.0
+    t = max(1.0 - 0.5 * q, 0.0)
+    return -5.0 * q * t * t * t
 
 
 class WendlandC2(Kernel):
