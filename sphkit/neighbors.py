@@ -30,10 +30,13 @@ def min_image(d: float, period: float) -> float:
 
 
 @jit(parallel=True)
-def _pairs(pos, order, cell_start, cx, cy, ncx, ncy, px, py, rc2, offsets, room, out,
-           counts):
+def _pairs(pos, order, cell_start, cx, cy, ncx, ncy, px, py, rc2, offsets, room, scratch,
+           out, counts):
     """Count the neighbours of every particle within sqrt(rc2) into ``counts[i]`` and list
-    the first ``room`` of them into ``out[offsets[i]:]`` (room 0: count only). ``order``
+    the first ``room`` of them into ``out[offsets[i]:]`` (room 0: count only). With
+    ``scratch`` each particle owns room + 1 slots and every candidate is written, to slot
+    min(count, room), whether it is accepted or not: no branch on the distance test, which
+    rejects about two candidates in three and was mispredicted for many of them. ``order``
     lists the rows sorted by cell, ``cell_start`` where each cell's run starts in it. Cells
     are numbered nx * ncy + ny, so the three cells ny - 1 .. ny + 1 of a column are one
     contiguous run of ``order`` (unless y is periodic and the run wraps): one loop per
@@ -75,7 +78,11 @@ def _pairs(pos, order, cell_start, cx, cy, ncx, ncy, px, py, rc2, offsets, room,
                         dx = min_image(dx, px)
                     if py > 0.0:
                         dy = min_image(dy, py)
-                    if dx * dx + dy * dy < rc2 and j != i:
+                    accept = (dx * dx + dy * dy < rc2) & (j != i)
+                    if scratch:
+                        out[base + min(c, room)] = j
+                        c += accept
+                    elif accept:
                         if c < room:
                             out[base + c] = j
                         c += 1
@@ -207,21 +214,23 @@ class NeighborList:
         stride = self._stride
         start = np.zeros(n + 1, dtype=np.int64)
         if stride and len(self._buf) >= n * stride:
-            _pairs(*args, np.arange(n, dtype=np.int64) * stride, stride, self._buf, counts)
+            # one pass: stride - 1 slots per particle and one scratch slot
+            _pairs(*args, np.arange(n, dtype=np.int64) * stride, stride - 1, True, self._buf,
+                   counts)
             np.cumsum(counts, out=start[1:])
             index = np.empty(start[-1], dtype=np.int64)
-            if n and counts.max() <= stride:
+            if n and counts.max() <= stride - 1:
                 _compact(self._buf, stride, counts, start, index)
             else:
-                _pairs(*args, start, n, index, counts)
+                _pairs(*args, start, n, False, index, counts)
         else:
-            _pairs(*args, start, 0, self._buf, counts)
+            _pairs(*args, start, 0, False, self._buf, counts)
             np.cumsum(counts, out=start[1:])
             index = np.empty(start[-1], dtype=np.int64)
-            _pairs(*args, start, n, index, counts)
+            _pairs(*args, start, n, False, index, counts)
         most = int(counts.max()) if n else 0
-        if most > stride or most < 0.7 * stride:
-            self._stride = int(1.2 * most) + 4
+        if most > stride - 1 or most < 0.7 * stride:
+            self._stride = int(1.2 * most) + 5
             self._buf = np.empty(n * self._stride, dtype=np.int64)
         elif len(self._buf) < n * stride:
             self._buf = np.empty(int(1.1 * n) * stride, dtype=np.int64)

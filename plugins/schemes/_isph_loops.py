@@ -6,6 +6,11 @@ per kernel by a memoised factory (the kernel's ``w`` / ``dwdr`` are inlined by n
 Conventions as in :mod:`sphkit.operators`: r_ab = r_a - r_b, grad_a W_ab = dW/dr r_ab / r,
 and ``fr = dW/dr / r`` (<= 0), so r_ab . grad_a W_ab = fr r^2.
 
+Where every term of a sum carries W or dW/dr, the loops do not test r < support: the
+kernels are zero beyond their support and written without branches, so a pair in the
+Verlet skin adds exactly 0, and the mispredicted test cost more than the arithmetic it
+skipped. Loops that count neighbours or add matrix entries keep the test.
+
 Equation numbers refer to REFERENCE.md.
 """
 
@@ -44,12 +49,10 @@ def viscous_loop(kernel, physical=True, artificial=False, multiphase=False):
     """
     ops = kernel_ops(kernel)
     dwdr = ops.dwdr
-    support = ops.support
 
     @jit(parallel=True)
     def viscous(rows, pos, vel, vwall, rho, m, mu, kind, start, index, h, px, py, eta2, alpha,
                 c, acc):
-        rc2 = (support * h) ** 2
         for t in prange(rows.shape[0]):
             i = rows[t]
             ax = 0.0
@@ -61,7 +64,7 @@ def viscous_loop(kernel, physical=True, artificial=False, multiphase=False):
                 dx = min_image(pos[i, 0] - pos[j, 0], px)
                 dy = min_image(pos[i, 1] - pos[j, 1], py)
                 r2 = dx * dx + dy * dy
-                if r2 >= rc2 or r2 == 0.0:
+                if r2 == 0.0:
                     continue
                 r = math.sqrt(r2)
                 fr = dwdr(r, h) / r
@@ -121,14 +124,10 @@ def number_density_loop(kernel):
                 dx = min_image(pos[i, 0] - pos[j, 0], px)
                 dy = min_image(pos[i, 1] - pos[j, 1], py)
                 r2 = dx * dx + dy * dy
-                if r2 >= rc2:
-                    continue
                 r = math.sqrt(r2)
                 s += w(r, h)
-                if kind[j] == 0:
-                    c += 1
-                if r > 0.0:
-                    d -= m[j] / rho[j] * dwdr(r, h) * r
+                c += (kind[j] == 0) & (r2 < rc2)
+                d -= m[j] / rho[j] * dwdr(r, h) * r
             sigma[i] = s
             divr[i] = d
             nfluid[i] = c
@@ -143,11 +142,9 @@ def continuity_loop(kernel):
     (neighbours of every kind with their own velocity: static walls have u = 0)."""
     ops = kernel_ops(kernel)
     dwdr = ops.dwdr
-    support = ops.support
 
     @jit(parallel=True)
     def continuity(rows, pos, vel, rho, m, start, index, h, px, py, drho):
-        rc2 = (support * h) ** 2
         for t in prange(rows.shape[0]):
             i = rows[t]
             acc = 0.0
@@ -156,7 +153,7 @@ def continuity_loop(kernel):
                 dx = min_image(pos[i, 0] - pos[j, 0], px)
                 dy = min_image(pos[i, 1] - pos[j, 1], py)
                 r2 = dx * dx + dy * dy
-                if r2 >= rc2 or r2 == 0.0:
+                if r2 == 0.0:
                     continue
                 r = math.sqrt(r2)
                 fr = dwdr(r, h) / r
@@ -432,7 +429,7 @@ def pressure_gradient_loop(kernel, multiphase=False):
                 dx = min_image(pos[i, 0] - pos[j, 0], px)
                 dy = min_image(pos[i, 1] - pos[j, 1], py)
                 r2 = dx * dx + dy * dy
-                if r2 >= rc2 or r2 == 0.0:
+                if r2 == 0.0:
                     continue
                 r = math.sqrt(r2)
                 if multiphase:
@@ -602,11 +599,9 @@ def shepard_density_loop(kernel):
     solve removes by pushing the two materials apart.) Writes ``out[a]``."""
     ops = kernel_ops(kernel)
     w = ops.w
-    support = ops.support
 
     @jit(parallel=True)
     def shepard_density(rows, pos, rho, m, kind, material, start, index, h, px, py, out):
-        rc2 = (support * h) ** 2
         w0 = w(0.0, h)
         for t in prange(rows.shape[0]):
             i = rows[t]
@@ -618,10 +613,7 @@ def shepard_density_loop(kernel):
                     continue
                 dx = min_image(pos[i, 0] - pos[j, 0], px)
                 dy = min_image(pos[i, 1] - pos[j, 1], py)
-                r2 = dx * dx + dy * dy
-                if r2 >= rc2:
-                    continue
-                wj = w(math.sqrt(r2), h)
+                wj = w(math.sqrt(dx * dx + dy * dy), h)
                 num += m[j] * wj
                 den += m[j] / rho[j] * wj
             out[i] = num / den
