@@ -194,7 +194,10 @@ def assemble(config: Config, registry: Registry | None = None) -> Simulation:
     h = config.kernel.h_over_dx * setup.dx
     ps, labels = _particles_from_blocks(config, setup)
     cutoff = ops.support * h
-    nl = NeighborList(cutoff, config.run.neighbor_skin * cutoff, setup.periodic)
+    skin = config.run.neighbor_skin
+    if skin is None:
+        skin = config.scheme.cls.neighbor_skin
+    nl = NeighborList(cutoff, skin * cutoff, setup.periodic)
     sim = Simulation(
         config=config, setup=setup, needs=needs, particles=ps, neighbors=nl, kernel=kernel,
         kops=ops, h=h, dx=setup.dx, gravity=np.array(config.gravity, dtype=float),

@@ -41,9 +41,10 @@ class RunConfig(_Strict):
         None, description="blow-up bound on particle speed, m/s (default: the scheme's)")
     output: str | None = Field(None, description="netCDF path (default: <config stem>.nc)")
     progress: bool = Field(True, description="show a progress bar")
-    neighbor_skin: float = Field(
-        0.1, ge=0.0, le=1.0,
-        description="Verlet skin of the neighbour list as a fraction of the kernel support")
+    neighbor_skin: float | None = Field(
+        None, ge=0.0, le=1.0,
+        description="Verlet skin of the neighbour list as a fraction of the kernel support "
+        "(default: the scheme's; wcsph 0.1, isph_three_step 0.05)")
 
 
 class PluginChoice(BaseModel):

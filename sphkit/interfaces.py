@@ -105,6 +105,9 @@ class Scheme(Plugin):
     #: whether, in scenes with bodies, the scheme's pressure and viscous terms are the volume
     #: (V = m / rho) forms; the body stage then sums their reaction on body particles
     volume_forms: ClassVar[bool] = False
+    #: Verlet skin of the neighbour list as a fraction of the kernel support, used unless
+    #: the config sets run.neighbor_skin: the trade between pairs per loop and rebuilds
+    neighbor_skin: ClassVar[float] = 0.1
 
     def __init__(self, options: Options, sim: Simulation) -> None:
         self.options = options

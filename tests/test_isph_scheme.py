@@ -166,9 +166,10 @@ def test_three_solvers_agree_on_one_dam_break_step(examples):
 
 def test_compiled_bicgstab_matches_scipys_on_one_dam_break_step(examples):
     """sphkit's compiled BiCGSTAB (the default) and scipy's, with the same preconditioner
-    (the multigrid cycle, then the inverse diagonal) from the same warm start, meet the tolerance on the true residual and agree with the LU
-    solution to within what that tolerance allows (1e-8 residual, condition allowance 1e3);
-    their iteration counts agree within 20% (the same algorithm; rounding differs)."""
+    (the multigrid cycle, then the inverse diagonal) from the same warm start, meet the
+    tolerance on the true residual and agree with the LU solution to within what that
+    tolerance allows (1e-8 residual, condition allowance 1e3); their iteration counts agree
+    within 20% (the same algorithm; rounding differs)."""
     ppe, x0 = one_step_system(examples)
     ref = spla.spsolve(ppe.matrix.tocsc(), ppe.rhs)
     for pre in ("aggregation", "jacobi"):
@@ -274,3 +275,25 @@ def test_free_surface_detection_flags_the_top_row_of_a_tank(examples, method):
     else:
         assert flagged[top].all()
     assert sim.scheme.n_surface == flagged.sum()
+
+
+def test_thin_neighbour_skin_keeps_one_build_per_step(examples):
+    """isph_three_step's own skin (0.05 of the support, wcsph's is 0.1): the list built at
+    x* still serves the next step's loops at x_t (x_{t+1} is within dt^2 |a| / 2 of x*), so a
+    dam break rebuilds about once per step (measured: 43 builds in the first 40 steps at
+    L/16, while the foot accelerates at ~25 g; 219 in 219 steps at L/40), not twice;
+    run.neighbor_skin overrides the scheme's."""
+    sim = assemble(dam_break_config(examples))
+    assert sim.neighbors.skin == pytest.approx(0.05 * sim.neighbors.cutoff)
+    sc = sim.scheme
+    sc.initialise()
+    builds = sim.neighbors.builds
+    steps = 40
+    for _ in range(steps):
+        sc.step(sc.time_step())
+    assert sim.neighbors.builds - builds <= 1.1 * steps
+    wide = assemble(dam_break_config(examples, **{"run.neighbor_skin": 0.1}))
+    assert wide.neighbors.skin == pytest.approx(0.1 * wide.neighbors.cutoff)
+    wc = assemble(load_config(examples / "dam_break.toml",
+                              overrides={"run.progress": False, "scene.dx": L / 16}))
+    assert wc.neighbors.skin == pytest.approx(0.1 * wc.neighbors.cutoff)

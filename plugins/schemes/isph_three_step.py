@@ -156,6 +156,11 @@ class ISPHThreeStep(Scheme):
     Options = ISPHOptions
     supports_bodies = True
     volume_forms = True  # bodies make a scene multi-density: see self.multiphase
+    # The list is rebuilt at x* in every step anyway (x* is up to alpha h from x_t), and
+    # x_{t+1} lies within dt^2 |a| / 2 of x* (~1e-3 dx in the dam break), so a thin skin
+    # keeps one build per step with 9% fewer pairs in every loop than wcsph's 0.1 (0.02: 14%
+    # fewer, but 30% more builds while the dam-break foot accelerates at ~25 g).
+    neighbor_skin = 0.05
 
     @classmethod
     def stages(cls, options: ISPHOptions, needs: Needs) -> list[Stage]:
