@@ -224,11 +224,15 @@ def solvers() -> list[str]:
                   "non-zeros, warm start from the previous step's pressure.", "",
                   "| solver | preconditioner | tolerance | iterations | true residual | ms "
                   "| |p - p_LU| / |p_LU| |", "|---|---|---|---|---|---|---|"]
-        # bicgstab with jacobi or none is sphkit's compiled iteration; "(scipy)" is scipy's
+        # bicgstab with aggregation, jacobi or none is sphkit's compiled iteration;
+        # "(scipy)" is scipy's with the same preconditioner
         ref = None
         rows = []
         for solver, pre, tol, backend in [
-                ("direct", "none", 1e-4, "numba"), ("bicgstab", "jacobi", 1e-4, "numba"),
+                ("direct", "none", 1e-4, "numba"), ("bicgstab", "aggregation", 1e-4, "numba"),
+                ("bicgstab", "aggregation", 1e-4, "scipy"),
+                ("bicgstab", "aggregation", 1e-6, "numba"),
+                ("gmres", "aggregation", 1e-4, "numba"), ("bicgstab", "jacobi", 1e-4, "numba"),
                 ("bicgstab", "jacobi", 1e-4, "scipy"), ("bicgstab", "jacobi", 1e-6, "numba"),
                 ("bicgstab", "none", 1e-4, "numba"), ("gmres", "jacobi", 1e-4, "numba"),
                 ("bicgstab", "ilu", 1e-4, "numba"), ("jacobi", "none", 1e-4, "numba"),
