@@ -1,5 +1,4 @@
-"""Aggregation multigrid preconditioner for the PPE, and BiCGSTAB preconditioned by it,
-compiled with numba.
+"""Aggregation multigrid preconditioner for the PPE, compiled with numba.
 
 Why: with the Jacobi preconditioner BiCGSTAB needs 90-170 iterations per step on the
 10k-unknown PPE of the 12k-particle dam break, because the diagonal does nothing for the
@@ -28,19 +27,17 @@ over-correction factors 1.4-1.8 are alike within the run-to-run spread, 1.0 doub
 iterations.
 
 The matrix need not be symmetric: the pairing reads each row's own couplings, and the outer
-BiCGSTAB (right-preconditioned, so its residual is that of the original system) does not
-need a symmetric preconditioner.
+BiCGSTAB (plugins/schemes/_krylov.py; right-preconditioned, so its residual is that of the
+original system) does not need a symmetric preconditioner.
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from sphkit.jit import jit
-from sphkit_plugins.schemes._krylov import _dot, _spmv, _ts_tt
 
 #: a level with at most this many unknowns is solved exactly (dense inverse)
 COARSEST = 150
@@ -315,77 +312,6 @@ def _vcycle(fptr, find, fval, row_off, ptr_off, nnz_off, indptr, indices, data, 
         z[i] = xx[i]
 
 
-@jit
-def bicgstab_amg(indptr, indices, data, b, x, tol, maxiter, row_off, ptr_off, nnz_off,
-                 hptr, hind, hval, dinv, agg, cinv, omega, pre, post):
-    """BiCGSTAB (right-preconditioned by one V-cycle of the hierarchy) on A x = b, in place
-    on ``x`` (the initial guess on entry), to ||b - A x|| <= tol ||b||. Returns (iterations,
-    status): 0 converged, 1 iteration cap reached, 2 breakdown."""
-    n = b.shape[0]
-    total = row_off[row_off.shape[0] - 1]
-    bb = np.empty(total)
-    xx = np.empty(total)
-    r = np.empty(n)
-    _spmv(indptr, indices, data, x, r)
-    for i in range(n):
-        r[i] = b[i] - r[i]
-    bnorm = math.sqrt(_dot(b, b))
-    target2 = (tol * bnorm) ** 2
-    rr = _dot(r, r)
-    if rr <= target2:
-        return 0, 0
-    r0 = r.copy()
-    p = np.zeros(n)
-    v = np.zeros(n)
-    s = np.empty(n)
-    t = np.empty(n)
-    phat = np.empty(n)
-    shat = np.empty(n)
-    rho_old = 1.0
-    alpha = 1.0
-    omega_k = 1.0
-    rho = rr
-    for it in range(1, maxiter + 1):
-        if rho == 0.0 or omega_k == 0.0:
-            return it - 1, 2
-        beta = (rho / rho_old) * (alpha / omega_k)
-        for i in range(n):
-            p[i] = r[i] + beta * (p[i] - omega_k * v[i])
-        _vcycle(indptr, indices, data, row_off, ptr_off, nnz_off, hptr, hind, hval, dinv,
-                agg, cinv, omega, p, phat, bb, xx, pre, post)
-        _spmv(indptr, indices, data, phat, v)
-        r0v = _dot(r0, v)
-        if r0v == 0.0:
-            return it - 1, 2
-        alpha = rho / r0v
-        ss = 0.0
-        for i in range(n):
-            si = r[i] - alpha * v[i]
-            s[i] = si
-            ss += si * si
-        if ss <= target2:
-            for i in range(n):
-                x[i] += alpha * phat[i]
-            return it, 0
-        _vcycle(indptr, indices, data, row_off, ptr_off, nnz_off, hptr, hind, hval, dinv,
-                agg, cinv, omega, s, shat, bb, xx, pre, post)
-        _spmv(indptr, indices, data, shat, t)
-        ts, tt = _ts_tt(t, s)
-        omega_k = ts / tt if tt > 0.0 else 0.0
-        rho_old = rho
-        rr = 0.0
-        rho = 0.0
-        for i in range(n):
-            x[i] += alpha * phat[i] + omega_k * shat[i]
-            ri = s[i] - omega_k * t[i]
-            r[i] = ri
-            rr += ri * ri
-            rho += r0[i] * ri
-        if rr <= target2:
-            return it, 0
-    return maxiter, 1
-
-
 def vcycle(hier: Hierarchy, r: np.ndarray, omega: float = OVERCORRECTION,
            pre: int = PRE_SWEEPS, post: int = POST_SWEEPS) -> np.ndarray:
     """One V-cycle of ``hier`` applied to ``r`` (the preconditioner as a function, for
@@ -404,9 +330,12 @@ def solve_amg(hier: Hierarchy, b: np.ndarray, x: np.ndarray, tol: float, maxiter
               omega: float = OVERCORRECTION, pre: int = PRE_SWEEPS,
               post: int = POST_SWEEPS) -> tuple[int, int]:
     """Solve A x = b in place on ``x`` (the initial guess on entry) by BiCGSTAB
-    preconditioned with ``hier`` (built from A by :func:`build_hierarchy`; its level 0 is
-    A). Returns (iterations, status), as :func:`bicgstab_amg`."""
-    return bicgstab_amg(hier.fine_indptr, hier.fine_indices, hier.fine_data, b, x, tol,
-                        maxiter, hier.row_off, hier.ptr_off, hier.nnz_off, hier.indptr,
-                        hier.indices, hier.data, hier.dinv, hier.agg, hier.coarse_inverse,
-                        omega, pre, post)
+    preconditioned with one V-cycle of ``hier`` (built from A by :func:`build_hierarchy`;
+    its level 0 is A). Returns (iterations, status), as
+    :func:`sphkit_plugins.schemes._krylov.bicgstab`."""
+    from sphkit_plugins.schemes._krylov import MULTIGRID, bicgstab  # it imports this module
+
+    return bicgstab(hier.fine_indptr, hier.fine_indices, hier.fine_data, b, x, tol, maxiter,
+                    MULTIGRID, hier.dinv, hier.row_off, hier.ptr_off, hier.nnz_off,
+                    hier.indptr, hier.indices, hier.data, hier.agg, hier.coarse_inverse,
+                    omega, pre, post)

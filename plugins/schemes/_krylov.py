@@ -1,4 +1,5 @@
-"""Jacobi-preconditioned BiCGSTAB on a CSR matrix, compiled whole with numba.
+"""BiCGSTAB on a CSR matrix, compiled whole with numba, preconditioned by the inverse
+diagonal (Jacobi) or by one V-cycle of the aggregation multigrid (plugins/schemes/_amg.py).
 
 scipy's ``bicgstab`` runs its iteration in Python: for the PPE of a 12k-particle dam break
 (10k unknowns, 26 non-zeros a row) about half of its time went to interpreter and
@@ -10,9 +11,9 @@ numpy), more than the work of one vector update, and under a second busy process
 thread product was no faster than the serial one (measured, 10k unknowns). Indices are read
 as unsigned integers: numba guards every access by a signed index against negative values,
 which made the product 2-3x slower (300 us against 135 us; scipy's takes 200 us). The
-algorithm is van der Vorst's (1992) BiCGSTAB with right preconditioning by the inverse
-diagonal: the residual it tracks is that of the original system, so the stopping test
-``||r|| <= tol ||b||`` means what scipy's does.
+algorithm is van der Vorst's (1992) BiCGSTAB with right preconditioning: the residual it
+tracks is that of the original system, so the stopping test ``||r|| <= tol ||b||`` means
+what scipy's does.
 """
 
 from __future__ import annotations
@@ -22,6 +23,10 @@ import math
 import numpy as np
 
 from sphkit.jit import jit
+from sphkit_plugins.schemes._amg import _vcycle
+
+#: preconditioners of :func:`bicgstab`
+JACOBI, MULTIGRID = 0, 1
 
 
 @jit
@@ -43,22 +48,31 @@ def _dot(a, b):
 
 
 @jit
-def _direction(p, r, v, beta, omega, dinv, phat):
-    """p = r + beta (p - omega v); phat = D^-1 p."""
-    for i in range(p.shape[0]):
-        pi = r[i] + beta * (p[i] - omega * v[i])
-        p[i] = pi
-        phat[i] = dinv[i] * pi
+def _precondition(mode, dinv, fptr, find, fval, row_off, ptr_off, nnz_off, hptr, hind, hval,
+                  agg, cinv, omega, pre, post, r, z, bb, xx):
+    """z = M^-1 r: the inverse diagonal ``dinv`` (JACOBI) or one V-cycle (MULTIGRID)."""
+    if mode == MULTIGRID:
+        _vcycle(fptr, find, fval, row_off, ptr_off, nnz_off, hptr, hind, hval, dinv, agg,
+                cinv, omega, r, z, bb, xx, pre, post)
+    else:
+        for i in range(r.shape[0]):
+            z[i] = dinv[i] * r[i]
 
 
 @jit
-def _half_step(s, r, v, alpha, dinv, shat):
-    """s = r - alpha v; shat = D^-1 s; returns ||s||^2."""
+def _direction(p, r, v, beta, omega):
+    """p = r + beta (p - omega v)."""
+    for i in range(p.shape[0]):
+        p[i] = r[i] + beta * (p[i] - omega * v[i])
+
+
+@jit
+def _half_step(s, r, v, alpha):
+    """s = r - alpha v; returns ||s||^2."""
     ss = 0.0
     for i in range(s.shape[0]):
         si = r[i] - alpha * v[i]
         s[i] = si
-        shat[i] = dinv[i] * si
         ss += si * si
     return ss
 
@@ -94,15 +108,18 @@ def _axpy_half(x, alpha, phat):
 
 
 @jit
-def bicgstab_jacobi(indptr, indices, data, diag, b, x, tol, maxiter):
+def bicgstab(indptr, indices, data, b, x, tol, maxiter, mode, dinv, row_off, ptr_off,
+             nnz_off, hptr, hind, hval, agg, cinv, omega, pre, post):
     """Solve A x = b in place on ``x`` (the initial guess on entry) to the relative residual
-    ``tol`` (of ||b||), preconditioned by diag (all ones: none). Returns (iterations,
-    status): status 0 converged, 1 iteration cap reached, 2 breakdown (rho or omega
-    vanished)."""
+    ``tol`` (of ||b||), right-preconditioned by ``mode``: JACOBI (``dinv``, the inverse
+    diagonal; the hierarchy arguments are unused) or MULTIGRID (one V-cycle of the
+    hierarchy whose level 0 is A: see _amg.Hierarchy; ``dinv`` is its per-level inverse
+    diagonal). Returns (iterations, status): status 0 converged, 1 iteration cap reached, 2
+    breakdown (rho or omega vanished)."""
     n = b.shape[0]
-    dinv = np.empty(n)
-    for i in range(n):
-        dinv[i] = 1.0 / diag[i] if diag[i] != 0.0 else 1.0
+    total = row_off[row_off.shape[0] - 1]
+    bb = np.empty(total)
+    xx = np.empty(total)
     r = np.empty(n)
     _spmv(indptr, indices, data, x, r)
     for i in range(n):
@@ -121,27 +138,46 @@ def bicgstab_jacobi(indptr, indices, data, diag, b, x, tol, maxiter):
     shat = np.empty(n)
     rho_old = 1.0
     alpha = 1.0
-    omega = 1.0
+    w = 1.0  # BiCGSTAB's omega
     rho = rr  # (r0, r) with r0 = r
     for it in range(1, maxiter + 1):
-        if rho == 0.0 or omega == 0.0:
+        if rho == 0.0 or w == 0.0:
             return it - 1, 2
-        beta = (rho / rho_old) * (alpha / omega)
-        _direction(p, r, v, beta, omega, dinv, phat)
+        beta = (rho / rho_old) * (alpha / w)
+        _direction(p, r, v, beta, w)
+        _precondition(mode, dinv, indptr, indices, data, row_off, ptr_off, nnz_off, hptr,
+                      hind, hval, agg, cinv, omega, pre, post, p, phat, bb, xx)
         _spmv(indptr, indices, data, phat, v)
         r0v = _dot(r0, v)
         if r0v == 0.0:
             return it - 1, 2
         alpha = rho / r0v
-        ss = _half_step(s, r, v, alpha, dinv, shat)
+        ss = _half_step(s, r, v, alpha)
         if ss <= target2:
             _axpy_half(x, alpha, phat)
             return it, 0
+        _precondition(mode, dinv, indptr, indices, data, row_off, ptr_off, nnz_off, hptr,
+                      hind, hval, agg, cinv, omega, pre, post, s, shat, bb, xx)
         _spmv(indptr, indices, data, shat, t)
         ts, tt = _ts_tt(t, s)
-        omega = ts / tt if tt > 0.0 else 0.0
+        w = ts / tt if tt > 0.0 else 0.0
         rho_old = rho
-        rr, rho = _update(x, r, r0, phat, shat, s, t, alpha, omega)
+        rr, rho = _update(x, r, r0, phat, shat, s, t, alpha, w)
         if rr <= target2:
             return it, 0
     return maxiter, 1
+
+
+@jit
+def bicgstab_jacobi(indptr, indices, data, diag, b, x, tol, maxiter):
+    """:func:`bicgstab` preconditioned by ``diag`` (all ones: none); zeros on the diagonal
+    are taken as ones."""
+    n = b.shape[0]
+    dinv = np.empty(n)
+    for i in range(n):
+        dinv[i] = 1.0 / diag[i] if diag[i] != 0.0 else 1.0
+    row_off = np.array([0, n], dtype=np.int64)
+    offsets = np.zeros(2, dtype=np.int64)
+    noidx = np.zeros(0, dtype=np.uint32)
+    return bicgstab(indptr, indices, data, b, x, tol, maxiter, JACOBI, dinv, row_off, offsets,
+                    offsets, noidx, noidx, np.zeros(0), noidx, np.zeros((0, 0)), 1.0, 0, 0)
