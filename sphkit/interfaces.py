@@ -49,9 +49,10 @@ class Kernel(Plugin):
 
     ``f`` and ``df`` (its derivative in q = r/h) must be numba-jitted scalar functions; the core
     inlines them into the pair loops it builds per kernel (:func:`sphkit.operators.kernel_ops`).
-    They must be zero for q >= support and are best written without branches on q (e.g.
-    ``max(2 - q, 0) ** 3``): a branch on q is mispredicted for a large share of the pairs, and
-    made the built-in pair loops about twice as slow (see plugins/kernels/cubic_spline.py).
+    They must be exactly zero for q >= support (several pair loops add the Verlet-skin pairs
+    without testing r, relying on it) and are best written without branches on q (e.g.
+    ``max(2 - q, 0) ** 3``): in loops that test r < support a branchy cubic spline was 1.3
+    times slower (benchmarks/bench_pair_loops.py).
     """
 
     kind = "kernel"

@@ -6,8 +6,9 @@ from sphkit.interfaces import Kernel
 from sphkit.jit import jit
 
 # Branch-free: (2 - q)^3 - 4 (1 - q)^3 below q = 1, (2 - q)^3 up to 2, then 0, written with
-# max(., 0). Inside pair loops the branches on q were mispredicted for about a third of the
-# pairs: a number-density loop took 4.2 ms at 373k pairs with branches, 1.9 ms without.
+# max(., 0). In a pair loop that also tests r < support the branchy form was 1.3 times
+# slower (benchmarks/bench_pair_loops.py: 2.55 against 1.93 ms); without that test the two
+# forms cost the same.
 
 
 @jit
