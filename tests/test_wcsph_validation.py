@@ -37,6 +37,11 @@ def test_dam_break_front_against_experiments(examples, tmp_path):
 
 
 @pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason=(
+    "known: the front's largest change from L/48 to L/96 (0.109 L) exceeds that from L/24 to "
+    "L/48 (0.093 L), so these runs do not show the front converging by T = 3; the runs are "
+    "unchanged since the validation page was first generated (same statistics to four "
+    "digits), so the claim was wrong, not the code changed. docs/validation/wcsph.md."))
 def test_dam_break_front_converges(examples, tmp_path):
     """L/24, L/48, L/96: the front converges (the change from L/48 to L/96 is smaller than
     from L/24 to L/48) towards a front ahead of the experiments, so the agreement degrades

@@ -45,6 +45,8 @@ def dam_breaks(tmp: Path, fractions: list[int]) -> list[str]:
              "| NRMSE |",
              "|---|---|---|---|---|---|---|---|---|---|"]
     fig, ax = plt.subplots(figsize=(6, 4))
+    grid = np.linspace(0.0, 3.0, 31)
+    fronts = {}
     for frac in fractions:
         ds = sphkit.run(EX / "dam_break.toml", output=tmp / f"db{frac}.nc", progress=False,
                         overrides={"scene.dx": L / frac, "run.end_time": t_end,
@@ -55,6 +57,7 @@ def dam_breaks(tmp: Path, fractions: list[int]) -> list[str]:
             lines.append(f"| L/{frac} | {n} | {ds.attrs['steps']} | {ds.attrs['wall_time']:.1f}"
                          f" | {name} | {fmt(st)} |")
         T, Z = dam_break_front(ds)
+        fronts[frac] = np.interp(grid, T, Z)
         ax.plot(T, Z, label=f"sphkit WCSPH, L/{frac}")
     for ref, marker, label in ((KO, "o", "Koshizuka & Oka 1996"), (MM, "s", "Martin & Moyce 1952")):
         d = data.load(ref)
@@ -63,14 +66,20 @@ def dam_breaks(tmp: Path, fractions: list[int]) -> list[str]:
     ax.legend()
     fig.tight_layout()
     fig.savefig(OUT / "wcsph_dam_break_front.png", dpi=110)
+    gaps = [(a, b, float(np.abs(fronts[b] - fronts[a]).max()))
+            for a, b in zip(fractions[:-1], fractions[1:], strict=True)]
+    gap_text = "; ".join(f"L/{a} to L/{b}: {g:.3f}" for a, b, g in gaps)
+    shrinking = all(g2 < g1 for (_, _, g1), (_, _, g2) in zip(gaps[:-1], gaps[1:], strict=False))
+    verdict = ("the gap shrinks with each refinement" if shrinking else
+               "the gap does not shrink with refinement, so these runs do not show the front "
+               "converging by T = 3")
     lines += ["", "![front](wcsph_dam_break_front.png)", "",
-              "The bar of the issue (r >= 0.99, NSE >= 0.9 against Koshizuka & Oka) holds at the "
-              "CI resolution L/24 and at L/48, not at L/96. The fronts converge as dx shrinks "
-              "(the gap between successive resolutions halves), towards a front that runs "
-              "ahead of both experiments, as inviscid simulations of this case do (the "
-              "experiments include the gate's opening time and bed friction); the agreement at "
-              "coarse resolution owes part of its quality to numerical dissipation (Monaghan "
-              "alpha = 0.1 scales with h).", ""]
+              "Largest change of the front Z over T <= 3 between successive resolutions: "
+              f"{gap_text} ({verdict}). All fronts run ahead of both experiments, as inviscid "
+              "simulations of this case do (the experiments include the gate's opening time "
+              "and bed friction), and more so at finer resolution: the agreement at coarse "
+              "resolution owes part of its quality to numerical dissipation (Monaghan alpha = "
+              "0.1 scales with h).", ""]
     return lines
 
 
