@@ -150,7 +150,6 @@ class NeighborList:
         # build's largest neighbour count; a particle with more falls back to two passes
         self._stride = 0
         self._buf = np.zeros(0, dtype=np.int64)
-        self._ref_order = np.zeros(0, dtype=np.int64)
 
     @property
     def px(self) -> float:
@@ -200,12 +199,12 @@ class NeighborList:
         cell = cxy[:, 0] * ncell[1] + cxy[:, 1]
         n = len(pos)
         order = np.argsort(cell, kind="stable")
-        if self.builds % self.reorder_every == 0 or len(self._ref_order) != n:
+        if (self.builds % self.reorder_every == 0 or self._ref is None
+                or len(self._ref) != n):
             ps.reorder(order)
             cxy = cxy[order]
             cell = cell[order]
             order = np.arange(n, dtype=np.int64)
-            self._ref_order = order
         else:
             cell = cell[order]
         cell_start = np.searchsorted(cell, np.arange(ncell[0] * ncell[1] + 1)).astype(np.int64)

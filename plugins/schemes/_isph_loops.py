@@ -406,7 +406,7 @@ def pressure_gradient_loop(kernel, multiphase=False):
                     dx = min_image(pos[i, 0] - pos[j, 0], px)
                     dy = min_image(pos[i, 1] - pos[j, 1], py)
                     r2 = dx * dx + dy * dy
-                    if r2 >= rc2 or r2 == 0.0:
+                    if r2 == 0.0:
                         continue
                     r = math.sqrt(r2)
                     f = m[j] / rho[j] * dwdr(r, h) / r

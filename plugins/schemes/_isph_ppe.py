@@ -111,7 +111,6 @@ class PressureSystem:
         self.matrix: sp.csr_matrix | None = None
         self.rhs: np.ndarray | None = None
         self.diag: np.ndarray | None = None
-        self.hierarchy = None  # the last solve's multigrid hierarchy (aggregation)
 
     # -- assembly ----------------------------------------------------------------------------
     def assemble(self, rowpart, rowtype, col, pfix, src, pos, rho, m, kind, start, index, h,
@@ -196,7 +195,6 @@ class PressureSystem:
             hier = build_hierarchy(A.indptr, A.indices, A.data, diag)
             setup = time.perf_counter() - t0
             it, _ = solve_amg(hier, b, x, o.tolerance, o.max_iterations)
-            self.hierarchy = hier
         elif (o.solver == "bicgstab" and o.preconditioner in ("jacobi", "none")
               and backend == "numba"):
             d = diag if o.preconditioner == "jacobi" else np.ones_like(diag)
