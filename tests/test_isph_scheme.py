@@ -1,6 +1,7 @@
 """isph_three_step as a plugin: options and their errors, boundaries, the plan, the PPE
 solvers (agreement on one dam-break step, non-convergence), and the diagnostics it writes."""
 
+import math
 import time
 import warnings
 
@@ -202,7 +203,7 @@ def test_unconverged_solve_is_reported_then_stops_past_the_bound(examples, tmp_p
     cfg = dam_break_config(examples, **{"scheme.ppe": {"solver": "jacobi", "tolerance": 1e-12,
                                                        "max_iterations": 5,
                                                        "fail_residual": 10.0},
-                                        "run.max_steps": 4})
+                                        "run.end_time": 0.01})
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         ds = sphkit.run(cfg, output=tmp_path / "warn.nc")
@@ -297,3 +298,18 @@ def test_thin_neighbour_skin_keeps_one_build_per_step(examples):
     wc = assemble(load_config(examples / "dam_break.toml",
                               overrides={"run.progress": False, "scene.dx": L / 16}))
     assert wc.neighbors.skin == pytest.approx(0.1 * wc.neighbors.cutoff)
+
+
+def test_first_step_is_bounded_by_the_initial_pressure_acceleration(examples):
+    """The first step's sqrt(h / a) bound (eq. 45) uses the acceleration of the scene's
+    initial (hydrostatic) pressure: at the column's foot it is far above |g| (24 g at L/16),
+    and a first step sized by |g| alone (5x longer) left a 2.4% density error after it."""
+    sim = assemble(dam_break_config(examples))
+    sc = sim.scheme
+    sc.initialise()
+    h, g = sim.h, 9.81
+    assert sc._amax > 10 * g
+    dt = sc.time_step()
+    assert dt == pytest.approx(sc.options.alpha * math.sqrt(h / sc._amax), rel=1e-12)
+    sc.step(dt)
+    assert sc.density_error() < 0.005

@@ -338,10 +338,32 @@ class ISPHThreeStep(Scheme):
             sim.viscosity.update(vwall)  # so that the first time step sees the viscosity
         self._density_pass()
         self._flag_surface()
+        # the first step's acceleration bound (eq. 45's sqrt(h / a) term) from the scene's
+        # initial pressure, not |g| alone: a dam break's foot starts at 90 g (L/56), and
+        # with |g| the first step was 6x the second, with a 3.8% density error
+        self._amax = self._initial_acceleration()
+
+    def _initial_acceleration(self) -> float:
+        """max |g - grad p / rho| (m/s^2) over fluid particles for the initial pressure (0
+        if it is zero everywhere)."""
+        sim = self.sim
+        ps = sim.particles
+        nb = sim.neighbors
+        fluid = ps.indices(FLUID)
+        if len(fluid) == 0 or not np.any(ps.p):
+            return 0.0
+        grad = np.zeros_like(ps.pos)
+        self._gradient(fluid, ps.free_surface, self.options.free_surface.gradient == "mirror",
+                       self.options.pressure_gradient == "corrected", self._no_fit,
+                       ps.p_fixed, ps.pos, ps.rho, ps.p, ps.m, nb.start, nb.index, sim.h,
+                       nb.px, nb.py, grad)
+        a = np.asarray(sim.gravity, dtype=float) - grad[fluid]
+        return float(np.sqrt(np.max(np.sum(a * a, axis=1))))
 
     def time_step(self) -> float:
         """dt = alpha min(h / u_max, h^2 rho / mu_max, sqrt(h / a_max)) (eqs. 45-47; a_max is
-        the largest fluid acceleration of the last step, at least |g|)."""
+        the largest fluid acceleration of the last step, at least |g|; before the first step
+        that of the initial pressure)."""
         sim = self.sim
         ps = sim.particles
         h = sim.h
