@@ -43,7 +43,7 @@ def _has_openmp() -> bool:
 def test_openmp_layer_with_a_short_spin_by_default():
     layer, spin = _in_fresh_process(PARALLEL_SUM, SPHKIT_NUMBA_CACHE="0").split()
     assert layer == ("omp" if _has_openmp() else "workqueue")
-    assert spin == "2000"
+    assert spin == "20000"
 
 
 @pytest.mark.skipif(not _has_openmp(), reason="no OpenMP runtime for numba")

@@ -5,9 +5,13 @@ scipy's ``bicgstab`` runs its iteration in Python: for the PPE of a 12k-particle
 (10k unknowns, 26 non-zeros a row) about half of its time went to interpreter and
 LinearOperator overhead around single-threaded matrix-vector products. Here the iteration is
 one compiled function whose vector updates are fused into a few loops (the dot
-products they need are reduced in the same pass). It runs on one thread: a parallel region
-of numba's workqueue layer costs 30-130 us to start (a dot product of 10k values: 3 us in
-numpy), more than the work of one vector update, and under a second busy process the two-
+products they need are reduced in the same pass). It runs on one thread. A version with
+every vector update, product and the finest level's Gauss-Seidel sweeps split over four
+fixed row blocks (block Jacobi between them) was measured on the 12k-particle dam break with
+numba's OpenMP layer (sphkit/jit.py): idle, its solve took 8.2-9.7 ms a step against
+9.8-12.0 ms; with a second process keeping one core busy, 55-57 ms against 10.0-10.4 ms,
+because a solve holds about a hundred parallel regions of tens of microseconds, and each
+waits for a thread that the other process has taken. Under workqueue the two-
 thread product was no faster than the serial one (measured, 10k unknowns). Indices are read
 as unsigned integers: numba guards every access by a signed index against negative values,
 which made the product 2-3x slower (300 us against 135 us; scipy's takes 200 us). The
