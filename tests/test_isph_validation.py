@@ -39,7 +39,7 @@ def table4(ds):
 def test_dam_break_quick(examples, tmp_path):
     """CI resolution L/24 (1176 fluid particles) to T = 3: r >= 0.99 and NSE >= 0.9 against
     both experiments; density error (continuity density, Shepard re-initialised every step)
-    below 1.5% at this coarse resolution (the slow test holds it to 1% at L/40)."""
+    below the issue's 1% in every frame (0.72% measured; the slow test holds L/40 to it)."""
     ds = dam_break(examples, tmp_path, 24)
     rows, text = table4(ds)
     print("\nISPH dam break, dx = L/24, T <= 3\n" + text)
@@ -47,7 +47,7 @@ def test_dam_break_quick(examples, tmp_path):
           f"mean dt {ds.attrs['mean_dt']:.3g} s over {ds.attrs['steps']} steps")
     for stats in rows.values():
         assert stats["r"] >= 0.99 and stats["NSE"] >= 0.9
-    assert float(ds.density_error.max()) < 0.015
+    assert float(ds.density_error.max()) < 0.01
     assert float(ds.ppe_residual_max.max()) <= 1e-4 * (1 + 1e-6)
 
 

@@ -22,7 +22,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from sphkit.errors import ConfigError
-from sphkit_plugins.schemes._amg import build_hierarchy, solve_amg, vcycle
+from sphkit_plugins.schemes._amg import _unsigned, build_hierarchy, solve_amg, vcycle
 from sphkit_plugins.schemes._isph_loops import jacobi_solve, ppe_loops
 from sphkit_plugins.schemes._krylov import bicgstab_jacobi
 
@@ -198,9 +198,9 @@ class PressureSystem:
         elif (o.solver == "bicgstab" and o.preconditioner in ("jacobi", "none")
               and backend == "numba"):
             d = diag if o.preconditioner == "jacobi" else np.ones_like(diag)
-            # unsigned views of scipy's int32 index arrays (no copy): see _krylov.py
-            it, _ = bicgstab_jacobi(A.indptr.view(np.uint32), A.indices.view(np.uint32),
-                                    A.data, d, b, x, o.tolerance, o.max_iterations)
+            # unsigned views of scipy's index arrays (no copy for int32): see _krylov.py
+            it, _ = bicgstab_jacobi(_unsigned(A.indptr), _unsigned(A.indices), A.data, d, b, x,
+                                    o.tolerance, o.max_iterations)
         elif o.solver == "direct":
             x[:] = spla.spsolve(A.tocsc(), b, permc_spec="COLAMD")
             it = 1
