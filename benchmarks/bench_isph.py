@@ -166,19 +166,9 @@ def solver_worker(dx: float, geometry: str) -> list[dict]:
     sim = assemble(cfg)
     sc = sim.scheme
     sc.initialise()
-    for _ in range(WARM_STEPS + 10):
+    for _ in range(WARM_STEPS + 11):
         sc.step(sc.time_step())
-    captured = {}
-    solve = sc.ppe.solve
-
-    def capture(x, options=None):
-        captured["x0"] = x.copy()
-        return solve(x, options)
-
-    sc.ppe.solve = capture
-    sc.step(sc.time_step())
-    del sc.ppe.solve  # back to the method
-    ppe, x0 = sc.ppe, captured["x0"]
+    ppe, x0 = sc.ppe, sc.ppe_guess
     # bicgstab with aggregation / jacobi / none runs sphkit's compiled iteration; "scipy"
     # rows run scipy's (with the same preconditioner)
     cases = [("direct", "none", 1e-4, "numba"), ("bicgstab", "aggregation", 1e-4, "numba"),

@@ -121,19 +121,9 @@ def one_step_system(examples, steps=12, dx_fraction=24):
     sim = assemble(cfg)
     sc = sim.scheme
     sc.initialise()
-    for _ in range(steps):
+    for _ in range(steps + 1):
         sc.step(sc.time_step())
-    captured = {}
-    solve = sc.ppe.solve
-
-    def capture(x, options=None):
-        captured["x0"] = x.copy()
-        return solve(x, options)
-
-    sc.ppe.solve = capture
-    sc.step(sc.time_step())
-    del sc.ppe.solve  # back to the method
-    return sc.ppe, captured["x0"]
+    return sc.ppe, sc.ppe_guess
 
 
 def test_three_solvers_agree_on_one_dam_break_step(examples):
@@ -313,3 +303,20 @@ def test_first_step_is_bounded_by_the_initial_pressure_acceleration(examples):
     assert dt == pytest.approx(sc.options.alpha * math.sqrt(h / sc._amax), rel=1e-12)
     sc.step(dt)
     assert sc.density_error() < 0.005
+
+
+
+def test_ppe_guess_reproduces_the_last_solve(examples):
+    """``ppe_guess`` with the assembled system (``ppe``) is the step's solve again: the same
+    iterations, the same residual, the same pressure on the fluid unknowns."""
+    sim = assemble(dam_break_config(examples))
+    sc = sim.scheme
+    sc.initialise()
+    for _ in range(6):
+        sc.step(sc.time_step())
+    x = sc.ppe_guess.copy()
+    res = sc.ppe.solve(x)
+    assert (res.iterations, res.residual) == (sc.last.iterations, sc.last.residual)
+    ps = sim.particles
+    solved = np.flatnonzero(~ps.p_fixed)  # the unknowns' owners, in the unknowns' order
+    np.testing.assert_array_equal(x, ps.p[solved])

@@ -209,17 +209,8 @@ def solvers() -> list[str]:
             dt = sc.time_step()
             sc.step(dt)
             sim.t += dt
-        captured = {}
-        solve = sc.ppe.solve
-
-        def capture(x, options=None, _solve=solve, _c=captured):
-            _c["x0"] = x.copy()
-            return _solve(x, options)
-
-        sc.ppe.solve = capture
         sc.step(sc.time_step())
-        del sc.ppe.solve  # back to the method
-        ppe, x0 = sc.ppe, captured["x0"]
+        ppe, x0 = sc.ppe, sc.ppe_guess
         lines += [f"L/{frac} at t = 0.1 s: {ppe.matrix.shape[0]} unknowns, {ppe.matrix.nnz} "
                   "non-zeros, warm start from the previous step's pressure.", "",
                   "| solver | preconditioner | tolerance | iterations | true residual | ms "

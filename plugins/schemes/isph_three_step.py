@@ -272,6 +272,9 @@ class ISPHThreeStep(Scheme):
         self._frame: list[SolveResult] = []
         self._unconverged = 0
         self.last: SolveResult | None = None
+        #: the starting guess (warm start) of the last PPE solve, in the order of the
+        #: unknowns of ``self.ppe``: with the assembled system it reproduces that solve
+        self.ppe_guess: np.ndarray | None = None
         self.n_surface = 0
         self.dt_last = math.nan
         self._amax = 0.0  # largest fluid acceleration of the last step, m/s^2
@@ -617,6 +620,7 @@ class ISPHThreeStep(Scheme):
                           float(sim.gravity[0]), float(sim.gravity[1]))
         t0 = self._tick("assembly", t0)
         x = ps.p[rowpart].copy()
+        self.ppe_guess = x.copy()
         res = self.ppe.solve(x)
         self._tick("solve", t0)
         ps.p[:] = pfix
