@@ -46,3 +46,39 @@ def test_isph_bodies_need_extrapolated_walls(examples):
     with pytest.raises(ConfigError, match="wall_pressure = 'ppe' with rigid bodies"):
         sphkit.assembly.assemble(sphkit.load_config(examples / "heinrich.toml", overrides={
             **QUICK, "scheme": {**ISPH, "wall_pressure": "ppe", "density": "summation"}}))
+
+
+def test_continuity_density_is_galilean_invariant_next_to_a_body(examples):
+    """Fluid and prism translating together at one velocity: the end-of-step continuity
+    density of every fluid particle whose support holds no static wall stays rho_0, those
+    next to the prism included (the prism's velocity enters the continuity sum)."""
+    from sphkit.particles import BODY, FLUID, WALL
+
+    # without the Shepard filter, which would mix in the density of particles that move
+    # towards a static wall
+    over = {**QUICK, "scheme": {**ISPH, "density_filter": 0}}
+    sim = sphkit.assembly.assemble(sphkit.load_config(examples / "heinrich.toml",
+                                                      overrides=over))
+    sc = sim.scheme
+    sc.initialise()
+    ps, nb = sim.particles, sim.neighbors
+    nb.update(ps)
+    moving = np.concatenate([ps.indices(FLUID), ps.indices(BODY)])
+    ps.vel[moving] = [0.7, -0.3]
+    ps.vel_t[:] = ps.vel
+    fluid = ps.indices(FLUID)
+    ps.rho_t[:] = ps.rho  # as a step starts
+    ps.rho_t[fluid] = sc._rho_ref(fluid)
+    sc._continuity_after(1e-3, fluid)
+    support = 2.0 * sim.h
+    near_wall = np.zeros(len(ps), dtype=bool)
+    near_body = np.zeros(len(ps), dtype=bool)
+    for i in fluid:
+        j = nb.index[nb.start[i]:nb.start[i + 1]]
+        close = j[np.hypot(*(ps.pos[j] - ps.pos[i]).T) < support]
+        near_wall[i] = np.any(ps.kind[close] == WALL)
+        near_body[i] = np.any(ps.kind[close] == BODY)
+    free = fluid[~near_wall[fluid]]
+    assert near_body[free].sum() > 10
+    rho0 = sc._rho_ref(free)
+    assert np.max(np.abs(ps.rho[free] - rho0) / rho0) < 1e-12

@@ -502,12 +502,16 @@ class ISPHThreeStep(Scheme):
 
     def _continuity_after(self, dt: float, fluid: np.ndarray) -> None:
         """rho_{t+1} = rho_t + dt drho/dt((u_t + u_{t+1}) / 2): the density follows the
-        velocity that moves the particles (evaluated on the pair list at x*)."""
+        velocity that moves the particles (evaluated on the pair list at x*); body
+        neighbours count with their velocity over the step, static walls with 0."""
         sim = self.sim
         ps = sim.particles
         nb = sim.neighbors
-        ubar = np.zeros_like(ps.vel)
+        ubar = np.zeros_like(ps.vel)  # static walls: 0
         ubar[fluid] = 0.5 * (ps.vel[fluid] + ps.vel_t[fluid])
+        if sim.body_stage is not None:  # a body moves at one velocity over the step
+            bodies = ps.indices(BODY)
+            ubar[bodies] = ps.vel[bodies]
         drho = np.zeros(len(ps))
         self._continuity(fluid, ps.pos, ubar, ps.rho_t, ps.m, nb.start, nb.index, sim.h,
                          nb.px, nb.py, drho)
