@@ -137,3 +137,58 @@ def test_vcycle_is_a_convergent_iteration():
         errs.append(np.linalg.norm(x - exact))
     rate = (errs[-1] / errs[2]) ** (1 / 5)
     assert rate < 0.6, errs
+
+
+def test_remap_follows_particles_and_places_new_unknowns_by_their_strongest_coupling():
+    """Aggregates kept per particle id follow the particles through a renumbering; an
+    unknown that was not in the old system joins the aggregate of its most negatively
+    coupled neighbour."""
+    A = poisson(20)
+    hier = hierarchy(A)
+    n = A.shape[0]
+    assert hier.levels >= 2
+    ids = np.arange(100, 100 + n)
+    table = np.full(ids.max() + 1, -1, dtype=np.int64)
+    table[ids] = hier.agg[:n]
+    perm = np.random.default_rng(0).permutation(n)
+    B = sp.csr_matrix(A[perm][:, perm])
+    agg, new = _amg._remap(table, ids[perm], B.indptr.view(np.uint32),
+                           B.indices.view(np.uint32), B.data)
+    assert new == 0
+    np.testing.assert_array_equal(agg, hier.agg[:n][perm])
+    # unknown 0 is new; its strongest coupling is to an unknown j of another aggregate
+    old = hier.agg[:n][perm]
+    j = int(np.flatnonzero((old != old[0]) & (old != 0))[0])
+    ids2 = ids[perm].copy()
+    ids2[0] = ids.max() + 50
+    C = B.tolil()
+    C[0, j] = C[j, 0] = -3.0
+    C = sp.csr_matrix(C)
+    C.sort_indices()
+    agg, new = _amg._remap(table, ids2, C.indptr.view(np.uint32), C.indices.view(np.uint32),
+                           C.data)
+    assert new == 1 and agg[0] == old[j]
+    np.testing.assert_array_equal(agg[1:], old[1:])
+
+
+def test_reused_coarse_levels_under_a_changed_matrix_still_converge():
+    """The coarse levels of one matrix under the finest level of another (the Poisson
+    matrix with coefficients varied by up to 30%): the solve still meets the tolerance on
+    the new matrix's true residual, in at most 3 iterations more than a fresh hierarchy."""
+    A = poisson(48)
+    n = A.shape[0]
+    rng = np.random.default_rng(1)
+    scale = sp.diags(1.0 + 0.3 * rng.random(n))
+    B = sp.csr_matrix(scale @ A @ scale)
+    B.sort_indices()
+    b = B @ rng.standard_normal(n)
+    base = hierarchy(A)
+    reused = _amg.reuse_hierarchy(base, B.indptr, B.indices, B.data, B.diagonal(),
+                                  base.agg[:n])
+    x = np.zeros(n)
+    it_reused, status = _amg.solve_amg(reused, b, x, 1e-8, 200)
+    assert status == 0 and np.linalg.norm(b - B @ x) <= 1e-8 * np.linalg.norm(b)
+    x = np.zeros(n)
+    it_fresh, _ = _amg.solve_amg(hierarchy(B), b, x, 1e-8, 200)
+    print(f"\niterations: fresh {it_fresh}, reused coarse levels {it_reused}")
+    assert it_reused <= it_fresh + 3

@@ -320,3 +320,26 @@ def test_ppe_guess_reproduces_the_last_solve(examples):
     ps = sim.particles
     solved = np.flatnonzero(~ps.p_fixed)  # the unknowns' owners, in the unknowns' order
     np.testing.assert_array_equal(x, ps.p[solved])
+
+
+def test_multigrid_hierarchy_is_reused_between_rebuilds(examples):
+    """ppe.multigrid_rebuild_every = 4: the hierarchy is built on one solve in four (or
+    sooner), every solve meets the tolerance, and the mean iteration count is within half
+    an iteration of building it for every solve (measured: equal on the 12k dam break)."""
+    stats = {}
+    for every in (1, 4):
+        sim = assemble(dam_break_config(examples, **{"scene.dx": L / 24,
+                                                     "scheme.ppe.multigrid_rebuild_every":
+                                                     every}))
+        sc = sim.scheme
+        sc.initialise()
+        its = []
+        for _ in range(40):
+            sc.step(sc.time_step())
+            assert sc.last.converged and sc.last.residual <= 1e-4 * (1 + 1e-6)
+            its.append(sc.last.iterations)
+        stats[every] = (np.mean(its), sc.ppe.builds, sc.ppe.reuses)
+    print(f"\n(mean iterations, builds, reuses): every solve {stats[1]}, every 4th {stats[4]}")
+    assert stats[1][1:] == (40, 0)
+    assert 10 <= stats[4][1] <= 20 and stats[4][1] + stats[4][2] == 40
+    assert stats[4][0] <= stats[1][0] + 0.5

@@ -7,8 +7,9 @@ pressure leaves a residual of 0.5-0.9 ||b|| (the particle-scale part of the pres
 every step). A multigrid cycle removes smooth and rough error alike, so the iteration count
 no longer grows with the resolution.
 
-The hierarchy is rebuilt every solve, since the matrix changes every step, so its setup
-must cost a few matrix-vector products, not the ~100 ms of a smoothed-aggregation setup
+The matrix changes every step, so the hierarchy is rebuilt often (every solve, or every few
+solves with its coarse levels reused in between: :func:`reuse_hierarchy`). Its setup must
+therefore cost a few matrix-vector products, not the ~100 ms of a smoothed-aggregation setup
 (pyamg, measured). It is therefore the plain (unsmoothed) aggregation of Notay (2010,
 Electron. Trans. Numer. Anal. 37:123-146; "Aggregation-based algebraic multigrid"): each
 level pairs every unknown with its most strongly coupled unpaired neighbour, twice, so that
@@ -215,6 +216,50 @@ def build_hierarchy(indptr: np.ndarray, indices: np.ndarray, data: np.ndarray,
                      np.concatenate([lv[0] for lv in coarse]),
                      np.concatenate([lv[1] for lv in coarse]),
                      np.concatenate([lv[2] for lv in coarse]), dinv, agg, cinv)
+
+
+@jit
+def _remap(agg_by_id, ids, indptr, indices, data):
+    """Aggregates of the unknowns owned by particles ``ids`` from a per-particle-id table
+    (-1: the particle was not an unknown then); an unknown new to the system joins the
+    aggregate of its most negatively coupled neighbour that has one (aggregate 0 if none).
+    Returns (aggregates (uint32), number of unknowns new to the system)."""
+    n = ids.shape[0]
+    out = np.empty(n, dtype=np.int64)
+    for u in range(n):
+        q = ids[u]
+        out[u] = agg_by_id[q] if q < agg_by_id.shape[0] else -1
+    new = 0
+    for u in range(n):
+        if out[u] >= 0:
+            continue
+        new += 1
+        best = -1
+        strongest = 0.0
+        for k in range(indptr[u], indptr[u + 1]):
+            j = indices[k]
+            if j != u and out[j] >= 0 and data[k] < strongest:
+                strongest = data[k]
+                best = out[j]
+        out[u] = best if best >= 0 else 0
+    return out.astype(np.uint32), new
+
+
+def reuse_hierarchy(base: Hierarchy, indptr: np.ndarray, indices: np.ndarray,
+                    data: np.ndarray, diag: np.ndarray, agg0: np.ndarray) -> Hierarchy:
+    """``base``'s coarse levels under a new finest level: the CSR matrix given (not copied),
+    its diagonal ``diag``, and ``agg0``, the level-1 aggregate of each of its unknowns
+    (e.g. from :func:`_remap`). ``base`` must have at least two levels."""
+    n_old = int(base.row_off[1])
+    row_off = base.row_off.copy()
+    row_off[1:] += len(diag) - n_old
+    with np.errstate(divide="ignore"):
+        dinv0 = np.where(diag != 0.0, 1.0 / diag, 0.0)
+    return Hierarchy(_unsigned(indptr), _unsigned(indices),
+                     np.ascontiguousarray(data, dtype=np.float64), row_off, base.ptr_off,
+                     base.nnz_off, base.indptr, base.indices, base.data,
+                     np.concatenate([dinv0, base.dinv[n_old:]]),
+                     np.concatenate([agg0, base.agg[n_old:]]), base.coarse_inverse)
 
 
 def _unsigned(a: np.ndarray) -> np.ndarray:

@@ -22,7 +22,14 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from sphkit.errors import ConfigError
-from sphkit_plugins.schemes._amg import _unsigned, build_hierarchy, solve_amg, vcycle
+from sphkit_plugins.schemes._amg import (
+    _remap,
+    _unsigned,
+    build_hierarchy,
+    reuse_hierarchy,
+    solve_amg,
+    vcycle,
+)
 from sphkit_plugins.schemes._isph_loops import jacobi_solve, ppe_loops
 from sphkit_plugins.schemes._krylov import bicgstab_jacobi
 
@@ -111,11 +118,25 @@ class PressureSystem:
         self.matrix: sp.csr_matrix | None = None
         self.rhs: np.ndarray | None = None
         self.diag: np.ndarray | None = None
+        self._ids: np.ndarray | None = None  # particle ids of the unknowns' owners
+        # multigrid hierarchy kept between solves: the one last built, its level-1
+        # aggregate per particle id, solves since it was built, iterations of its first solve
+        self._base = None
+        self._agg_by_id = np.zeros(0, dtype=np.int64)
+        self._age = 0
+        self._base_its = 0
+        self.last_iterations = 0  # of the last solve with the scheme's options
+        #: hierarchies built and reused since the system was created
+        self.builds = 0
+        self.reuses = 0
 
     # -- assembly ----------------------------------------------------------------------------
     def assemble(self, rowpart, rowtype, col, pfix, src, pos, rho, m, kind, start, index, h,
-                 px, py, eta2, gx, gy) -> sp.csr_matrix:
-        """Build the matrix and right-hand side for the unknowns owned by ``rowpart``."""
+                 px, py, eta2, gx, gy, ids=None) -> sp.csr_matrix:
+        """Build the matrix and right-hand side for the unknowns owned by ``rowpart``;
+        ``ids``: the particle ids of those owners, which lets the multigrid hierarchy be
+        reused by the next solves (``ppe.multigrid_rebuild_every``)."""
+        self._ids = None if ids is None else np.asarray(ids, dtype=np.int64)
         n = len(rowpart)
         counts = (start[rowpart + 1] - start[rowpart] + 1).astype(np.int64)
         pstart = np.zeros(n + 1, dtype=np.int64)
@@ -175,9 +196,33 @@ class PressureSystem:
             raise ValueError(f"PressureSystem.solve: backend {backend!r}; allowed: numba, "
                              "scipy")
         with _OneBlasThread():
-            return self._solve(x, options or self.options, backend)
+            return self._solve(x, options or self.options, backend, reuse=options is None)
 
-    def _solve(self, x: np.ndarray, o, backend: str = "numba") -> SolveResult:
+    def _hierarchy(self, A: sp.csr_matrix, diag: np.ndarray, o, reuse: bool):
+        """The multigrid hierarchy of A: the kept one's coarse levels under A while it is
+        younger than ``o.multigrid_rebuild_every`` solves and its last solve took at most
+        2 iterations more than its first; else built anew. Returns (hierarchy, built)."""
+        ids, base = self._ids, self._base
+        if (reuse and ids is not None and base is not None and base.levels >= 2
+                and self._age < o.multigrid_rebuild_every and len(ids) > 0
+                and (self.last_iterations <= self._base_its + 2)):
+            agg0, _ = _remap(self._agg_by_id, ids, _unsigned(A.indptr), _unsigned(A.indices),
+                             A.data)
+            self._age += 1
+            self.reuses += 1
+            return reuse_hierarchy(base, A.indptr, A.indices, A.data, diag, agg0), False
+        hier = build_hierarchy(A.indptr, A.indices, A.data, diag)
+        self.builds += 1
+        if reuse and ids is not None and o.multigrid_rebuild_every > 1:
+            self._base, self._age = hier, 1
+            table = np.full(int(ids.max()) + 1 if len(ids) else 0, -1, dtype=np.int64)
+            if hier.levels >= 2:
+                table[ids] = hier.agg[: len(ids)]
+            self._agg_by_id = table
+        return hier, True
+
+    def _solve(self, x: np.ndarray, o, backend: str = "numba",
+               reuse: bool = False) -> SolveResult:
         A, b, diag = self.matrix, self.rhs, self.diag
         bnorm = float(np.linalg.norm(b))
         if bnorm == 0.0:
@@ -192,9 +237,13 @@ class PressureSystem:
                                  o.max_iterations)
         elif (o.solver == "bicgstab" and o.preconditioner == "aggregation"
               and backend == "numba"):
-            hier = build_hierarchy(A.indptr, A.indices, A.data, diag)
+            hier, built = self._hierarchy(A, diag, o, reuse)
             setup = time.perf_counter() - t0
             it, _ = solve_amg(hier, b, x, o.tolerance, o.max_iterations)
+            if reuse:
+                self.last_iterations = int(it)
+                if built:
+                    self._base_its = int(it)
         elif (o.solver == "bicgstab" and o.preconditioner in ("jacobi", "none")
               and backend == "numba"):
             d = diag if o.preconditioner == "jacobi" else np.ones_like(diag)

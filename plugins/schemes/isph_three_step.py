@@ -72,6 +72,11 @@ class PPEOptions(Options):
         "with a SolverError; between tolerance and this bound it is reported and the run goes "
         "on")
     warm_start: bool = Field(True, description="start from the last step's pressure")
+    multigrid_rebuild_every: int = Field(
+        4, ge=1, description="aggregation preconditioner: build the multigrid hierarchy on "
+        "one solve in this many and reuse its coarse levels under the current matrix in "
+        "between (1: build it for every solve); it is rebuilt sooner when a solve takes more "
+        "than 2 iterations over the first one on it")
     gmres_restart: int = Field(30, ge=2, description="restart length of gmres")
     ilu_drop_tolerance: float = Field(1e-4, gt=0, description="drop tolerance of ilu")
     ilu_fill_factor: float = Field(10.0, ge=1, description="fill factor of ilu")
@@ -621,7 +626,7 @@ class ISPHThreeStep(Scheme):
             src[interior] -= src[interior].mean()
         self.ppe.assemble(rowpart, rowtype, col, pfix, src, ps.pos, ps.rho, ps.m, ps.kind,
                           nb.start, nb.index, sim.h, nb.px, nb.py, self.eta2,
-                          float(sim.gravity[0]), float(sim.gravity[1]))
+                          float(sim.gravity[0]), float(sim.gravity[1]), ids=ps.id[rowpart])
         t0 = self._tick("assembly", t0)
         x = ps.p[rowpart].copy()
         self.ppe_guess = x.copy()
