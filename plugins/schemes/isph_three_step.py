@@ -73,10 +73,10 @@ class PPEOptions(Options):
         "on")
     warm_start: bool = Field(True, description="start from the last step's pressure")
     multigrid_rebuild_every: int = Field(
-        4, ge=1, description="aggregation preconditioner: build the multigrid hierarchy on "
-        "one solve in this many and reuse its coarse levels under the current matrix in "
-        "between (1: build it for every solve); it is rebuilt sooner when a solve takes more "
-        "than 2 iterations over the first one on it")
+        4, ge=1, description="bicgstab with the aggregation preconditioner: build the "
+        "multigrid hierarchy on one solve in this many and reuse its coarse levels under the "
+        "current matrix in between (1: build it for every solve, as cg and gmres do); it is "
+        "rebuilt sooner when a solve takes more than 2 iterations over the first one on it")
     gmres_restart: int = Field(30, ge=2, description="restart length of gmres")
     ilu_drop_tolerance: float = Field(1e-4, gt=0, description="drop tolerance of ilu")
     ilu_fill_factor: float = Field(10.0, ge=1, description="fill factor of ilu")
