@@ -199,8 +199,7 @@ def build_hierarchy(indptr: np.ndarray, indices: np.ndarray, data: np.ndarray,
     nnz_off = np.concatenate([[0, 0], np.cumsum([len(lv[1]) for lv in levels[1:]])]
                              ).astype(np.int64)
     dg_all = np.concatenate([lv[3] for lv in levels])
-    with np.errstate(divide="ignore"):
-        dinv = np.where(dg_all != 0.0, 1.0 / dg_all, 0.0)
+    dinv = _inverse_diagonal(dg_all)
     last = levels[-1]
     m = sizes[-1]
     dense = np.zeros((m, m))
@@ -253,13 +252,17 @@ def reuse_hierarchy(base: Hierarchy, indptr: np.ndarray, indices: np.ndarray,
     n_old = int(base.row_off[1])
     row_off = base.row_off.copy()
     row_off[1:] += len(diag) - n_old
-    with np.errstate(divide="ignore"):
-        dinv0 = np.where(diag != 0.0, 1.0 / diag, 0.0)
     return Hierarchy(_unsigned(indptr), _unsigned(indices),
                      np.ascontiguousarray(data, dtype=np.float64), row_off, base.ptr_off,
                      base.nnz_off, base.indptr, base.indices, base.data,
-                     np.concatenate([dinv0, base.dinv[n_old:]]),
+                     np.concatenate([_inverse_diagonal(diag), base.dinv[n_old:]]),
                      np.concatenate([agg0, base.agg[n_old:]]), base.coarse_inverse)
+
+
+def _inverse_diagonal(d: np.ndarray) -> np.ndarray:
+    """1 / d, with 0 where d is 0 (a row the smoother leaves alone)."""
+    with np.errstate(divide="ignore"):
+        return np.where(d != 0.0, 1.0 / d, 0.0)
 
 
 def _unsigned(a: np.ndarray) -> np.ndarray:
