@@ -71,7 +71,8 @@ def test_poisson_converges_in_a_size_independent_number_of_iterations(n):
     """A smooth exact solution: the preconditioned solve meets the tolerance on the true
     residual, lands within what the tolerance allows of the exact discrete solution, and
     its iteration count stays bounded as the grid is refined (Jacobi-BiCGSTAB's grows like
-    n); measured 6, 7, 8 iterations at n = 32, 64, 128; asserted at most 12."""
+    n); measured 9, 9, 8 iterations at n = 32, 64, 128 with the default W-cycle (a V-cycle
+    with two sweeps: 6, 9, 11, growing); asserted at most 12."""
     A = poisson(n)
     x_grid = np.linspace(0, 1, n + 2)[1:-1]
     X, Y = np.meshgrid(x_grid, x_grid, indexing="ij")
@@ -96,7 +97,7 @@ def test_non_symmetric_matrix():
     ref = spla.spsolve(A.tocsc(), b)
     assert status == 0 and np.linalg.norm(b - A @ x) <= 1e-10 * np.linalg.norm(b)
     assert np.linalg.norm(x - ref) / np.linalg.norm(ref) <= 1e-6
-    assert it <= 30, it  # 17 measured
+    assert it <= 30, it  # 26 measured (14 with two smoothing sweeps)
 
 
 def test_warm_start_at_the_solution_takes_no_iteration():
@@ -121,22 +122,53 @@ def test_small_matrix_is_one_exact_level():
     assert it == 1 and status == 0
 
 
-def test_vcycle_is_a_convergent_iteration():
-    """As a stand-alone iteration x <- x + M^-1 (b - A x), the V-cycle contracts the error
-    on the Poisson problem (measured about 0.5 per cycle; asserted below 0.6), which a
-    preconditioner that is wrong somewhere (a transposed restriction, a sign) would not."""
-    A = poisson(64)
+def _contraction(h, A, **cycle):
+    """Error reduction per cycle of the stand-alone iteration x <- x + M^-1 (b - A x)."""
     rng = np.random.default_rng(1)
     exact = rng.standard_normal(A.shape[0])
     b = A @ exact
-    h = hierarchy(A)
     x = np.zeros_like(b)
     errs = []
     for _ in range(8):
-        x = x + _amg.vcycle(h, b - A @ x)
+        x = x + _amg.vcycle(h, b - A @ x, **cycle)
         errs.append(np.linalg.norm(x - exact))
-    rate = (errs[-1] / errs[2]) ** (1 / 5)
-    assert rate < 0.6, errs
+    return (errs[-1] / errs[2]) ** (1 / 5)
+
+
+def test_cycle_is_a_convergent_iteration():
+    """As a stand-alone iteration the default cycle (W, one sweep) contracts the error on
+    the Poisson problem (measured 0.37 per cycle; asserted below 0.45), which a
+    preconditioner that is wrong somewhere (a transposed restriction, a sign) would not; and
+    the W-cycle's second coarse solve helps: with two sweeps, W contracts by 0.22 a cycle
+    and V by 0.50 (asserted: W below 0.3, V above it)."""
+    A = poisson(64)
+    h = hierarchy(A)
+    assert _contraction(h, A) < 0.45
+    w2 = _contraction(h, A, gamma=2, post=2)
+    v2 = _contraction(h, A, gamma=1, post=2)
+    assert w2 < 0.3 < v2, (w2, v2)
+
+
+def test_pressure_system_escalates_to_two_sweeps_where_one_stalls():
+    """One backward Gauss-Seidel sweep stalls on strongly convective matrices (cell Peclet
+    10: the W-cycle with one sweep reaches the 300-iteration cap); the PPE system then
+    restarts the solve with two sweeps, keeps them, and meets the tolerance. A Poisson
+    matrix keeps one sweep."""
+    from sphkit_plugins.kernels.cubic_spline import CubicSpline
+    from sphkit_plugins.schemes._isph_ppe import ESCALATE_AFTER, PressureSystem
+    from sphkit_plugins.schemes.isph_three_step import PPEOptions
+
+    for A, sweeps in ((poisson(40), 1), (convection_diffusion(60, 10.0), 2)):
+        system = PressureSystem(CubicSpline, PPEOptions(tolerance=1e-8))
+        system.matrix, system.diag = A, A.diagonal()
+        system.rhs = np.random.default_rng(2).standard_normal(A.shape[0])
+        x = np.zeros(A.shape[0])
+        res = system.solve(x)
+        assert res.converged and res.residual <= 1e-8
+        assert system.sweeps == sweeps
+        assert np.linalg.norm(system.rhs - A @ x) <= 1e-8 * np.linalg.norm(system.rhs)
+        if sweeps == 2:
+            assert res.iterations > ESCALATE_AFTER  # the abandoned attempt is counted
 
 
 def test_remap_follows_particles_and_places_new_unknowns_by_their_strongest_coupling():

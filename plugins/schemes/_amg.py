@@ -17,15 +17,23 @@ aggregates hold about four unknowns; the coarse matrix is the Galerkin product P
 the piecewise-constant prolongation P (a sum over aggregates, one pass over the non-zeros);
 the coarsest level (at most ``COARSEST`` unknowns) is solved by a dense inverse.
 
-The cycle is a V-cycle whose coarse correction is scaled by ``OVERCORRECTION`` (a
-piecewise-constant prolongation under-corrects the smooth error) and followed by two
-backward Gauss-Seidel sweeps, with no sweep before it (the residual of x = 0 is the
-right-hand side itself, so restricting it costs no product). Measured on the dam-break PPE
-(10k unknowns, tolerance 1e-4; figures in docs/schemes/isph.md, Speed): V(1,1) takes
-5-6 iterations in about 10 ms, V(0,2) 5 iterations in about 8 ms, V(0,1) 7-8 iterations
-(but 39 against 17-21 on tests/test_amg.py's non-symmetric convection-diffusion problem);
-over-correction factors 1.4-1.8 are alike within the run-to-run spread, 1.0 doubles the
-iterations.
+The cycle is a W-cycle: the coarse problem of each level above the two coarsest is solved
+by two cycles of the level below, the second on the residual of the first. Its coarse
+correction is scaled by ``OVERCORRECTION`` (a piecewise-constant prolongation under-corrects
+the smooth error) and followed by one backward Gauss-Seidel sweep, with no sweep before it
+(the residual of x = 0 is the right-hand side itself, so restricting it costs no product).
+Measured on seven captured dam-break PPEs (10k unknowns, tolerance 1e-4, the same
+hierarchy): the V-cycle with two sweeps (the former default) took 4.6 iterations and
+5.2 ms a solve, the W-cycle with two sweeps 3.1 iterations and 4.7 ms, with one sweep
+3.6 iterations and 3.6 ms (a W-cycle costs 0.37 ms, a V-cycle with two sweeps 0.47 ms).
+On the Poisson model problem the W-cycle's iterations stay flat under refinement (9, 9, 8,
+8 at 32^2 to 256^2 unknowns, against 6, 9, 11, 13 for the V-cycle). One sweep is not
+robust: on upwinded convection-diffusion at cell Peclet 10 the W-cycle with one sweep
+stalls (300 iterations) where two take 27, so :class:`PressureSystem` restarts a solve that
+one sweep has not finished in ``ESCALATE_AFTER`` iterations with two, and keeps two.
+Over-correction factors 1.4-1.8 are alike within the spread (1.6 the fewest iterations),
+1.0 doubles the iterations of the V-cycle. The cycle loops over levels instead of
+recursing (see :func:`_vcycle`).
 
 The matrix need not be symmetric: the pairing reads each row's own couplings, and the outer
 BiCGSTAB (plugins/schemes/_krylov.py; right-preconditioned, so its residual is that of the
@@ -46,7 +54,9 @@ COARSEST = 150
 OVERCORRECTION = 1.6
 #: Gauss-Seidel sweeps before (0 or 1) and after the coarse correction
 PRE_SWEEPS = 0
-POST_SWEEPS = 2
+POST_SWEEPS = 1
+#: cycle: 1 V, 2 W
+GAMMA = 2
 #: most levels of a hierarchy
 MAX_LEVELS = 12
 
@@ -328,40 +338,80 @@ def _level(lev, row_off, ptr_off, nnz_off, fptr, find, fval, indptr, indices, da
 
 
 @jit
+def _residual(ptr, ind, val, b, x, out):
+    """out = b - A x on one level."""
+    for i in range(b.shape[0]):
+        s = b[i]
+        for k in range(ptr[i], ptr[i + 1]):
+            s -= val[k] * x[ind[k]]
+        out[i] = s
+
+
+@jit
 def _vcycle(fptr, find, fval, row_off, ptr_off, nnz_off, indptr, indices, data, dinv, agg,
-            cinv, omega, r, z, bb, xx, pre, post):
-    """z = M^-1 r by one V-cycle; bb, xx: scratch of the total size of all levels."""
+            cinv, omega, r, z, bb, xx, keep, pre, post, gamma):
+    """z = M^-1 r by one cycle: V (gamma 1) or W (gamma 2: the coarse problem of every level
+    above the two coarsest is solved by two cycles, the second on the residual of the
+    first); bb, xx, keep: scratch of the total size of all levels.
+
+    Written as a loop over levels, not recursively: numba's on-disk cache of recursive
+    functions crashes on reload (numba issue 6061)."""
     nlev = row_off.shape[0] - 1
     n0 = row_off[1]
     for i in range(n0):
         bb[i] = r[i]
-    for lev in range(nlev - 1):
+    visits = np.zeros(nlev, dtype=np.int64)
+    lev = 0
+    down = True
+    while True:
         r0 = row_off[lev]
         r1 = row_off[lev + 1]
+        if down and lev == nlev - 1:
+            nl = r1 - r0
+            for i in range(nl):
+                s = 0.0
+                for j in range(nl):
+                    s += cinv[i, j] * bb[r0 + j]
+                xx[r0 + i] = s
+            if lev == 0:
+                break
+            lev -= 1
+            down = False
+            continue
+        r2 = row_off[lev + 2]
         ptr, ind, val = _level(lev, row_off, ptr_off, nnz_off, fptr, find, fval, indptr,
                                indices, data)
-        _smooth_down(ptr, ind, val, dinv[r0:r1], bb[r0:r1], xx[r0:r1], agg[r0:r1],
-                     bb[r1:row_off[lev + 2]], pre)
-    rl = row_off[nlev - 1]
-    nl = row_off[nlev] - rl
-    for i in range(nl):
-        s = 0.0
-        for j in range(nl):
-            s += cinv[i, j] * bb[rl + j]
-        xx[rl + i] = s
-    for lev in range(nlev - 2, -1, -1):
-        r0 = row_off[lev]
-        r1 = row_off[lev + 1]
-        ptr, ind, val = _level(lev, row_off, ptr_off, nnz_off, fptr, find, fval, indptr,
-                               indices, data)
-        _smooth_up(ptr, ind, val, dinv[r0:r1], bb[r0:r1], xx[r0:r1], agg[r0:r1],
-                   xx[r1:row_off[lev + 2]], omega, post)
+        if down:  # restrict to the coarse level and solve there
+            _smooth_down(ptr, ind, val, dinv[r0:r1], bb[r0:r1], xx[r0:r1], agg[r0:r1],
+                         bb[r1:r2], pre)
+            visits[lev] = 0
+            lev += 1
+            continue
+        # back from the coarse level
+        visits[lev] += 1
+        if gamma == 2 and lev + 2 < nlev:
+            if visits[lev] == 1:  # again, on the residual of the first coarse solution
+                cptr, cind, cval = _level(lev + 1, row_off, ptr_off, nnz_off, fptr, find,
+                                          fval, indptr, indices, data)
+                for i in range(r1, r2):
+                    keep[i] = xx[i]
+                _residual(cptr, cind, cval, bb[r1:r2], keep[r1:r2], bb[r1:r2])
+                lev += 1
+                down = True
+                continue
+            for i in range(r1, r2):
+                xx[i] += keep[i]
+        _smooth_up(ptr, ind, val, dinv[r0:r1], bb[r0:r1], xx[r0:r1], agg[r0:r1], xx[r1:r2],
+                   omega, post)
+        if lev == 0:
+            break
+        lev -= 1
     for i in range(n0):
         z[i] = xx[i]
 
 
 def vcycle(hier: Hierarchy, r: np.ndarray, omega: float = OVERCORRECTION,
-           pre: int = PRE_SWEEPS, post: int = POST_SWEEPS) -> np.ndarray:
+           pre: int = PRE_SWEEPS, post: int = POST_SWEEPS, gamma: int = GAMMA) -> np.ndarray:
     """One V-cycle of ``hier`` applied to ``r`` (the preconditioner as a function, for
     scipy's solvers)."""
     total = int(hier.row_off[-1])
@@ -370,13 +420,13 @@ def vcycle(hier: Hierarchy, r: np.ndarray, omega: float = OVERCORRECTION,
             hier.nnz_off, hier.indptr, hier.indices, hier.data, hier.dinv, hier.agg,
             hier.coarse_inverse, omega,
             np.ascontiguousarray(r, dtype=np.float64).ravel(), z, np.empty(total),
-            np.empty(total), pre, post)
+            np.empty(total), np.empty(total), pre, post, gamma)
     return z
 
 
 def solve_amg(hier: Hierarchy, b: np.ndarray, x: np.ndarray, tol: float, maxiter: int,
               omega: float = OVERCORRECTION, pre: int = PRE_SWEEPS,
-              post: int = POST_SWEEPS) -> tuple[int, int]:
+              post: int = POST_SWEEPS, gamma: int = GAMMA) -> tuple[int, int]:
     """Solve A x = b in place on ``x`` (the initial guess on entry) by BiCGSTAB
     preconditioned with one V-cycle of ``hier`` (built from A by :func:`build_hierarchy`;
     its level 0 is A). Returns (iterations, status), as
@@ -386,4 +436,4 @@ def solve_amg(hier: Hierarchy, b: np.ndarray, x: np.ndarray, tol: float, maxiter
     return bicgstab(hier.fine_indptr, hier.fine_indices, hier.fine_data, b, x, tol, maxiter,
                     MULTIGRID, hier.dinv, hier.row_off, hier.ptr_off, hier.nnz_off,
                     hier.indptr, hier.indices, hier.data, hier.agg, hier.coarse_inverse,
-                    omega, pre, post)
+                    omega, pre, post, gamma)

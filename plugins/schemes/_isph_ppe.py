@@ -23,6 +23,7 @@ import scipy.sparse.linalg as spla
 
 from sphkit.errors import ConfigError
 from sphkit_plugins.schemes._amg import (
+    POST_SWEEPS,
     _remap,
     _unsigned,
     build_hierarchy,
@@ -82,6 +83,11 @@ class _OneBlasThread:
         return False
 
 
+#: a multigrid-preconditioned solve with one smoothing sweep that has not converged after
+#: this many iterations is restarted with two, and the system keeps two from then on
+ESCALATE_AFTER = 30
+
+
 @dataclass
 class SolveResult:
     """What one PPE solve did: iterations (Krylov iterations or Jacobi sweeps; 1 for a
@@ -129,6 +135,11 @@ class PressureSystem:
         #: hierarchies built and reused since the system was created
         self.builds = 0
         self.reuses = 0
+        #: Gauss-Seidel sweeps after each coarse correction of the multigrid cycle; raised
+        #: to 2 for good the first time a solve with 1 needs more than ESCALATE_AFTER
+        #: iterations (see _amg.py: one sweep is the cheapest on the PPE, two are robust on
+        #: strongly non-symmetric matrices)
+        self.sweeps = POST_SWEEPS
 
     # -- assembly ----------------------------------------------------------------------------
     def assemble(self, rowpart, rowtype, col, pfix, src, pos, rho, m, kind, start, index, h,
@@ -239,7 +250,15 @@ class PressureSystem:
               and backend == "numba"):
             hier, built = self._hierarchy(A, diag, o, reuse)
             setup = time.perf_counter() - t0
-            it, _ = solve_amg(hier, b, x, o.tolerance, o.max_iterations)
+            guess = x.copy() if self.sweeps < 2 else None
+            cap = o.max_iterations if guess is None else min(o.max_iterations, ESCALATE_AFTER)
+            it, status = solve_amg(hier, b, x, o.tolerance, cap, post=self.sweeps)
+            if status != 0 and guess is not None:
+                self.sweeps = 2
+                x[:] = guess
+                more, _ = solve_amg(hier, b, x, o.tolerance, max(o.max_iterations - it, 1),
+                                    post=self.sweeps)
+                it += more
             if reuse:
                 self.last_iterations = int(it)
                 if built:

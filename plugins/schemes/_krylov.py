@@ -1,5 +1,5 @@
 """BiCGSTAB on a CSR matrix, compiled whole with numba, preconditioned by the inverse
-diagonal (Jacobi) or by one V-cycle of the aggregation multigrid (plugins/schemes/_amg.py).
+diagonal (Jacobi) or by one cycle of the aggregation multigrid (plugins/schemes/_amg.py).
 
 scipy's ``bicgstab`` runs its iteration in Python: for the PPE of a 12k-particle dam break
 (10k unknowns, 26 non-zeros a row) about half of its time went to interpreter and
@@ -53,11 +53,11 @@ def _dot(a, b):
 
 @jit
 def _precondition(mode, dinv, fptr, find, fval, row_off, ptr_off, nnz_off, hptr, hind, hval,
-                  agg, cinv, omega, pre, post, r, z, bb, xx):
-    """z = M^-1 r: the inverse diagonal ``dinv`` (JACOBI) or one V-cycle (MULTIGRID)."""
+                  agg, cinv, omega, pre, post, gamma, r, z, bb, xx, keep):
+    """z = M^-1 r: the inverse diagonal ``dinv`` (JACOBI) or one multigrid cycle (MULTIGRID)."""
     if mode == MULTIGRID:
         _vcycle(fptr, find, fval, row_off, ptr_off, nnz_off, hptr, hind, hval, dinv, agg,
-                cinv, omega, r, z, bb, xx, pre, post)
+                cinv, omega, r, z, bb, xx, keep, pre, post, gamma)
     else:
         for i in range(r.shape[0]):
             z[i] = dinv[i] * r[i]
@@ -113,17 +113,18 @@ def _axpy_half(x, alpha, phat):
 
 @jit
 def bicgstab(indptr, indices, data, b, x, tol, maxiter, mode, dinv, row_off, ptr_off,
-             nnz_off, hptr, hind, hval, agg, cinv, omega, pre, post):
+             nnz_off, hptr, hind, hval, agg, cinv, omega, pre, post, gamma):
     """Solve A x = b in place on ``x`` (the initial guess on entry) to the relative residual
     ``tol`` (of ||b||), right-preconditioned by ``mode``: JACOBI (``dinv``, the inverse
-    diagonal; the hierarchy arguments are unused) or MULTIGRID (one V-cycle of the
-    hierarchy whose level 0 is A: see _amg.Hierarchy; ``dinv`` is its per-level inverse
-    diagonal). Returns (iterations, status): status 0 converged, 1 iteration cap reached, 2
-    breakdown (rho or omega vanished)."""
+    diagonal; the hierarchy arguments are unused) or MULTIGRID (one cycle, V or W by
+    ``gamma``, of the hierarchy whose level 0 is A: see _amg.Hierarchy; ``dinv`` is its
+    per-level inverse diagonal). Returns (iterations, status): status 0 converged, 1
+    iteration cap reached, 2 breakdown (rho or omega vanished)."""
     n = b.shape[0]
     total = row_off[row_off.shape[0] - 1]
     bb = np.empty(total)
     xx = np.empty(total)
+    keep = np.empty(total)
     r = np.empty(n)
     _spmv(indptr, indices, data, x, r)
     for i in range(n):
@@ -150,7 +151,8 @@ def bicgstab(indptr, indices, data, b, x, tol, maxiter, mode, dinv, row_off, ptr
         beta = (rho / rho_old) * (alpha / w)
         _direction(p, r, v, beta, w)
         _precondition(mode, dinv, indptr, indices, data, row_off, ptr_off, nnz_off, hptr,
-                      hind, hval, agg, cinv, omega, pre, post, p, phat, bb, xx)
+                      hind, hval, agg, cinv, omega, pre, post, gamma, p, phat, bb, xx,
+                      keep)
         _spmv(indptr, indices, data, phat, v)
         r0v = _dot(r0, v)
         if r0v == 0.0:
@@ -161,7 +163,8 @@ def bicgstab(indptr, indices, data, b, x, tol, maxiter, mode, dinv, row_off, ptr
             _axpy_half(x, alpha, phat)
             return it, 0
         _precondition(mode, dinv, indptr, indices, data, row_off, ptr_off, nnz_off, hptr,
-                      hind, hval, agg, cinv, omega, pre, post, s, shat, bb, xx)
+                      hind, hval, agg, cinv, omega, pre, post, gamma, s, shat, bb, xx,
+                      keep)
         _spmv(indptr, indices, data, shat, t)
         ts, tt = _ts_tt(t, s)
         w = ts / tt if tt > 0.0 else 0.0
@@ -184,4 +187,4 @@ def bicgstab_jacobi(indptr, indices, data, diag, b, x, tol, maxiter):
     offsets = np.zeros(2, dtype=np.int64)
     noidx = np.zeros(0, dtype=np.uint32)
     return bicgstab(indptr, indices, data, b, x, tol, maxiter, JACOBI, dinv, row_off, offsets,
-                    offsets, noidx, noidx, np.zeros(0), noidx, np.zeros((0, 0)), 1.0, 0, 0)
+                    offsets, noidx, noidx, np.zeros(0), noidx, np.zeros((0, 0)), 1.0, 0, 0, 1)
