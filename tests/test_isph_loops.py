@@ -93,6 +93,32 @@ def test_continuity_loop(kernel):
     close(drho[rows], continuity(kernel, ps.pos, ps.vel, ps.rho, ps.m, H)[rows])
 
 
+@pytest.mark.parametrize("kernel", KERNELS, ids=lambda k: k.name)
+def test_continuity_step_loop(kernel):
+    """rho_t (1 + dt drho/dt) with the naive continuity of the step's mean velocity: fluid
+    (u_t + u_{t+1}) / 2, bodies u_{t+1}, static walls 0; surface particles at m rho_scale."""
+    ps, nl = built(kernel, 4)
+    rng = np.random.default_rng(4)
+    ps.kind[(ps.kind == 1) & (ps.pos[:, 0] > 0.12)] = 2  # part of the wall strip is a body
+    ps.vel[ps.kind == 2] = (0.3, -0.1)
+    vel_t = ps.vel + rng.normal(size=ps.vel.shape) * 0.05
+    vel_t[ps.kind != 0] = ps.vel[ps.kind != 0]
+    rho_t = ps.rho.copy()
+    surface = np.zeros(len(ps), dtype=np.bool_)
+    rows = np.flatnonzero(ps.kind == 0)
+    surface[rows[::7]] = True
+    dt, scale = 1e-3, 1.0 / 0.01**2
+    rho = np.zeros(len(ps))
+    loops.continuity_step_loop(kernel)(rows, ps.pos, ps.vel, vel_t, ps.kind, rho_t, ps.m,
+                                       surface, scale, dt, nl.start, nl.index, H, 0.0, 0.0,
+                                       rho)
+    ubar = np.where((ps.kind == 0)[:, None], 0.5 * (ps.vel + vel_t), ps.vel)
+    ubar[ps.kind == 1] = 0.0
+    want = rho_t + dt * continuity(kernel, ps.pos, ubar, rho_t, ps.m, H)
+    want[surface] = ps.m[surface] * scale
+    close(rho[rows], want[rows])
+
+
 def ppe_setup(ps, rng, alias=False):
     """Unknowns: fluid except a few Dirichlet 'surface' particles; walls extrapolation rows
     (or, with ``alias``, edge rows with the other walls copying an edge's unknown)."""

@@ -165,6 +165,54 @@ def continuity_loop(kernel):
 
 
 @functools.cache
+def continuity_step_loop(kernel):
+    """The end-of-step density rho_{t+1} = rho_t + dt drho/dt(u_bar) for a in ``rows``,
+    with the continuity sum of :func:`continuity_loop` on the densities ``rho_t`` and the
+    velocity that moved each particle over the step: u_bar = (u_t + u_{t+1}) / 2 for fluid
+    (kind 0), u_{t+1} for bodies (kind 2, one velocity over the step), 0 for static walls.
+    A free-surface particle (``surface``) takes m_a ``rho_scale`` instead (its reference
+    density: p = 0 is imposed there, so its continuity density carries no information).
+    Writes ``rho[a]``."""
+    ops = kernel_ops(kernel)
+    dwdr = ops.dwdr
+
+    @jit(parallel=True)
+    def continuity_step(rows, pos, vel, vel_t, kind, rho_t, m, surface, rho_scale, dt,
+                        start, index, h, px, py, rho):
+        for t in prange(rows.shape[0]):
+            i = rows[t]
+            if surface[i]:
+                rho[i] = m[i] * rho_scale
+                continue
+            uix = 0.5 * (vel[i, 0] + vel_t[i, 0])
+            uiy = 0.5 * (vel[i, 1] + vel_t[i, 1])
+            acc = 0.0
+            for k in range(start[i], start[i + 1]):
+                j = index[k]
+                dx = min_image(pos[i, 0] - pos[j, 0], px)
+                dy = min_image(pos[i, 1] - pos[j, 1], py)
+                r2 = dx * dx + dy * dy
+                if r2 == 0.0:
+                    continue
+                kj = kind[j]
+                if kj == 0:
+                    ujx = 0.5 * (vel[j, 0] + vel_t[j, 0])
+                    ujy = 0.5 * (vel[j, 1] + vel_t[j, 1])
+                elif kj == 2:
+                    ujx = vel[j, 0]
+                    ujy = vel[j, 1]
+                else:
+                    ujx = 0.0
+                    ujy = 0.0
+                r = math.sqrt(r2)
+                fr = dwdr(r, h) / r
+                acc += m[j] / rho_t[j] * fr * ((uix - ujx) * dx + (uiy - ujy) * dy)
+            rho[i] = rho_t[i] * (1.0 + dt * acc)
+
+    return continuity_step
+
+
+@functools.cache
 def ppe_loops(kernel, multiphase=False):
     """``(fill, compact)``: the pressure Poisson matrix straight from the pair list.
 

@@ -27,6 +27,7 @@ from sphkit_plugins.schemes._isph_loops import (
     EXTRAPOLATION_ROW,
     LAPLACE_ROW,
     continuity_loop,
+    continuity_step_loop,
     correct,
     drift,
     max_norm,
@@ -61,7 +62,7 @@ class PPEOptions(Options):
         "(sparse LU) or jacobi (the paper's explicit iteration, eq. 39)")
     preconditioner: Literal["aggregation", "jacobi", "ilu", "amg", "none"] = Field(
         "aggregation", description="preconditioner of the Krylov solvers: aggregation "
-        "(sphkit's compiled aggregation multigrid, one V-cycle), jacobi (inverse diagonal), "
+        "(sphkit's compiled aggregation multigrid, one W-cycle), jacobi (inverse diagonal), "
         "ilu (scipy's spilu), amg (pyamg's smoothed aggregation; needs pyamg) or none")
     tolerance: float = Field(1e-4, gt=0, lt=1,
                              description="relative residual ||b - Ax|| / ||b|| to reach")
@@ -250,6 +251,7 @@ class ISPHThreeStep(Scheme):
         ps.add_field("fit", dtype=np.bool_, fill=False)
         self._no_fit = np.zeros(len(ps), dtype=np.bool_)
         self._shepard = shepard_density_loop(sim.kernel)
+        self._continuity_step = continuity_step_loop(sim.kernel)
         from sphkit_plugins.schemes._isph_ppe import PressureSystem  # scipy.sparse: lazily
 
         self.ppe = PressureSystem(sim.kernel, options.ppe, multiphase=self.multiphase)
@@ -508,23 +510,18 @@ class ISPHThreeStep(Scheme):
     def _continuity_after(self, dt: float, fluid: np.ndarray) -> None:
         """rho_{t+1} = rho_t + dt drho/dt((u_t + u_{t+1}) / 2): the density follows the
         velocity that moves the particles (evaluated on the pair list at x*); body
-        neighbours count with their velocity over the step, static walls with 0."""
+        neighbours count with their velocity over the step, static walls with 0;
+        free-surface particles are reset to rho_0 (see continuity_step_loop). Then the
+        Shepard filter every ``density_filter`` steps."""
         sim = self.sim
         ps = sim.particles
         nb = sim.neighbors
-        ubar = np.zeros_like(ps.vel)  # static walls: 0
-        ubar[fluid] = 0.5 * (ps.vel[fluid] + ps.vel_t[fluid])
-        if sim.body_stage is not None:  # a body moves at one velocity over the step
-            bodies = ps.indices(BODY)
-            ubar[bodies] = ps.vel[bodies]
-        drho = np.zeros(len(ps))
-        self._continuity(fluid, ps.pos, ubar, ps.rho_t, ps.m, nb.start, nb.index, sim.h,
-                         nb.px, nb.py, drho)
-        ps.rho[fluid] = ps.rho_t[fluid] + dt * drho[fluid]
-        # free-surface particles are held at p = 0, not at rho_0: their continuity density
-        # carries no information and would enter the next source if they rejoin the bulk
-        surf = fluid[ps.free_surface[fluid]]
-        ps.rho[surf] = self._rho_ref(surf)
+        scale = 1.0 / sim.dx**2
+        if self.options.density == "summation":
+            scale *= self.c_lattice
+        self._continuity_step(fluid, ps.pos, ps.vel, ps.vel_t, ps.kind, ps.rho_t, ps.m,
+                              ps.free_surface, scale, dt, nb.start, nb.index, sim.h, nb.px,
+                              nb.py, ps.rho)
         k = self.options.density_filter
         if k and (self.sim.step + 1) % k == 0:
             out = ps.rho.copy()
