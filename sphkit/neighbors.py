@@ -100,6 +100,35 @@ def _compact(buf, stride, counts, start, index):
 
 
 @jit
+def _cell_sort(pos, lo0, lo1, size0, size1, ncx, ncy):
+    """Cell coordinates of every particle (clipped to the grid), the rows in cell order
+    (a stable counting sort; cells numbered cx * ncy + cy) and where each cell's run starts
+    in that order (ncx * ncy + 1 entries)."""
+    n = pos.shape[0]
+    ncell = ncx * ncy
+    cx = np.empty(n, dtype=np.int64)
+    cy = np.empty(n, dtype=np.int64)
+    cell = np.empty(n, dtype=np.int64)
+    cell_start = np.zeros(ncell + 1, dtype=np.int64)
+    for i in range(n):
+        a = min(max(int(math.floor((pos[i, 0] - lo0) / size0)), 0), ncx - 1)
+        b = min(max(int(math.floor((pos[i, 1] - lo1) / size1)), 0), ncy - 1)
+        cx[i] = a
+        cy[i] = b
+        cell[i] = a * ncy + b
+        cell_start[cell[i] + 1] += 1
+    for c in range(ncell):
+        cell_start[c + 1] += cell_start[c]
+    fill = cell_start[:-1].copy()
+    order = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        c = cell[i]
+        order[fill[c]] = i
+        fill[c] += 1
+    return cx, cy, order, cell_start
+
+
+@jit
 def _max_displacement(pos, ref, px, py):
     """Largest distance (m) of a particle from where it was at the last build. Serial: a
     parallel region cost more to start than this loop takes (0.5 ms against ~20 us at 12k
@@ -194,23 +223,16 @@ class NeighborList:
                 span = (pos[:, axis].max() - lo[axis]) if len(pos) else 0.0
                 ncell[axis] = max(1, int(span // rc) + 1)
                 size[axis] = rc
-        cxy = np.floor((pos - lo) / size).astype(np.int64)
-        np.clip(cxy, 0, ncell - 1, out=cxy)
-        cell = cxy[:, 0] * ncell[1] + cxy[:, 1]
         n = len(pos)
-        order = np.argsort(cell, kind="stable")
+        cx, cy, order, cell_start = _cell_sort(pos, lo[0], lo[1], size[0], size[1],
+                                               int(ncell[0]), int(ncell[1]))
         if (self.builds % self.reorder_every == 0 or self._ref is None
                 or len(self._ref) != n):
             ps.reorder(order)
-            cxy = cxy[order]
-            cell = cell[order]
+            cx = cx[order]
+            cy = cy[order]
             order = np.arange(n, dtype=np.int64)
-        else:
-            cell = cell[order]
-        cell_start = np.searchsorted(cell, np.arange(ncell[0] * ncell[1] + 1)).astype(np.int64)
         counts = np.zeros(n, dtype=np.int64)
-        cx = np.ascontiguousarray(cxy[:, 0])
-        cy = np.ascontiguousarray(cxy[:, 1])
         args = (pos, order, cell_start, cx, cy, ncell[0], ncell[1], self.px, self.py, rc * rc)
         stride = self._stride
         start = np.zeros(n + 1, dtype=np.int64)
