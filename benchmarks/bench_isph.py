@@ -211,28 +211,31 @@ def solver_worker(dx: float, geometry: str) -> list[dict]:
 
 
 def cycle_variants(ppe, x0, ref) -> list[dict]:
-    """The multigrid cycle's choices on the same system (tolerance 1e-4): Gauss-Seidel
-    sweeps before/after the coarse correction and the over-correction factor; the default
-    is V(0,2) with 1.6."""
+    """The multigrid cycle's choices on the same system (tolerance 1e-4): V- or W-cycle,
+    Gauss-Seidel sweeps before/after the coarse correction and the over-correction factor;
+    the default is W(0,1) with 1.6."""
     import numpy as np
 
     from sphkit_plugins.schemes import _amg
 
     A, b = ppe.matrix, ppe.rhs
     rows = []
-    for pre, post, omega in [(0, 2, 1.6), (1, 1, 1.6), (0, 1, 1.6), (1, 2, 1.6), (0, 2, 1.0),
-                             (0, 2, 1.3), (0, 2, 2.0)]:
+    for cycle, pre, post, omega in [("W", 0, 1, 1.6), ("W", 0, 2, 1.6), ("W", 1, 1, 1.6),
+                                    ("W", 0, 1, 1.3), ("W", 0, 1, 2.0), ("V", 0, 2, 1.6),
+                                    ("V", 1, 1, 1.6), ("V", 0, 1, 1.6), ("V", 0, 2, 1.0)]:
         best = None
         for _ in range(3):
             x = x0.copy()
             t0 = time.perf_counter()
             hier = _amg.build_hierarchy(A.indptr, A.indices, A.data, ppe.diag)
             t1 = time.perf_counter()
-            it, _ = _amg.solve_amg(hier, b, x, 1e-4, 1000, omega, pre, post)
+            it, _ = _amg.solve_amg(hier, b, x, 1e-4, 1000, omega, pre, post,
+                                   gamma=1 if cycle == "V" else 2)
             wall = time.perf_counter() - t0
             if best is None or wall < best:
                 best, setup = wall, t1 - t0
-        rows.append({"solver": f"V({pre},{post}) x{omega:g}", "preconditioner": "aggregation",
+        rows.append({"solver": f"{cycle}({pre},{post}) x{omega:g}",
+                     "preconditioner": "aggregation",
                      "tolerance": 1e-4, "iterations": int(it),
                      "residual": float(np.linalg.norm(b - A @ x) / np.linalg.norm(b)),
                      "ms": 1e3 * best, "setup_ms": 1e3 * setup,
