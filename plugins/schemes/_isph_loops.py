@@ -69,27 +69,27 @@ def viscous_loop(kernel, physical=True, artificial=False, multiphase=False):
                 r = math.sqrt(r2)
                 fr = dwdr(r, h) / r
                 rs = rhoi + rho[j]
+                inv = 1.0 / (r2 + eta2)
+                # selects and min() instead of branches: the kind of a neighbour and the
+                # sign of u_ab . r_ab vary from pair to pair, and mispredicted branches made
+                # this loop about 1.5 times slower (measured on the 12k dam break)
                 if physical:
-                    if kind[j] == 0:
-                        vjx = vel[j, 0]
-                        vjy = vel[j, 1]
-                        muj = mu[j]
-                    else:
-                        vjx = vwall[j, 0]
-                        vjy = vwall[j, 1]
-                        muj = mui
+                    fluid = kind[j] == 0
+                    vjx = vel[j, 0] if fluid else vwall[j, 0]
+                    vjy = vel[j, 1] if fluid else vwall[j, 1]
+                    muj = mu[j] if fluid else mui
                     if multiphase:
-                        f = m[j] / rho[j] * (mui + muj) * fr * r2 / (rhoi * (r2 + eta2))
+                        f = m[j] / rho[j] * (mui + muj) * fr * r2 * inv / rhoi
                     else:
-                        f = 4.0 * m[j] * (mui + muj) * fr * r2 / (rs * rs * (r2 + eta2))
+                        f = 4.0 * m[j] * (mui + muj) * fr * r2 * inv / (rs * rs)
                     ax += f * (vel[i, 0] - vjx)
                     ay += f * (vel[i, 1] - vjy)
                 if artificial:
-                    vr = (vel[i, 0] - vel[j, 0]) * dx + (vel[i, 1] - vel[j, 1]) * dy
-                    if vr < 0.0:
-                        pi_ab = -alpha * c * h * vr / ((r2 + eta2) * 0.5 * rs)
-                        ax -= m[j] * pi_ab * fr * dx
-                        ay -= m[j] * pi_ab * fr * dy
+                    # Pi_ab m_b with Pi_ab = 0 for receding pairs (vr > 0)
+                    vr = min((vel[i, 0] - vel[j, 0]) * dx + (vel[i, 1] - vel[j, 1]) * dy, 0.0)
+                    g = 2.0 * alpha * c * h * vr * inv / rs * m[j] * fr
+                    ax += g * dx
+                    ay += g * dy
             acc[i, 0] = ax
             acc[i, 1] = ay
 
@@ -194,16 +194,12 @@ def continuity_step_loop(kernel):
                 r2 = dx * dx + dy * dy
                 if r2 == 0.0:
                     continue
+                # u_bar_j = a u_{t+1} + b u_t by kind, without branches (see viscous_loop)
                 kj = kind[j]
-                if kj == 0:
-                    ujx = 0.5 * (vel[j, 0] + vel_t[j, 0])
-                    ujy = 0.5 * (vel[j, 1] + vel_t[j, 1])
-                elif kj == 2:
-                    ujx = vel[j, 0]
-                    ujy = vel[j, 1]
-                else:
-                    ujx = 0.0
-                    ujy = 0.0
+                a = 0.5 if kj == 0 else (1.0 if kj == 2 else 0.0)
+                b = 0.5 if kj == 0 else 0.0
+                ujx = a * vel[j, 0] + b * vel_t[j, 0]
+                ujy = a * vel[j, 1] + b * vel_t[j, 1]
                 r = math.sqrt(r2)
                 fr = dwdr(r, h) / r
                 acc += m[j] / rho_t[j] * fr * ((uix - ujx) * dx + (uiy - ujy) * dy)
@@ -657,11 +653,11 @@ def shepard_density_loop(kernel):
             den = m[i] / rho[i] * w0
             for k in range(start[i], start[i + 1]):
                 j = index[k]
-                if kind[j] != 0 or material[j] != material[i]:
-                    continue
+                # weight 0 for walls and other materials, without a branch (see viscous_loop)
+                same = (kind[j] == 0) & (material[j] == material[i])
                 dx = min_image(pos[i, 0] - pos[j, 0], px)
                 dy = min_image(pos[i, 1] - pos[j, 1], py)
-                wj = w(math.sqrt(dx * dx + dy * dy), h)
+                wj = w(math.sqrt(dx * dx + dy * dy), h) if same else 0.0
                 num += m[j] * wj
                 den += m[j] / rho[j] * wj
             out[i] = num / den
