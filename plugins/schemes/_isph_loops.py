@@ -259,7 +259,28 @@ def ppe_loops(kernel, multiphase=False):
             n = 1
             d = 0.0
             b_r = 0.0
-            if rowtype[a] == 1:
+            if rowtype[a] == 1 and not aliased and not multiphase:
+                # every pair is written to the next free slot and the slot is kept only if
+                # the pair is an entry: no branch on the distance or on a fixed neighbour
+                # (c is exactly 0 beyond the support, where dW/dr = 0)
+                rhoa = rho[a]
+                b_r = src[a]
+                for k in range(start[a], start[a + 1]):
+                    j = index[k]
+                    dx = min_image(pos[a, 0] - pos[j, 0], px)
+                    dy = min_image(pos[a, 1] - pos[j, 1], py)
+                    r2 = dx * dx + dy * dy
+                    rr = math.sqrt(r2)
+                    rs = rhoa + rho[j]
+                    c = -8.0 * m[j] * dwdr(rr, h) * rr / (rs * rs * (r2 + eta2))
+                    cj = col[j]
+                    d += c
+                    fixed = cj < 0
+                    b_r += c * pfix[j] if fixed else 0.0
+                    pcols[base + n] = cj
+                    pvals[base + n] = -c
+                    n += (r2 < rc2) & (not fixed)
+            elif rowtype[a] == 1:
                 rhoa = rho[a]
                 b_r = src[a]
                 for k in range(start[a], start[a + 1]):
