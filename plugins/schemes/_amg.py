@@ -22,12 +22,13 @@ by two cycles of the level below, the second on the residual of the first. Its c
 correction is scaled by ``OVERCORRECTION`` (a piecewise-constant prolongation under-corrects
 the smooth error) and followed by one backward Gauss-Seidel sweep, with no sweep before it
 (the residual of x = 0 is the right-hand side itself, so restricting it costs no product).
-Measured on seven captured dam-break PPEs (10k unknowns, tolerance 1e-4, the same
-hierarchy): the V-cycle with two sweeps (the former default) took 4.6 iterations and
-5.2 ms a solve, the W-cycle with two sweeps 3.1 iterations and 4.7 ms, with one sweep
-3.6 iterations and 3.6 ms (a W-cycle costs 0.37 ms, a V-cycle with two sweeps 0.47 ms).
+Measured with benchmarks/bench_amg_cycles.py (six PPEs of the 12k dam break, 9.9k
+unknowns, tolerance 1e-4, the same hierarchy): the W-cycle with one sweep takes 3.5
+iterations and 3.6 ms a solve, with two sweeps 3.0 iterations and 4.2 ms, and the V-cycle
+with two sweeps (the former default) 4.5 iterations and 5.4 ms.
 On the Poisson model problem the W-cycle's iterations stay flat under refinement (9, 9, 8,
-8 at 32^2 to 256^2 unknowns, against 6, 9, 11, 13 for the V-cycle). One sweep is not
+8 at 32^2 to 256^2 unknowns, against 6, 9, 11, 13 for the V-cycle with two sweeps;
+tests/test_amg.py). One sweep is not
 robust: on upwinded convection-diffusion at cell Peclet 10 the W-cycle with one sweep
 stalls (300 iterations) where two take 27, so :class:`PressureSystem` restarts a solve that
 one sweep has not finished in ``ESCALATE_AFTER`` iterations with two, and keeps two.
