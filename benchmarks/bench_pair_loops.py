@@ -12,7 +12,7 @@ particles) after 0.3 s of ISPH. Timed, best of --repeat calls:
   pairs beyond the support with a test (``if r2 >= rc2: continue``), with either kernel;
 * the pair pass of the neighbour search writing every candidate to a scratch slot (the
   one-pass path of later builds) and branching on the distance test (the exact second pass
-  used as a fallback).
+  used as a fallback), and with cells of rc, rc / 2 and rc / 3 (``neighbors.REACH``).
 
 Prints pairs per second and the ratios.
 """
@@ -129,26 +129,36 @@ def main() -> None:
     rc = nb.cutoff + nb.skin
     pos = ps.pos
     lo = pos.min(axis=0)
-    ncell = (np.floor((pos.max(axis=0) - lo) / rc).astype(np.int64) + 1)
-    cxy = np.floor((pos - lo) / rc).astype(np.int64)
-    cell = cxy[:, 0] * ncell[1] + cxy[:, 1]
-    order = np.argsort(cell, kind="stable")
-    cell_start = np.searchsorted(cell[order], np.arange(ncell[0] * ncell[1] + 1))
-    cx, cy = np.ascontiguousarray(cxy[:, 0]), np.ascontiguousarray(cxy[:, 1])
+
+    def cells(reach):
+        width = rc / reach
+        ncell = (np.floor((pos.max(axis=0) - lo) / width).astype(np.int64) + 1)
+        cx, cy, order, cell_start = nbm._cell_sort(pos, lo[0], lo[1], width, width,
+                                                   int(ncell[0]), int(ncell[1]))
+        return (pos, order, cell_start, cx, cy, ncell[0], ncell[1], 0.0, 0.0, rc * rc)
+
     counts = np.zeros(n, dtype=np.int64)
-    common = (pos, order, cell_start, cx, cy, ncell[0], ncell[1], 0.0, 0.0, rc * rc)
+    common = cells(nbm.REACH)
     nbm._pairs(*common, np.zeros(n + 1, dtype=np.int64), 0, False, np.zeros(1, np.int64),
-               counts)
+               counts, nbm.REACH)
     start = np.concatenate([[0], np.cumsum(counts)])
     stride = int(counts.max()) + 2
     buf = np.empty(n * stride, dtype=np.int64)
     index = np.empty(start[-1], dtype=np.int64)
     offsets = np.arange(n, dtype=np.int64) * stride
-    t_scratch = best(lambda: nbm._pairs(*common, offsets, stride - 1, True, buf, counts))
-    t_branch = best(lambda: nbm._pairs(*common, start, n, False, index, counts))
+    t_scratch = best(lambda: nbm._pairs(*common, offsets, stride - 1, True, buf, counts,
+                                        nbm.REACH))
+    t_branch = best(lambda: nbm._pairs(*common, start, n, False, index, counts, nbm.REACH))
+    t_reach = {}
+    for reach in (1, 2, 3):
+        c = cells(reach)
+        t_reach[reach] = best(lambda c=c, reach=reach: nbm._pairs(
+            *c, offsets, stride - 1, True, buf, counts, reach))
     print("neighbour search, pair pass (listing every pair):")
     print(f"  scratch slot {1e3 * t_scratch:6.2f} ms   branch on the test {1e3 * t_branch:6.2f} ms"
           f"   ratio {t_branch / t_scratch:.2f}")
+    print(f"  cells of rc / reach (REACH = {nbm.REACH} is the default), scratch slot: "
+          + ", ".join(f"reach {r} {1e3 * t:.2f} ms" for r, t in t_reach.items()))
 
 
 def tested_number_density(kernel):

@@ -29,45 +29,53 @@ def min_image(d: float, period: float) -> float:
     return d
 
 
+#: cells are 1 / REACH of the cut-off wide, and a particle's candidates come from the
+#: (2 REACH + 1)^2 cells around its own: with 2, an area of 6.25 rc^2 instead of 9 rc^2 for
+#: 3 x 3 cells of rc. The pair pass of the 12k dam break: 1.43-1.48 ms with 1, 1.12-1.16 ms
+#: with 2, 1.08-1.13 ms with 3 (2 threads, best of 30)
+REACH = 2
+
+
 @jit(parallel=True)
 def _pairs(pos, order, cell_start, cx, cy, ncx, ncy, px, py, rc2, offsets, room, scratch,
-           out, counts):
+           out, counts, reach):
     """Count the neighbours of every particle within sqrt(rc2) into ``counts[i]`` and list
     the first ``room`` of them into ``out[offsets[i]:]`` (room 0: count only). With
     ``scratch`` each particle owns room + 1 slots and every candidate is written, to slot
     min(count, room), whether it is accepted or not: no branch on the distance test, which
     rejects about two candidates in three and was mispredicted for many of them. ``order``
     lists the rows sorted by cell, ``cell_start`` where each cell's run starts in it. Cells
-    are numbered nx * ncy + ny, so the three cells ny - 1 .. ny + 1 of a column are one
-    contiguous run of ``order`` (unless y is periodic and the run wraps): one loop per
-    column instead of one per cell."""
+    are at least rc / ``reach`` wide, so candidates come from the cells within ``reach``
+    of a particle's own, along each axis. Cells are numbered nx * ncy + ny, so the cells
+    ny - reach .. ny + reach of a column are one contiguous run of ``order`` (unless y is
+    periodic and the run wraps): one loop per column instead of one per cell."""
     n = pos.shape[0]
     for i in prange(n):
         c = 0
         base = offsets[i]
         xi = pos[i, 0]
         yi = pos[i, 1]
-        y_lo = cy[i] - 1
-        y_hi = cy[i] + 1
+        y_lo = cy[i] - reach
+        y_hi = cy[i] + reach
         contiguous = True
         if py > 0.0:
-            contiguous = y_lo >= 0 and y_hi < ncy and ncy >= 3
+            contiguous = y_lo >= 0 and y_hi < ncy
         else:
             y_lo = max(y_lo, 0)
             y_hi = min(y_hi, ncy - 1)
-        for ox in range(-1, 2):
+        for ox in range(-reach, reach + 1):
             nx = cx[i] + ox
             if px > 0.0:
                 nx = nx % ncx
             elif nx < 0 or nx >= ncx:
                 continue
             col = nx * ncy
-            for run in range(1 if contiguous else 3):
+            for run in range(1 if contiguous else 2 * reach + 1):
                 if contiguous:
                     j0 = cell_start[col + y_lo]
                     j1 = cell_start[col + y_hi + 1]
                 else:
-                    cell = col + (cy[i] + run - 1) % ncy
+                    cell = col + (cy[i] + run - reach) % ncy
                     j0 = cell_start[cell]
                     j1 = cell_start[cell + 1]
                 for q in range(j0, j1):
@@ -213,16 +221,19 @@ class NeighborList:
         lo = np.empty(2)
         ncell = np.empty(2, dtype=np.int64)
         size = np.empty(2)
+        width = rc / REACH
         for axis, p in enumerate(self.periodic):
             if p is not None:
                 lo[axis] = p[0]
-                ncell[axis] = max(1, int((p[1] - p[0]) // rc))
+                # at least 2 REACH + 1 cells (the axis is >= 3 cut-offs): the stencil of a
+                # particle never wraps onto itself
+                ncell[axis] = max(1, int((p[1] - p[0]) // width))
                 size[axis] = (p[1] - p[0]) / ncell[axis]
             else:
                 lo[axis] = pos[:, axis].min() if len(pos) else 0.0
                 span = (pos[:, axis].max() - lo[axis]) if len(pos) else 0.0
-                ncell[axis] = max(1, int(span // rc) + 1)
-                size[axis] = rc
+                ncell[axis] = max(1, int(span // width) + 1)
+                size[axis] = width
         n = len(pos)
         cx, cy, order, cell_start = _cell_sort(pos, lo[0], lo[1], size[0], size[1],
                                                int(ncell[0]), int(ncell[1]))
@@ -239,18 +250,18 @@ class NeighborList:
         if stride and len(self._buf) >= n * stride:
             # one pass: stride - 1 slots per particle and one scratch slot
             _pairs(*args, np.arange(n, dtype=np.int64) * stride, stride - 1, True, self._buf,
-                   counts)
+                   counts, REACH)
             np.cumsum(counts, out=start[1:])
             index = np.empty(start[-1], dtype=np.int64)
             if n and counts.max() <= stride - 1:
                 _compact(self._buf, stride, counts, start, index)
             else:
-                _pairs(*args, start, n, False, index, counts)
+                _pairs(*args, start, n, False, index, counts, REACH)
         else:
-            _pairs(*args, start, 0, False, self._buf, counts)
+            _pairs(*args, start, 0, False, self._buf, counts, REACH)
             np.cumsum(counts, out=start[1:])
             index = np.empty(start[-1], dtype=np.int64)
-            _pairs(*args, start, n, False, index, counts)
+            _pairs(*args, start, n, False, index, counts, REACH)
         most = int(counts.max()) if n else 0
         if most > stride - 1 or most < 0.7 * stride:
             self._stride = int(1.2 * most) + 5
