@@ -160,8 +160,9 @@ def test_ppe_assembly(kernel, alias):
     rowpart, rowtype, col, pfix, src = ppe_setup(ps, rng, alias)
     eta2 = (0.1 * H) ** 2
     system = PressureSystem(kernel, PPEOptions())
-    A = system.assemble(rowpart, rowtype, col, pfix, src, ps.pos, ps.rho, ps.m, ps.kind,
-                        nl.start, nl.index, H, 0.0, 0.0, eta2, 0.0, -9.81)
+    system.assemble(rowpart, rowtype, col, pfix, src, ps.pos, ps.rho, ps.m, ps.kind,
+                    nl.start, nl.index, H, 0.0, 0.0, eta2, 0.0, -9.81)
+    A = system.matrix
     A_ref, b_ref = ppe_system(kernel, rowpart, rowtype, col, pfix, src, ps.pos, ps.rho, ps.m,
                               ps.kind, H, eta2, np.array([0.0, -9.81]))
     close(A.toarray(), A_ref)
@@ -193,9 +194,10 @@ def test_ppe_laplace_rows_are_a_symmetric_m_matrix_for_equal_masses():
     rowpart = np.setdiff1d(np.arange(n), fixed)
     col = np.full(n, -1, dtype=np.int64)
     col[rowpart] = np.arange(len(rowpart))
-    A = PressureSystem(kernel, PPEOptions()).assemble(
-        rowpart, rowtype, col, np.zeros(n), np.zeros(n), ps.pos, ps.rho, ps.m, ps.kind,
-        nl.start, nl.index, H, 0.0, 0.0, (0.1 * H) ** 2, 0.0, 0.0).toarray()
+    system = PressureSystem(kernel, PPEOptions())
+    system.assemble(rowpart, rowtype, col, np.zeros(n), np.zeros(n), ps.pos, ps.rho, ps.m,
+                    ps.kind, nl.start, nl.index, H, 0.0, 0.0, (0.1 * H) ** 2, 0.0, 0.0)
+    A = system.matrix.toarray()
     close(A, A.T, rtol=1e-12)
     off = A - np.diag(np.diag(A))
     assert off.max() <= 0.0
@@ -295,8 +297,9 @@ def test_jacobi_solve_converges_to_the_direct_solution():
     ps, nl = built(kernel, 14)
     rowpart, rowtype, col, pfix, src = ppe_setup(ps, np.random.default_rng(15))
     system = PressureSystem(kernel, PPEOptions())
-    A = system.assemble(rowpart, rowtype, col, pfix, src, ps.pos, ps.rho, ps.m, ps.kind,
-                        nl.start, nl.index, H, 0.0, 0.0, (0.1 * H) ** 2, 0.0, -9.81)
+    system.assemble(rowpart, rowtype, col, pfix, src, ps.pos, ps.rho, ps.m, ps.kind,
+                    nl.start, nl.index, H, 0.0, 0.0, (0.1 * H) ** 2, 0.0, -9.81)
+    A = system.matrix
     x = np.zeros(A.shape[0])
     it, res = loops.jacobi_solve(A.indptr, A.indices, A.data, system.diag, system.rhs, x,
                                  1e-10, 100000)

@@ -52,3 +52,14 @@ def test_iteration_cap_is_reported():
     x, it, status = solve(A, b, np.zeros_like(b), 1e-14, 3)
     assert (it, status) == (3, 1)
     assert np.linalg.norm(b - A @ x) > 1e-14 * np.linalg.norm(b)
+
+
+def test_residual_norm_matches_numpy():
+    """The true residual that every PPE solve reports, ||b - A x||, against NumPy's."""
+    from sphkit_plugins.schemes._krylov import residual_norm
+
+    A = convection_diffusion(12, peclet=1.5)
+    rng = np.random.default_rng(3)
+    b, x = rng.standard_normal(A.shape[0]), rng.standard_normal(A.shape[0])
+    got = residual_norm(A.indptr.astype(np.uint32), A.indices.astype(np.uint32), A.data, b, x)
+    np.testing.assert_allclose(got, np.linalg.norm(b - A @ x), rtol=1e-13)

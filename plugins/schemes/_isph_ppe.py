@@ -32,7 +32,7 @@ from sphkit_plugins.schemes._amg import (
     vcycle,
 )
 from sphkit_plugins.schemes._isph_loops import jacobi_solve, ppe_loops
-from sphkit_plugins.schemes._krylov import bicgstab_jacobi
+from sphkit_plugins.schemes._krylov import bicgstab_jacobi, residual_norm
 
 
 def _openblas_thread_setters():
@@ -121,7 +121,10 @@ class PressureSystem:
                     "scheme.ppe.preconditioner = 'amg' needs the pyamg package, which is not "
                     "installed (pip install pyamg); allowed without it: jacobi, ilu, none"
                 ) from None
-        self.matrix: sp.csr_matrix | None = None
+        # the assembled CSR arrays; the scipy matrix over them is made when asked for
+        # (its constructor's checks cost ~0.15 ms a step at 10k unknowns)
+        self._csr: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+        self._matrix: sp.csr_matrix | None = None
         self.rhs: np.ndarray | None = None
         self.diag: np.ndarray | None = None
         self._ids: np.ndarray | None = None  # particle ids of the unknowns' owners
@@ -143,7 +146,7 @@ class PressureSystem:
 
     # -- assembly ----------------------------------------------------------------------------
     def assemble(self, rowpart, rowtype, col, pfix, src, pos, rho, m, kind, start, index, h,
-                 px, py, eta2, gx, gy, ids=None) -> sp.csr_matrix:
+                 px, py, eta2, gx, gy, ids=None) -> None:
         """Build the matrix and right-hand side for the unknowns owned by ``rowpart``;
         ``ids``: the particle ids of those owners, which lets the multigrid hierarchy be
         reused by the next solves (``ppe.multigrid_rebuild_every``)."""
@@ -176,9 +179,22 @@ class PressureSystem:
         indices = self._indices[:nnz]
         data = self._data[:nnz]
         self._compact(pstart, self._pcols, self._pvals, indptr, indices, data)
-        A = sp.csr_matrix((data, indices, indptr), shape=(n, n), copy=False)
-        self.matrix, self.rhs, self.diag = A, rhs, diag
-        return A
+        self._csr, self._matrix = (indptr, indices, data), None
+        self.rhs, self.diag = rhs, diag
+
+    @property
+    def matrix(self) -> sp.csr_matrix | None:
+        """The assembled matrix as a scipy CSR matrix (over the system's arrays, no copy)."""
+        if self._matrix is None and self._csr is not None:
+            indptr, indices, data = self._csr
+            n = len(indptr) - 1
+            self._matrix = sp.csr_matrix((data, indices, indptr), shape=(n, n), copy=False)
+        return self._matrix
+
+    @matrix.setter
+    def matrix(self, A: sp.csr_matrix) -> None:
+        A = sp.csr_matrix(A)
+        self._matrix, self._csr = A, (A.indptr, A.indices, A.data)
 
     # -- solvers -----------------------------------------------------------------------------
     def _preconditioner(self, A: sp.csr_matrix, diag: np.ndarray, o):
@@ -209,20 +225,21 @@ class PressureSystem:
         with _OneBlasThread():
             return self._solve(x, options or self.options, backend, reuse=options is None)
 
-    def _hierarchy(self, A: sp.csr_matrix, diag: np.ndarray, o, reuse: bool):
-        """The multigrid hierarchy of A: the kept one's coarse levels under A while it is
-        younger than ``o.multigrid_rebuild_every`` solves and its last solve took at most
-        2 iterations more than its first; else built anew. Returns (hierarchy, built)."""
+    def _hierarchy(self, indptr: np.ndarray, indices: np.ndarray, data: np.ndarray,
+                   diag: np.ndarray, o, reuse: bool):
+        """The multigrid hierarchy of the CSR matrix A: the kept one's coarse levels under A
+        while it is younger than ``o.multigrid_rebuild_every`` solves and its last solve took
+        at most 2 iterations more than its first; else built anew. Returns (hierarchy,
+        built)."""
         ids, base = self._ids, self._base
         if (reuse and ids is not None and base is not None and base.levels >= 2
                 and self._age < o.multigrid_rebuild_every and len(ids) > 0
                 and (self.last_iterations <= self._base_its + 2)):
-            agg0, _ = _remap(self._agg_by_id, ids, _unsigned(A.indptr), _unsigned(A.indices),
-                             A.data)
+            agg0, _ = _remap(self._agg_by_id, ids, _unsigned(indptr), _unsigned(indices), data)
             self._age += 1
             self.reuses += 1
-            return reuse_hierarchy(base, A.indptr, A.indices, A.data, diag, agg0), False
-        hier = build_hierarchy(A.indptr, A.indices, A.data, diag)
+            return reuse_hierarchy(base, indptr, indices, data, diag, agg0), False
+        hier = build_hierarchy(indptr, indices, data, diag)
         self.builds += 1
         if reuse and ids is not None and o.multigrid_rebuild_every > 1:
             self._base, self._age = hier, 1
@@ -234,7 +251,7 @@ class PressureSystem:
 
     def _solve(self, x: np.ndarray, o, backend: str = "numba",
                reuse: bool = False) -> SolveResult:
-        A, b, diag = self.matrix, self.rhs, self.diag
+        (indptr, indices, data), b, diag = self._csr, self.rhs, self.diag
         bnorm = float(np.linalg.norm(b))
         if bnorm == 0.0:
             x[:] = 0.0
@@ -244,11 +261,11 @@ class PressureSystem:
         t0 = time.perf_counter()
         setup = 0.0
         if o.solver == "jacobi":
-            it, _ = jacobi_solve(A.indptr, A.indices, A.data, diag, b, x, o.tolerance,
+            it, _ = jacobi_solve(indptr, indices, data, diag, b, x, o.tolerance,
                                  o.max_iterations)
         elif (o.solver == "bicgstab" and o.preconditioner == "aggregation"
               and backend == "numba"):
-            hier, built = self._hierarchy(A, diag, o, reuse)
+            hier, built = self._hierarchy(indptr, indices, data, diag, o, reuse)
             setup = time.perf_counter() - t0
             guess = x.copy() if self.sweeps < 2 else None
             cap = o.max_iterations if guess is None else min(o.max_iterations, ESCALATE_AFTER)
@@ -267,12 +284,13 @@ class PressureSystem:
               and backend == "numba"):
             d = diag if o.preconditioner == "jacobi" else np.ones_like(diag)
             # unsigned views of scipy's index arrays (no copy for int32): see _krylov.py
-            it, _ = bicgstab_jacobi(_unsigned(A.indptr), _unsigned(A.indices), A.data, d, b, x,
+            it, _ = bicgstab_jacobi(_unsigned(indptr), _unsigned(indices), data, d, b, x,
                                     o.tolerance, o.max_iterations)
         elif o.solver == "direct":
-            x[:] = spla.spsolve(A.tocsc(), b, permc_spec="COLAMD")
+            x[:] = spla.spsolve(self.matrix.tocsc(), b, permc_spec="COLAMD")
             it = 1
         else:
+            A = self.matrix
             M = self._preconditioner(A, diag, o)
             setup = time.perf_counter() - t0
             count = [0]
@@ -291,7 +309,7 @@ class PressureSystem:
             x[:] = sol
             it = count[0]
         t1 = time.perf_counter()
-        res = float(np.linalg.norm(b - A @ x)) / bnorm
+        res = residual_norm(_unsigned(indptr), _unsigned(indices), data, b, x) / bnorm
         ok = bool(np.isfinite(res) and res <= o.tolerance * (1.0 + 1e-6))
         if o.solver == "direct":
             ok = bool(np.isfinite(res))

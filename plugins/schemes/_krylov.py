@@ -44,6 +44,18 @@ def _spmv(indptr, indices, data, x, out):
 
 
 @jit
+def residual_norm(indptr, indices, data, b, x):
+    """||b - A x|| for the CSR matrix A (one serial pass, no temporary)."""
+    s2 = 0.0
+    for i in range(b.shape[0]):
+        s = b[i]
+        for k in range(indptr[i], indptr[i + 1]):
+            s -= data[k] * x[indices[k]]
+        s2 += s * s
+    return math.sqrt(s2)
+
+
+@jit
 def _dot(a, b):
     s = 0.0
     for i in range(a.shape[0]):
