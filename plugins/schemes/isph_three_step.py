@@ -312,11 +312,14 @@ class ISPHThreeStep(Scheme):
             self._inv, self._inv_key = inv, key
         return self._inv[ids]
 
+    def _rho_ref_per_mass(self) -> float:
+        """rho_0 / m (1/m^2): the density at rest with full kernel support over the mass."""
+        scale = 1.0 / self.sim.dx**2
+        return scale * self.c_lattice if self.options.density == "summation" else scale
+
     def _rho_ref(self, rows: np.ndarray) -> np.ndarray:
         """The density a particle of ``rows`` has at rest with full kernel support."""
-        ps = self.sim.particles
-        rho0 = ps.m[rows] / self.sim.dx**2
-        return rho0 * self.c_lattice if self.options.density == "summation" else rho0
+        return self.sim.particles.m[rows] * self._rho_ref_per_mass()
 
     def _set_wall_density(self) -> None:
         """Walls and body particles: rho = m / dx^2 (volume dx^2; a body's own density)."""
@@ -516,12 +519,9 @@ class ISPHThreeStep(Scheme):
         sim = self.sim
         ps = sim.particles
         nb = sim.neighbors
-        scale = 1.0 / sim.dx**2
-        if self.options.density == "summation":
-            scale *= self.c_lattice
         self._continuity_step(fluid, ps.pos, ps.vel, ps.vel_t, ps.kind, ps.rho_t, ps.m,
-                              ps.free_surface, scale, dt, nb.start, nb.index, sim.h, nb.px,
-                              nb.py, ps.rho)
+                              ps.free_surface, self._rho_ref_per_mass(), dt, nb.start,
+                              nb.index, sim.h, nb.px, nb.py, ps.rho)
         k = self.options.density_filter
         if k and (self.sim.step + 1) % k == 0:
             out = ps.rho.copy()
