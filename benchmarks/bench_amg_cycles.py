@@ -32,8 +32,8 @@ def capture(count: int) -> list[tuple]:
     sys.path.insert(0, str(ROOT / "benchmarks"))
     import bench_isph
 
-    from sphkit.assembly import assemble
-    from sphkit.config import load_config
+    from sphkit.engine.assembly import assemble
+    from sphkit.engine.config import load_config
 
     dx = bench_isph.dx_for(bench_isph.PYSPH["particles"], "pysph")
     cfg = load_config(bench_isph.EXAMPLES["isph"], overrides={
@@ -78,7 +78,7 @@ def main() -> None:
     args = ap.parse_args()
     import numpy as np
 
-    from sphkit_plugins.schemes import _amg
+    from sphkit.sph.solvers import amg as _amg
 
     systems = capture(args.systems)
     print(f"{len(systems)} dam-break PPEs, {systems[0][0].shape[0]} unknowns and "

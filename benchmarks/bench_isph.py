@@ -41,8 +41,8 @@ WARM_STEPS = 5
 
 def dx_for(n_target: int, geometry: str) -> float:
     """Particle spacing giving about n_target particles (fluid + 3 wall layers)."""
-    from sphkit.assembly import plan
-    from sphkit.config import load_config
+    from sphkit.engine.assembly import plan
+    from sphkit.engine.config import load_config
 
     lo, hi = 1e-4, 0.2
     for _ in range(40):
@@ -69,11 +69,11 @@ class _Timed:
 
 def front_metrics(times, fronts, column_width, g=9.81) -> dict:
     """r and NSE of the surge front against Koshizuka & Oka (T <= 3), as
-    sphkit.validation.front_statistics computes them from a run's probes."""
+    sphkit.reference.validation.front_statistics computes them from a run's probes."""
     import numpy as np
 
-    from sphkit import data, metrics
-    from sphkit.validation import KO
+    from sphkit.reference import data, metrics
+    from sphkit.reference.validation import KO
 
     ref = data.load(KO)
     t_ref, z_ref = ref[ref.dtype.names[0]], ref[ref.dtype.names[1]]
@@ -92,9 +92,9 @@ def worker(scheme: str, dx: float, geometry: str, sim_time: float,
     import numba
     import numpy as np
 
-    from sphkit.assembly import assemble
-    from sphkit.config import load_config
-    from sphkit.particles import FLUID
+    from sphkit.api.particles import FLUID
+    from sphkit.engine.assembly import assemble
+    from sphkit.engine.config import load_config
 
     cfg = load_config(EXAMPLES[scheme], overrides={**GEOMETRY[geometry], "scene.dx": dx,
                                                    "run.progress": False, **(extra or {})})
@@ -157,8 +157,8 @@ def solver_worker(dx: float, geometry: str) -> list[dict]:
     from the sparse LU solution."""
     import numpy as np
 
-    from sphkit.assembly import assemble
-    from sphkit.config import load_config
+    from sphkit.engine.assembly import assemble
+    from sphkit.engine.config import load_config
     from sphkit_plugins.schemes.isph_three_step import PPEOptions
 
     cfg = load_config(EXAMPLES["isph"], overrides={**GEOMETRY[geometry], "scene.dx": dx,
@@ -216,7 +216,7 @@ def cycle_variants(ppe, x0, ref) -> list[dict]:
     the default is W(0,1) with 1.6."""
     import numpy as np
 
-    from sphkit_plugins.schemes import _amg
+    from sphkit.sph.solvers import amg as _amg
 
     A, b = ppe.matrix, ppe.rhs
     rows = []

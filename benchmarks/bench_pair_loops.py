@@ -38,10 +38,10 @@ def main() -> None:
     import numba
     import numpy as np
 
-    from sphkit.assembly import assemble
-    from sphkit.config import load_config
-    from sphkit.interfaces import Kernel
-    from sphkit.jit import jit
+    from sphkit.api.plugins import Kernel
+    from sphkit.engine.assembly import assemble
+    from sphkit.engine.config import load_config
+    from sphkit.sph.jit import jit
     from sphkit_plugins.kernels.cubic_spline import CubicSpline
     from sphkit_plugins.schemes._isph_loops import number_density_loop
 
@@ -124,7 +124,7 @@ def main() -> None:
           f"branch-free: {diff:.1e}")
 
     # the neighbour search's pair pass, on the list's own cell arrays
-    from sphkit import neighbors as nbm
+    from sphkit.sph import neighbors as nbm
 
     rc = nb.cutoff + nb.skin
     pos = ps.pos
@@ -164,9 +164,9 @@ def main() -> None:
 def tested_number_density(kernel):
     """The number-density loop as it was before the r < support test was dropped (a
     reference for the timing only)."""
-    from sphkit.jit import jit, prange
-    from sphkit.neighbors import min_image
-    from sphkit.operators import kernel_ops
+    from sphkit.sph.jit import jit, prange
+    from sphkit.sph.kernel_ops import kernel_ops
+    from sphkit.sph.neighbors import min_image
 
     ops = kernel_ops(kernel)
     w, dwdr, support = ops.w, ops.dwdr, ops.support

@@ -52,10 +52,10 @@ def worker(spec: dict) -> dict:
     t0 = time.perf_counter()
     import numba
 
-    from sphkit.assembly import assemble, plan
-    from sphkit.config import load_config
-    from sphkit.registry import get_registry
-    from sphkit.runner import run_simulation
+    from sphkit.engine.assembly import assemble, plan
+    from sphkit.engine.config import load_config
+    from sphkit.engine.registry import get_registry
+    from sphkit.engine.runner import run_simulation
 
     t_import = time.perf_counter() - t0
     overrides = {"run.end_time": spec["end_time"], "run.output_interval": spec["end_time"],

@@ -33,8 +33,8 @@ PYSPH_REFERENCE = {"particles": 12234, "steps_per_s_1": 1.5e6, "steps_per_s_2": 
 
 def dx_for(n_target: int, geometry: str) -> float:
     """Particle spacing giving about n_target particles (fluid + 3 wall layers)."""
-    from sphkit.assembly import plan
-    from sphkit.config import load_config
+    from sphkit.engine.assembly import plan
+    from sphkit.engine.config import load_config
 
     over = {**GEOMETRY[geometry]}
     lo, hi = 1e-4, 0.2
@@ -53,8 +53,8 @@ def worker(dx: float, geometry: str, sim_time: float) -> dict:
 
     import numba
 
-    from sphkit.assembly import assemble
-    from sphkit.config import load_config
+    from sphkit.engine.assembly import assemble
+    from sphkit.engine.config import load_config
 
     cfg = load_config(EXAMPLE, overrides={**GEOMETRY[geometry], "scene.dx": dx,
                                           "run.progress": False})

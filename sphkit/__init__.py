@@ -1,18 +1,43 @@
-"""sphkit: smoothed particle hydrodynamics in 2D where every piece of physics is a plugin."""
+"""sphkit: smoothed particle hydrodynamics in 2D where every piece of physics is a plugin.
 
-from sphkit.compare import compare
-from sphkit.config import Config, load_config
-from sphkit.errors import (
+The layers, each importing only those before it: :mod:`sphkit.api` (the plugin contract),
+:mod:`sphkit.sph` (shared SPH numerics), :mod:`sphkit.engine` (config, registry, assembly,
+time loop, output), :mod:`sphkit.scenes` (scene helpers and probes), :mod:`sphkit.reference`
+(exact solutions, shipped data), :mod:`sphkit.study` (studies). The names below load their
+layer on first use, so ``import sphkit.api`` does not pay for xarray, numba or netCDF4.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+from sphkit.api.errors import (
     ConfigError,
     InstabilityError,
     PluginError,
     SolverError,
     SphkitError,
 )
-from sphkit.hookspecs import hookimpl
-from sphkit.runner import open_run, run
+from sphkit.api.hooks import hookimpl
 
 __version__ = "0.1.0"
 
+_LAZY = {
+    "Config": "sphkit.engine.config",
+    "load_config": "sphkit.engine.config",
+    "run": "sphkit.engine.runner",
+    "open_run": "sphkit.engine.runner",
+    "compare": "sphkit.study.compare",
+}
+
 __all__ = ["Config", "ConfigError", "compare", "InstabilityError", "PluginError", "SolverError",
            "SphkitError", "hookimpl", "load_config", "open_run", "run", "__version__"]
+
+
+def __getattr__(name: str) -> Any:
+    if name in _LAZY:
+        value = getattr(importlib.import_module(_LAZY[name]), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'sphkit' has no attribute {name!r}")

@@ -6,13 +6,13 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from sphkit.errors import SphkitError
+from sphkit.api.errors import SphkitError
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    from sphkit.assembly import assemble
-    from sphkit.config import load_config
-    from sphkit.runner import default_output, run_simulation
+    from sphkit.engine.assembly import assemble
+    from sphkit.engine.config import load_config
+    from sphkit.engine.runner import default_output, run_simulation
 
     cfg = load_config(args.config, overrides=args.set or None)
     out = args.output or default_output(cfg)
@@ -24,15 +24,15 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 
 def _cmd_plan(args: argparse.Namespace) -> int:
-    from sphkit.assembly import plan
-    from sphkit.config import load_config
+    from sphkit.engine.assembly import plan
+    from sphkit.engine.config import load_config
 
     print(plan(load_config(args.config, overrides=args.set or None)))
     return 0
 
 
 def _cmd_plugins(args: argparse.Namespace) -> int:
-    from sphkit.registry import get_registry
+    from sphkit.engine.registry import get_registry
 
     reg = get_registry()
     rows = [(e.name, e.kind, e.source.version, e.source.distribution, e.cls.description)
@@ -47,8 +47,8 @@ def _cmd_plugins(args: argparse.Namespace) -> int:
 
 
 def _cmd_compare(args: argparse.Namespace) -> int:
-    from sphkit.compare import compare, completed_mask
-    from sphkit.study import load_study
+    from sphkit.study.spec import load_study
+    from sphkit.study.compare import compare, completed_mask
 
     study = load_study(args.study, overrides=args.set or None, output=args.output,
                        processes=args.processes, scheduler=args.scheduler)
@@ -62,14 +62,14 @@ def _cmd_compare(args: argparse.Namespace) -> int:
 def _cmd_plot(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from sphkit.compare import format_metrics, open_metrics, open_study
-    from sphkit.errors import ConfigError
+    from sphkit.api.errors import ConfigError
+    from sphkit.study.compare import format_metrics, open_metrics, open_study
 
     path = Path(args.dataset)
     if not path.is_file():
         raise ConfigError(f"study dataset {str(path)!r} does not exist")
     try:
-        from sphkit.plotting import plot_study
+        from sphkit.study.plots import plot_study
     except ImportError:
         raise SphkitError("sphkit plot needs matplotlib: pip install 'sphkit[plot]'") from None
     ds = open_study(path)

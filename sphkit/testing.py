@@ -17,7 +17,7 @@ Each item is a ``pytest.param`` wrapping a zero-argument callable that raises
 ``AssertionError`` with a readable message when the plugin breaks a rule; its id is
 ``"<plugin name>-<check name>"`` (e.g. ``carreau_yasuda-finite_at_zero``).
 
-What a rheology plugin class provides to the kit (besides the :class:`~sphkit.interfaces.Rheology`
+What a rheology plugin class provides to the kit (besides the :class:`~sphkit.api.plugins.Rheology`
 interface):
 
 ``example_params: ClassVar[dict]`` (required)
@@ -47,7 +47,7 @@ from typing import Any, NamedTuple
 import numpy as np
 from pydantic import BaseModel, ValidationError
 
-from sphkit.interfaces import Kernel, Options, Rheology
+from sphkit.api.plugins import Kernel, Options, Rheology
 
 #: shear rates (1/s) at which the rheology checks sample a model: 0 and 1e-12 ... 1e12
 RATES = np.concatenate([[0.0], np.logspace(-12.0, 12.0, 241)])
@@ -175,7 +175,7 @@ def _rheology_check_functions(cls: type[Rheology], example: Mapping[str, Any] | 
             assert isinstance(value, str) and value.strip(), \
                 f"{cls.__qualname__}.{attr} must be a non-empty string"
         assert isinstance(opts, type) and issubclass(opts, Options), \
-            f"{cls.name}: Options must subclass sphkit.interfaces.Options"
+            f"{cls.name}: Options must subclass sphkit.api.plugins.Options"
 
     def options_documented() -> None:
         missing = [n for n, info in opts.model_fields.items() if not info.description]
@@ -401,7 +401,7 @@ KERNEL_H = (1.0, 0.013)
 def _kernel_check_functions(cls: type[Kernel]) -> list[tuple[str, Callable[[], None]]]:
     from scipy.integrate import quad
 
-    from sphkit.operators import kernel_ops
+    from sphkit.sph.kernel_ops import kernel_ops
 
     def ops() -> Any:
         return kernel_ops(cls)
@@ -479,7 +479,7 @@ def kernel_checks(kernel_cls: type[Kernel], label: str | None = None) -> list[An
     """The conformance checks of a kernel plugin, as ``pytest.param`` objects.
 
     Ids are ``"<kernel name>-<check>"``. Kernels are compiled through
-    :func:`sphkit.operators.kernel_ops`, exactly as the core uses them.
+    :func:`sphkit.sph.kernel_ops.kernel_ops`, exactly as the core uses them.
     """
     import pytest
 

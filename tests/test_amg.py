@@ -1,4 +1,4 @@
-"""The aggregation multigrid of the PPE (plugins/schemes/_amg.py): its pieces against their
+"""The aggregation multigrid of the PPE (sphkit/sph/solvers/amg.py): its pieces against their
 definitions, and BiCGSTAB preconditioned by it on model problems with known solutions."""
 
 import numpy as np
@@ -6,7 +6,7 @@ import pytest
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from sphkit_plugins.schemes import _amg
+from sphkit.sph.solvers import amg as _amg
 
 
 def poisson(n: int) -> sp.csr_matrix:

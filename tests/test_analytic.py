@@ -1,4 +1,5 @@
-"""sphkit.analytic: the general channel-flow solver against closed forms, and the closed forms
+"""sphkit.reference.analytic: the general channel-flow solver against closed forms,
+and the closed forms
 against their defining equations.
 
 Tolerances, and why they are what they are:
@@ -23,7 +24,8 @@ import pytest
 from scipy.integrate import quad
 from scipy.optimize import brentq
 
-from sphkit.analytic import (
+from sphkit.engine.registry import get_registry
+from sphkit.reference.analytic import (
     bingham_channel,
     channel_flow,
     couette_newtonian_transient,
@@ -34,7 +36,6 @@ from sphkit.analytic import (
     shear_rate_from_stress,
     taylor_green_kinetic_energy,
 )
-from sphkit.registry import get_registry
 from sphkit_plugins.rheology.bingham import Bingham
 from sphkit_plugins.rheology.carreau_yasuda import CarreauYasuda
 from sphkit_plugins.rheology.herschel_bulkley import HerschelBulkley

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import sphkit
-from sphkit.errors import ConfigError
+from sphkit.api.errors import ConfigError
 
 QUICK = {"scene.length": 3.0, "scene.dx": 0.04, "run.progress": False}
 
@@ -97,18 +97,18 @@ def test_prescribed_motion_is_followed_exactly(examples, tmp_path):
 
 def test_body_config_errors(examples):
     with pytest.raises(ConfigError, match="no body block of that name"):
-        sphkit.assembly.assemble(sphkit.load_config(
+        sphkit.engine.assembly.assemble(sphkit.load_config(
             examples / "heinrich.toml", overrides={**QUICK, "bodies": [
                 {"name": "incline_slide", "body": "box", "travel": 0.5}]}))
-    isph = sphkit.registry.get_registry().get("scheme", "isph_three_step")
+    isph = sphkit.engine.registry.get_registry().get("scheme", "isph_three_step")
     isph.supports_bodies = False  # a scheme that does not move bodies is refused by name
     try:
         with pytest.raises(ConfigError, match="does not move rigid bodies"):
-            sphkit.assembly.assemble(sphkit.load_config(
+            sphkit.engine.assembly.assemble(sphkit.load_config(
                 examples / "heinrich.toml",
                 overrides={**QUICK, "scheme": {"name": "isph_three_step"}}))
     finally:
         isph.supports_bodies = True
     with pytest.raises(ConfigError, match="extrapolated"):
-        sphkit.assembly.assemble(sphkit.load_config(
+        sphkit.engine.assembly.assemble(sphkit.load_config(
             examples / "heinrich.toml", overrides={**QUICK, "boundary.name": "dynamic"}))

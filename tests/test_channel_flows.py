@@ -1,5 +1,6 @@
 """SPH channel flows of the six built-in rheologies against the exact steady profile of each
-(sphkit.analytic.channel_flow), and the Newtonian start-up against the Morris et al. (1997)
+(sphkit.reference.analytic.channel_flow), and the
+Newtonian start-up against the Morris et al. (1997)
 and Couette series.
 
 The cases are exactly those of docs/validation/channel_flows.md: this module imports

@@ -14,9 +14,11 @@ import pandas as pd
 import pytest
 import xarray as xr
 
-from sphkit import metrics, validation
 from sphkit.cli import main
-from sphkit.compare import (
+from sphkit.engine.runner import open_run
+from sphkit.reference import metrics, validation
+from sphkit.study.spec import Reference, study_from_dict
+from sphkit.study.compare import (
     CaseResult,
     compare,
     merge_cases,
@@ -25,8 +27,6 @@ from sphkit.compare import (
     score_case,
     study_metrics,
 )
-from sphkit.runner import open_run
-from sphkit.study import Reference, study_from_dict
 
 KO = "dambreak_front_KO1996_experiment_pysph"
 
@@ -190,7 +190,7 @@ def _crash_or_complete(name, raw, source, output, threads):
 
 
 def test_a_worker_process_that_dies_fails_only_its_own_case(tmp_path):
-    from sphkit.compare import _Job, _run_local
+    from sphkit.study.compare import _Job, _run_local
 
     names = ["a", "crash", "b", "c"]
     jobs = [_Job(i, n, (n, {}, "", str(tmp_path / f"{n}.nc"), 1)) for i, n in enumerate(names)]
@@ -219,7 +219,7 @@ density = 1000.0
 
 def _fake_run(path, probe_time, front, *, n_particles=4, frames=(0.0, 0.5, 1.0),
               surface=None, surface_x=None):
-    """A file in the layout sphkit.output writes (only what merging reads)."""
+    """A file in the layout sphkit.engine.output writes (only what merging reads)."""
     frames = np.asarray(frames)
     ds = xr.Dataset(
         {"front": ("probe_time", np.asarray(front, float), {"units": "m"}),
@@ -307,7 +307,7 @@ def test_vector_probes_share_points_or_keep_them_per_case_and_score_against_data
 
 def test_plot_study_draws_every_probe_generic_over_scalar_and_vector(two_cases, tmp_path):
     pytest.importorskip("matplotlib")
-    from sphkit.plotting import plot_study, probe_variables
+    from sphkit.study.plots import plot_study, probe_variables
 
     t = np.linspace(0.0, 1.0, 6)
     xs = np.linspace(0.0, 1.0, 5)

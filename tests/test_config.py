@@ -7,8 +7,8 @@ import sys
 import pytest
 
 import sphkit
-from sphkit.config import load_config, parse_value, validate_config
-from sphkit.errors import ConfigError
+from sphkit.api.errors import ConfigError
+from sphkit.engine.config import load_config, parse_value, validate_config
 
 BASE = """
 [run]
@@ -150,7 +150,7 @@ def test_missing_file_and_bad_syntax(tmp_path):
 def test_scene_material_must_be_defined():
     cfg = load_config_text(BASE.replace('name = "water"', 'name = "oil"'))
     with pytest.raises(ConfigError, match="material 'water' is not defined"):
-        sphkit.assembly.plan(cfg)
+        sphkit.engine.assembly.plan(cfg)
 
 
 @pytest.mark.parametrize("edit, expect", [

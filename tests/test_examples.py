@@ -23,7 +23,7 @@ def test_example_simulation_runs(path, tmp_path):
 
 @pytest.mark.parametrize("path", STUDIES, ids=lambda p: p.stem)
 def test_example_study_validates_and_runs(path, tmp_path):
-    from sphkit.study import load_study
+    from sphkit.study.spec import load_study
 
     study = load_study(path)
     assert len(study.cases) >= 2

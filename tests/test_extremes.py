@@ -12,11 +12,11 @@ import math
 import numpy as np
 import pytest
 
-from sphkit.assembly import assemble
-from sphkit.config import validate_config
-from sphkit.particles import FLUID
-from sphkit.registry import get_registry
-from sphkit.runner import run_simulation
+from sphkit.api.particles import FLUID
+from sphkit.engine.assembly import assemble
+from sphkit.engine.config import validate_config
+from sphkit.engine.registry import get_registry
+from sphkit.engine.runner import run_simulation
 from sphkit_plugins.rheology import BUILTIN_RHEOLOGIES
 from sphkit_plugins.scenes._probes import binned_mean
 from sphkit_plugins.scenes.poiseuille import steady_profile

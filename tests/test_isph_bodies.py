@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import sphkit
-from sphkit.errors import ConfigError
+from sphkit.api.errors import ConfigError
 
 DX = 0.04
 ISPH = {"name": "isph_three_step", "artificial_viscosity": 0.05, "density_relaxation": 0.0}
@@ -44,7 +44,7 @@ def test_incline_slide_with_isph_follows_its_equation_and_stops_at_the_foot(exam
 
 def test_isph_bodies_need_extrapolated_walls(examples):
     with pytest.raises(ConfigError, match="wall_pressure = 'ppe' with rigid bodies"):
-        sphkit.assembly.assemble(sphkit.load_config(examples / "heinrich.toml", overrides={
+        sphkit.engine.assembly.assemble(sphkit.load_config(examples / "heinrich.toml", overrides={
             **QUICK, "scheme": {**ISPH, "wall_pressure": "ppe", "density": "summation"}}))
 
 
@@ -52,12 +52,12 @@ def test_continuity_density_is_galilean_invariant_next_to_a_body(examples):
     """Fluid and prism translating together at one velocity: the end-of-step continuity
     density of every fluid particle whose support holds no static wall stays rho_0, those
     next to the prism included (the prism's velocity enters the continuity sum)."""
-    from sphkit.particles import BODY, FLUID, WALL
+    from sphkit.api.particles import BODY, FLUID, WALL
 
     # without the Shepard filter, which would mix in the density of particles that move
     # towards a static wall
     over = {**QUICK, "scheme": {**ISPH, "density_filter": 0}}
-    sim = sphkit.assembly.assemble(sphkit.load_config(examples / "heinrich.toml",
+    sim = sphkit.engine.assembly.assemble(sphkit.load_config(examples / "heinrich.toml",
                                                       overrides=over))
     sc = sim.scheme
     sc.initialise()

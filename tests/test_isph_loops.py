@@ -15,9 +15,9 @@ from naive_isph import (
     wall_impact,
 )
 
-from sphkit.neighbors import NeighborList
-from sphkit.particles import ParticleSet
-from sphkit.registry import get_registry
+from sphkit.api.particles import ParticleSet
+from sphkit.engine.registry import get_registry
+from sphkit.sph.neighbors import NeighborList
 from sphkit_plugins.schemes import _isph_loops as loops
 
 REG = get_registry()

@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 
 import sphkit
-from sphkit.assembly import assemble
-from sphkit.config import validate_config
-from sphkit.particles import FLUID
+from sphkit.api.particles import FLUID
+from sphkit.engine.assembly import assemble
+from sphkit.engine.config import validate_config
 from sphkit_plugins.schemes._isph_loops import pressure_gradient_loop
 
 G = 9.81

@@ -10,10 +10,10 @@ import pytest
 import scipy.sparse.linalg as spla
 
 import sphkit
-from sphkit.assembly import assemble, plan
-from sphkit.config import load_config
-from sphkit.errors import ConfigError, SolverError
-from sphkit.particles import FLUID
+from sphkit.api.errors import ConfigError, SolverError
+from sphkit.api.particles import FLUID
+from sphkit.engine.assembly import assemble, plan
+from sphkit.engine.config import load_config
 from sphkit_plugins.schemes.isph_three_step import PPEOptions, lattice_number_density
 
 L = 0.146
@@ -26,7 +26,7 @@ def dam_break_config(examples, **over):
 
 
 def test_registered_with_its_options_documented():
-    from sphkit.registry import get_registry
+    from sphkit.engine.registry import get_registry
 
     cls = get_registry().get("scheme", "isph_three_step")
     for name, field in cls.Options.model_fields.items():
@@ -35,7 +35,7 @@ def test_registered_with_its_options_documented():
 
 
 def test_lattice_number_density_of_the_cubic_spline():
-    from sphkit.registry import get_registry
+    from sphkit.engine.registry import get_registry
 
     c = lattice_number_density(get_registry().get("kernel", "cubic_spline"), 1.5)
     assert abs(c - 1.00344) < 1e-5

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 import sphkit
-from sphkit.analytic import poiseuille_newtonian_transient
-from sphkit.validation import KO, MM, front_statistics
+from sphkit.reference.analytic import poiseuille_newtonian_transient
+from sphkit.reference.validation import KO, MM, front_statistics
 
 T_END = 3.0  # T = t sqrt(2 g / L): before the surge reaches the far wall (T ~ 3.3)
 L = 0.146

@@ -1,4 +1,4 @@
-"""sphkit.jit's numba settings: the threading layer it prefers and OpenMP's short spin."""
+"""sphkit.sph.jit's numba settings: the threading layer it prefers and OpenMP's short spin."""
 
 import os
 import subprocess
@@ -20,7 +20,7 @@ def _in_fresh_process(code: str, **env) -> str:
 
 PARALLEL_SUM = """
 import os, numpy as np, numba
-from sphkit.jit import jit, prange
+from sphkit.sph.jit import jit, prange
 @jit(parallel=True)
 def total(a):
     s = 0.0

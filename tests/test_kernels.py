@@ -4,8 +4,8 @@ import math
 
 import pytest
 
-from sphkit.interfaces import Kernel
-from sphkit.registry import get_registry
+from sphkit.api.plugins import Kernel
+from sphkit.engine.registry import get_registry
 from sphkit.testing import kernel_checks
 from sphkit_plugins.kernels.cubic_spline import CubicSpline
 from sphkit_plugins.kernels.wendland_c2 import WendlandC2

@@ -1,10 +1,10 @@
-"""The compiled Jacobi-preconditioned BiCGSTAB (plugins/schemes/_krylov.py) on systems with
+"""The compiled Jacobi-preconditioned BiCGSTAB (sphkit/sph/solvers/krylov.py) on systems with
 known solutions."""
 
 import numpy as np
 import scipy.sparse as sp
 
-from sphkit_plugins.schemes._krylov import bicgstab_jacobi
+from sphkit.sph.solvers.krylov import bicgstab_jacobi
 
 
 def convection_diffusion(m: int, peclet: float) -> sp.csr_matrix:
@@ -56,7 +56,7 @@ def test_iteration_cap_is_reported():
 
 def test_residual_norm_matches_numpy():
     """The true residual that every PPE solve reports, ||b - A x||, against NumPy's."""
-    from sphkit_plugins.schemes._krylov import residual_norm
+    from sphkit.sph.solvers.krylov import residual_norm
 
     A = convection_diffusion(12, peclet=1.5)
     rng = np.random.default_rng(3)

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from sphkit import metrics
-from sphkit.errors import SphkitError
+from sphkit.api.errors import SphkitError
+from sphkit.reference import metrics
 
 M = np.array([1.0, 2.0, 3.0, 4.0])
 
@@ -46,7 +46,7 @@ def test_table_lists_every_case():
 
 
 def test_shipped_reference_data_load_with_their_header_names():
-    from sphkit import data
+    from sphkit.reference import data
 
     ko = data.load("dambreak_front_KO1996_experiment_pysph")
     assert ko.dtype.names == ("T_t_sqrt_2g_over_L", "Z_z_over_L")

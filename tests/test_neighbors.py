@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 from scipy.spatial import cKDTree
 
-from sphkit.errors import ConfigError
-from sphkit.neighbors import NeighborList
-from sphkit.particles import ParticleSet
+from sphkit.api.errors import ConfigError
+from sphkit.api.particles import ParticleSet
+from sphkit.sph.neighbors import NeighborList
 
 
 def particle_set(pos):

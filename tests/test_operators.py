@@ -5,10 +5,10 @@ import pytest
 from naive import velocity_gradient as naive_gradient
 from naive import wcsph_forces
 
-from sphkit.neighbors import NeighborList
-from sphkit.operators import summation_loops, velocity_gradient_loop
-from sphkit.particles import ParticleSet
-from sphkit.registry import get_registry
+from sphkit.api.particles import ParticleSet
+from sphkit.engine.registry import get_registry
+from sphkit.sph.kernel_ops import summation_loops, velocity_gradient_loop
+from sphkit.sph.neighbors import NeighborList
 
 REG = get_registry()
 KERNELS = [REG.get("kernel", n) for n in REG.names("kernel")]

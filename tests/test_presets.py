@@ -6,8 +6,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sphkit.config import resolve_plugin
-from sphkit.registry import get_registry
+from sphkit.engine.config import resolve_plugin
+from sphkit.engine.registry import get_registry
 
 PRESETS = tomllib.loads((Path(__file__).resolve().parents[1] / "examples" / "presets" /
                          "sand.toml").read_text())

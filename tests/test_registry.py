@@ -6,9 +6,9 @@ from importlib.metadata import EntryPoint
 import pytest
 
 from sphkit import hookimpl
-from sphkit.errors import PluginError
-from sphkit.interfaces import Options, Rheology
-from sphkit.registry import (
+from sphkit.api.errors import PluginError
+from sphkit.api.plugins import Options, Rheology
+from sphkit.engine.registry import (
     Registry,
     autoload_disabled,
     blocked_names,
@@ -41,11 +41,11 @@ def plugin_module(*classes):
     mod = types.ModuleType("fake_plugin_module")
 
     @hookimpl
-    def sphkit_register_rheologies(registry):
+    def sphkit_register(registry):
         for c in classes:
             registry.add(c)
 
-    mod.sphkit_register_rheologies = sphkit_register_rheologies
+    mod.sphkit_register = sphkit_register
     return mod
 
 

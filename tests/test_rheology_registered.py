@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 from pydantic import Field
 
-from sphkit.interfaces import Options, Rheology
-from sphkit.registry import get_registry
+from sphkit.api.plugins import Options, Rheology
+from sphkit.engine.registry import get_registry
 from sphkit.testing import Limit, rheology_checks
 
 _reg = get_registry()

@@ -13,9 +13,9 @@ import pytest
 import xarray as xr
 
 import sphkit
-from sphkit.assembly import plan
-from sphkit.config import validate_config
-from sphkit.errors import InstabilityError
+from sphkit.api.errors import InstabilityError
+from sphkit.engine.assembly import plan
+from sphkit.engine.config import validate_config
 
 QUICK = {"run.end_time": 0.02, "run.output_interval": 0.01, "scene.dx": 0.02,
          "run.progress": False}

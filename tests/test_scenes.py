@@ -4,10 +4,16 @@ import numpy as np
 import pytest
 
 import sphkit
-from sphkit.assembly import assemble, build_scene, plan
-from sphkit.config import validate_config
-from sphkit.errors import ConfigError
-from sphkit.lattice import box_walls, distance_to_polygon, fill_polygon, inside_polygon, lattice
+from sphkit.api.errors import ConfigError
+from sphkit.engine.assembly import assemble, build_scene, plan
+from sphkit.engine.config import validate_config
+from sphkit.scenes.lattice import (
+    box_walls,
+    distance_to_polygon,
+    fill_polygon,
+    inside_polygon,
+    lattice,
+)
 
 
 def test_lattice_spacing_and_count():

@@ -4,10 +4,10 @@ validation errors, the moving plate, and the probe against a naive per-bin avera
 import numpy as np
 import pytest
 
-from sphkit.assembly import assemble, plan
-from sphkit.config import load_config, validate_config
-from sphkit.errors import ConfigError
-from sphkit.particles import FLUID, WALL
+from sphkit.api.errors import ConfigError
+from sphkit.api.particles import FLUID, WALL
+from sphkit.engine.assembly import assemble, plan
+from sphkit.engine.config import load_config, validate_config
 from sphkit_plugins.scenes._probes import VelocityProfile, binned_mean
 
 L = 1.0e-3  # m
@@ -155,7 +155,7 @@ def test_profile_probe_points_are_bin_centres_and_read_u():
 
 
 def test_profile_probe_is_written_with_its_coordinates(tmp_path):
-    from sphkit.runner import run
+    from sphkit.engine.runner import run
 
     ds = run(config(), output=tmp_path / "p.nc", progress=False)
     assert ds["velocity_profile"].dims == ("probe_time", "velocity_profile_point")

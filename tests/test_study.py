@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from sphkit.errors import ConfigError
-from sphkit.study import (
+from sphkit.api.errors import ConfigError
+from sphkit.study.spec import (
     CaseInfo,
     dam_break_front,
     expand,
@@ -230,7 +230,7 @@ def test_dam_break_front_transform_is_the_koshizuka_oka_scaling():
     T, Z = dam_break_front(t, z, CaseInfo("c", {"gravity": [0.0, -9.81]}))
     assert np.allclose(T, t * math.sqrt(2 * 9.81 / 0.146))
     assert np.allclose(Z, z / 0.146)
-    assert resolve_transform("sphkit.study:dam_break_front") is dam_break_front
+    assert resolve_transform("sphkit.study.spec:dam_break_front") is dam_break_front
 
 
 def test_expand_single_key():

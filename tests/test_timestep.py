@@ -5,12 +5,12 @@ factor is stable, and a deliberately too-large one is caught by blow-up detectio
 import numpy as np
 import pytest
 
-from sphkit.analytic import poiseuille_newtonian_transient
-from sphkit.assembly import assemble
-from sphkit.config import validate_config
-from sphkit.errors import InstabilityError
-from sphkit.particles import FLUID
-from sphkit.runner import open_run, run_simulation
+from sphkit.api.errors import InstabilityError
+from sphkit.api.particles import FLUID
+from sphkit.engine.assembly import assemble
+from sphkit.engine.config import validate_config
+from sphkit.engine.runner import open_run, run_simulation
+from sphkit.reference.analytic import poiseuille_newtonian_transient
 from sphkit_plugins.scenes.poiseuille import steady_profile
 
 L = 1.0e-3  # m, channel width

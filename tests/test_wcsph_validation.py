@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 import sphkit
-from sphkit import metrics
-from sphkit.registry import get_registry
-from sphkit.validation import KO, MM, front_statistics
+from sphkit.engine.registry import get_registry
+from sphkit.reference import metrics
+from sphkit.reference.validation import KO, MM, front_statistics
 
 T_END = 3.0  # T = t sqrt(2 g / L)
 L = 0.146
@@ -46,7 +46,7 @@ def test_dam_break_front_converges(examples, tmp_path):
     """L/24, L/48, L/96: the front converges (the change from L/48 to L/96 is smaller than
     from L/24 to L/48) towards a front ahead of the experiments, so the agreement degrades
     slightly with resolution (docs/validation/wcsph.md): NSE >= 0.85, r >= 0.99."""
-    from sphkit.validation import dam_break_front
+    from sphkit.reference.validation import dam_break_front
 
     fronts = {}
     for fraction in (24, 48, 96):

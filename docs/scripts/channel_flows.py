@@ -6,7 +6,7 @@ of a rho = 1000 kg/m^3 fluid driven from rest by a body force F = 10 m/s^2 (wall
 rho F L / 2 = 5 Pa), run with WCSPH (c0 = 0.1 m/s, so the viscous limit h^2 rho / mu_max sets
 dt), the cubic spline and Adami no-slip walls. The SPH profile (the ``velocity_profile``
 probe: u averaged per particle row) is compared with the exact steady profile of the same
-rheology, :func:`sphkit.analytic.channel_flow`, by the L2 relative error
+rheology, :func:`sphkit.reference.analytic.channel_flow`, by the L2 relative error
 (sum (u_sph - u)^2 / sum u^2)^(1/2) over the rows. The Newtonian start-up is also compared with
 the Morris et al. (1997) series and the Couette start-up with its series.
 
@@ -75,7 +75,7 @@ def config(rheology: dict[str, Any], rows: int, h_over_dx: float = 1.3,
            scene: str = "poiseuille", gravity: tuple[float, float] = (FORCE, 0.0),
            scheme: dict[str, Any] | None = None, **scene_opts: Any):
     """A validated channel-flow Config: ``rows`` particle rows across L, one frame at the end."""
-    from sphkit.config import validate_config
+    from sphkit.engine.config import validate_config
 
     raw = {
         "run": {"end_time": end, "output_interval": end, "progress": False,
@@ -92,7 +92,7 @@ def config(rheology: dict[str, Any], rows: int, h_over_dx: float = 1.3,
 
 def l2(reference: np.ndarray, value: np.ndarray) -> float:
     """L2 relative error (sum (value - reference)^2 / sum reference^2)^(1/2)."""
-    from sphkit.metrics import l2_relative
+    from sphkit.reference.metrics import l2_relative
 
     return l2_relative(reference, value)
 
@@ -106,8 +106,8 @@ def newtonian_same_flux(y: np.ndarray, u: np.ndarray) -> np.ndarray:
 def rheology_range(rheology: dict[str, Any]) -> tuple[float, float, float]:
     """(mu at the wall, mu at the centreline, L2 distance of the exact profile from the
     Newtonian parabola with the same flow rate) of a case."""
-    from sphkit.analytic import channel_flow, shear_rate_from_stress
-    from sphkit.registry import get_registry
+    from sphkit.engine.registry import get_registry
+    from sphkit.reference.analytic import channel_flow, shear_rate_from_stress
 
     params = dict(rheology)
     cls = get_registry().get("rheology", params.pop("model"))
@@ -122,8 +122,8 @@ def rheology_range(rheology: dict[str, Any]) -> tuple[float, float, float]:
 
 # -- runs --------------------------------------------------------------------------------------
 def _run(cfg) -> tuple[Any, Any, float]:
-    from sphkit.assembly import assemble
-    from sphkit.runner import open_run, run_simulation
+    from sphkit.engine.assembly import assemble
+    from sphkit.engine.runner import open_run, run_simulation
 
     sim = assemble(cfg)
     with tempfile.TemporaryDirectory() as tmp:
@@ -164,7 +164,10 @@ def transient_case(rows: int, h_over_dx: float = 1.3, scene: str = "poiseuille"
                    ) -> dict[str, Any]:
     """Newtonian start-up (mu = 1 Pa s) against the Morris et al. (1997) series (poiseuille)
     or the Couette series (couette, u0 = 1 mm/s, no body force) at TRANSIENT_TIMES."""
-    from sphkit.analytic import couette_newtonian_transient, poiseuille_newtonian_transient
+    from sphkit.reference.analytic import (
+        couette_newtonian_transient,
+        poiseuille_newtonian_transient,
+    )
 
     nu = 1.0 / RHO
     t_visc = WIDTH**2 / nu
@@ -225,7 +228,7 @@ def lattice_laplacian_factor(h_over_dx: float) -> float:
 
 
 def lattice_gradient_factor(h_over_dx: float) -> float:
-    """The SPH velocity gradient (sphkit.operators.velocity_gradient_loop) of the uniform
+    """The SPH velocity gradient (sphkit.sph.kernel_ops.velocity_gradient_loop) of the uniform
     shear u = y on the square lattice, sum_b V_b (u_b - u_a) dW/dy_a: 1 would be exact. The
     shear rate every rheology sees is this factor too large in the interior of a flow."""
     Y, r, dw = _lattice(h_over_dx)
@@ -249,8 +252,8 @@ def predicted_floor(name: str, h_over_dx: float) -> float:
     """L2 distance from the exact profile of the profile the lattice errors alone lead to:
     the rheology evaluated at c g (c = lattice_gradient_factor) and the viscous term f times
     weak (f = lattice_laplacian_factor), i.e. channel_flow with mu(c g) and G / f."""
-    from sphkit.analytic import channel_flow
-    from sphkit.registry import get_registry
+    from sphkit.engine.registry import get_registry
+    from sphkit.reference.analytic import channel_flow
 
     params = dict(CASES[name])
     base = get_registry().get("rheology", params.pop("model"))
@@ -266,7 +269,7 @@ def compensated_case(name: str, rows: int, h_over_dx: float = 1.3) -> dict[str, 
     """Diagnosis only: the steady case with the rheology evaluated at g_sph / c, c the
     lattice gradient factor, compared with the exact profile of the ORIGINAL rheology. If
     the fine-grid floor is the gradient's lattice error, these errors keep converging."""
-    from sphkit.registry import get_registry
+    from sphkit.engine.registry import get_registry
     from sphkit_plugins.scenes.poiseuille import steady_profile
 
     params = dict(CASES[name])
@@ -405,8 +408,8 @@ def figures(steady: list[dict], transient: list[dict], rows: list[int],
                   and x["h_over_dx"] == hdx), None)
         if r is None:
             continue
-        from sphkit.analytic import channel_flow
-        from sphkit.registry import get_registry
+        from sphkit.engine.registry import get_registry
+        from sphkit.reference.analytic import channel_flow
 
         params = dict(CASES[name])
         cls = get_registry().get("rheology", params.pop("model"))

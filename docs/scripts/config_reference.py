@@ -9,9 +9,9 @@ from pathlib import Path
 from pydantic import BaseModel
 from pydantic_core import PydanticUndefined
 
-from sphkit.config import RunConfig
-from sphkit.interfaces import KINDS
-from sphkit.registry import get_registry
+from sphkit.api.plugins import KINDS
+from sphkit.engine.config import RunConfig
+from sphkit.engine.registry import get_registry
 
 OUT = Path(__file__).resolve().parents[1] / "config.md"
 SECTION = {"kernel": "[kernel]", "rheology": "rheology = { model = ... }",

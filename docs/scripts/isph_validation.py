@@ -27,9 +27,9 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 import sphkit  # noqa: E402
-from sphkit import data  # noqa: E402
-from sphkit.analytic import poiseuille_newtonian_transient  # noqa: E402
-from sphkit.validation import KO, MM, dam_break_front, front_statistics  # noqa: E402
+from sphkit.reference import data  # noqa: E402
+from sphkit.reference.analytic import poiseuille_newtonian_transient  # noqa: E402
+from sphkit.reference.validation import KO, MM, dam_break_front, front_statistics  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
 EX = ROOT / "examples"
@@ -194,8 +194,8 @@ def poiseuille(tmp: Path) -> list[str]:
 
 def solvers() -> list[str]:
     """The PPE of one step of the L/24 dam break, solved by each solver."""
-    from sphkit.assembly import assemble
-    from sphkit.config import load_config
+    from sphkit.engine.assembly import assemble
+    from sphkit.engine.config import load_config
     from sphkit_plugins.schemes.isph_three_step import PPEOptions
 
     lines = ["## PPE solvers on one dam-break step", ""]

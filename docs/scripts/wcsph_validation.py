@@ -22,8 +22,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 import sphkit  # noqa: E402
-from sphkit import data  # noqa: E402
-from sphkit.validation import KO, MM, dam_break_front, front_statistics  # noqa: E402
+from sphkit.reference import data  # noqa: E402
+from sphkit.reference.validation import KO, MM, dam_break_front, front_statistics  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
 EX = ROOT / "examples"

@@ -1,11 +1,11 @@
 """Built-in rigid bodies."""
 
-from sphkit.hookspecs import hookimpl
+from sphkit.api.hooks import hookimpl
 from sphkit_plugins.bodies.incline_slide import InclineSlide
 from sphkit_plugins.bodies.prescribed import Prescribed
 
 
 @hookimpl
-def sphkit_register_bodies(registry):
+def sphkit_register(registry):
     registry.add(Prescribed)
     registry.add(InclineSlide)

@@ -5,7 +5,7 @@ import math
 import numpy as np
 from pydantic import Field
 
-from sphkit.interfaces import Body, Options
+from sphkit.api.plugins import Body, Options
 
 
 class InclineOptions(Options):

@@ -3,7 +3,7 @@
 import numpy as np
 from pydantic import Field, model_validator
 
-from sphkit.interfaces import Body, Options
+from sphkit.api.plugins import Body, Options
 
 
 class PrescribedOptions(Options):

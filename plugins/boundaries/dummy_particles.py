@@ -6,7 +6,7 @@ from typing import ClassVar, Literal
 
 from pydantic import Field
 
-from sphkit.interfaces import Boundary, Options
+from sphkit.api.plugins import Boundary, Options
 from sphkit_plugins.boundaries._loops import adami_loop
 
 

@@ -6,7 +6,7 @@ import math
 
 from pydantic import Field
 
-from sphkit.interfaces import Boundary, Options
+from sphkit.api.plugins import Boundary, Options
 
 
 class DynamicOptions(Options):

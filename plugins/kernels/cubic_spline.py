@@ -2,8 +2,8 @@
 
 import math
 
-from sphkit.interfaces import Kernel
-from sphkit.jit import jit
+from sphkit.api.plugins import Kernel
+from sphkit.sph.jit import jit
 
 # Branch-free: (2 - q)^3 - 4 (1 - q)^3 below q = 1, (2 - q)^3 up to 2, then 0, written with
 # max(., 0). In a pair loop that also tests r < support the branchy form was 1.3 times

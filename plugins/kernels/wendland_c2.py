@@ -2,8 +2,8 @@
 
 import math
 
-from sphkit.interfaces import Kernel
-from sphkit.jit import jit
+from sphkit.api.plugins import Kernel
+from sphkit.sph.jit import jit
 
 # branch-free (max(., 0) instead of a test on q < 2), as the cubic spline and for its reason
 

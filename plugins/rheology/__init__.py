@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
-from sphkit.hookspecs import hookimpl
+from sphkit.api.hooks import hookimpl
 from sphkit_plugins.rheology.bingham import Bingham
 from sphkit_plugins.rheology.carreau_yasuda import CarreauYasuda
 from sphkit_plugins.rheology.cross import Cross
@@ -17,13 +17,13 @@ from sphkit_plugins.rheology.newtonian import Newtonian
 from sphkit_plugins.rheology.power_law import PowerLaw
 
 if TYPE_CHECKING:  # pragma: no cover
-    from sphkit.registry import Registry
+    from sphkit.api.hooks import PluginRegistry as Registry
 
 BUILTIN_RHEOLOGIES = (Newtonian, CarreauYasuda, Cross, Bingham, HerschelBulkley, PowerLaw)
 
 
 @hookimpl
-def sphkit_register_rheologies(registry: Registry) -> None:
+def sphkit_register(registry: Registry) -> None:
     """Add the built-in rheologies to ``registry``."""
     for cls in BUILTIN_RHEOLOGIES:
         registry.add(cls)

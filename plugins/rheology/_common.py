@@ -16,7 +16,7 @@ from typing import Any, Literal
 import numpy as np
 from pydantic import Field
 
-from sphkit.interfaces import Options
+from sphkit.api.plugins import Options
 
 #: 1 / sqrt(2): |D| = sqrt(D:D) = gamma_dot / sqrt(2)
 INV_SQRT2 = 1.0 / math.sqrt(2.0)

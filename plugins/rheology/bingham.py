@@ -19,7 +19,7 @@ from typing import Any, ClassVar, Literal
 import numpy as np
 from pydantic import Field, model_validator
 
-from sphkit.interfaces import Rheology
+from sphkit.api.plugins import Rheology
 from sphkit_plugins.rheology._common import (
     ShearRateOptions,
     model_rate,

@@ -13,7 +13,7 @@ from typing import Any, ClassVar
 import numpy as np
 from pydantic import model_validator
 
-from sphkit.interfaces import Rheology
+from sphkit.api.plugins import Rheology
 from sphkit_plugins.rheology._common import (
     ShearRateOptions,
     log_rate,

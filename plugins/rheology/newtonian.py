@@ -5,7 +5,7 @@ from typing import Any, ClassVar
 import numpy as np
 from pydantic import Field
 
-from sphkit.interfaces import Options, Rheology
+from sphkit.api.plugins import Options, Rheology
 
 
 class NewtonianParams(Options):

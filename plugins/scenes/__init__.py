@@ -1,6 +1,6 @@
 """Built-in scenes: geometry and probes, parameterised by pydantic models."""
 
-from sphkit.hookspecs import hookimpl
+from sphkit.api.hooks import hookimpl
 from sphkit_plugins.scenes.couette import Couette
 from sphkit_plugins.scenes.dam_break import DamBreak
 from sphkit_plugins.scenes.geometry import Geometry
@@ -12,7 +12,7 @@ from sphkit_plugins.scenes.taylor_green import TaylorGreen
 
 
 @hookimpl
-def sphkit_register_scenes(registry):
+def sphkit_register(registry):
     for cls in (DamBreak, HydrostaticTank, TaylorGreen, Geometry, Poiseuille, Couette,
                 HeinrichSlide, RzadkiewiczLandslide):
         registry.add(cls)

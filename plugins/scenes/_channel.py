@@ -6,9 +6,9 @@ from __future__ import annotations
 import numpy as np
 from pydantic import Field, model_validator
 
-from sphkit.diagnostics import KineticEnergy, MaxSpeed
-from sphkit.errors import ConfigError
-from sphkit.interfaces import Options
+from sphkit.api.errors import ConfigError
+from sphkit.api.plugins import Options
+from sphkit.scenes.probes import KineticEnergy, MaxSpeed
 from sphkit_plugins.scenes._probes import VelocityProfile
 
 #: relative tolerance for "a length is a whole number of particle spacings"

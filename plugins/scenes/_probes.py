@@ -1,7 +1,7 @@
 """Probes shared by the channel-flow scenes (poiseuille, couette).
 
 :class:`VelocityProfile` is generic (any scene with a flow along x whose profile across y is
-of interest); if other scenes need it, it belongs in :mod:`sphkit.diagnostics`.
+of interest); if other scenes need it, it belongs in :mod:`sphkit.scenes.probes`.
 """
 
 from __future__ import annotations
@@ -10,8 +10,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sphkit.diagnostics import Probe
-from sphkit.particles import FLUID
+from sphkit.api.particles import FLUID
+from sphkit.api.probes import Probe
 
 
 def bin_edges(y0: float, y1: float, bins: int) -> np.ndarray:

@@ -5,7 +5,7 @@ import math
 
 import numpy as np
 
-from sphkit.lattice import distance_to_polygon, fill_polygon, inside_polygon, lattice
+from sphkit.scenes.lattice import distance_to_polygon, fill_polygon, inside_polygon, lattice
 
 # Coordinates: still-water level y = depth, flat bed y = 0, the slope meets the still-water
 # level at x = 0 and the bed at x = depth / tan(angle); the channel ends at x = length.

@@ -5,7 +5,8 @@ wall particle's own ``vel`` as its prescribed velocity (v_w = 2 v_prescribed - f
 and the WCSPH integrator gives walls zero acceleration, so the plate keeps u0 and translates
 (wrapping through the periodic x boundary). The fluid starts at rest; its steady profile is
 u = u0 y / L for ANY generalised-Newtonian rheology (uniform shear stress, hence uniform shear
-rate u0 / L), and the Newtonian start-up is :func:`sphkit.analytic.couette_newtonian_transient`.
+rate u0 / L), and the Newtonian start-up is
+:func:`sphkit.reference.analytic.couette_newtonian_transient`.
 A body force gravity[0] (m/s^2) may be added (Couette-Poiseuille flow).
 """
 
@@ -14,8 +15,8 @@ from __future__ import annotations
 import numpy as np
 from pydantic import Field
 
-from sphkit.interfaces import Block, Scene, SceneContext, SceneSetup
-from sphkit.lattice import lattice
+from sphkit.api.plugins import Block, Scene, SceneContext, SceneSetup
+from sphkit.scenes.lattice import lattice
 from sphkit_plugins.scenes._channel import (
     ChannelOptions,
     channel_probes,

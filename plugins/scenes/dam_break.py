@@ -4,9 +4,9 @@ import math
 
 from pydantic import Field, model_validator
 
-from sphkit.diagnostics import ColumnHeight, FrontPosition, KineticEnergy
-from sphkit.interfaces import Block, Options, Scene, SceneContext, SceneSetup
-from sphkit.lattice import box_walls, lattice
+from sphkit.api.plugins import Block, Options, Scene, SceneContext, SceneSetup
+from sphkit.scenes.lattice import box_walls, lattice
+from sphkit.scenes.probes import ColumnHeight, FrontPosition, KineticEnergy
 
 
 class DamBreakOptions(Options):

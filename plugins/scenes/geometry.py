@@ -7,9 +7,15 @@ from typing import Annotated, Literal
 import numpy as np
 from pydantic import Field, model_validator
 
-from sphkit.diagnostics import FrontPosition, KineticEnergy
-from sphkit.interfaces import Block, Options, Scene, SceneContext, SceneSetup
-from sphkit.lattice import box_walls, distance_to_polygon, fill_polygon, lattice, remove_overlaps
+from sphkit.api.plugins import Block, Options, Scene, SceneContext, SceneSetup
+from sphkit.scenes.lattice import (
+    box_walls,
+    distance_to_polygon,
+    fill_polygon,
+    lattice,
+    remove_overlaps,
+)
+from sphkit.scenes.probes import FrontPosition, KineticEnergy
 
 
 class Rectangle(Options):

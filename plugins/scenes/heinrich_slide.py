@@ -5,9 +5,9 @@ import math
 import numpy as np
 from pydantic import Field, model_validator
 
-from sphkit.diagnostics import KineticEnergy, SurfaceElevation
-from sphkit.interfaces import Block, Options, Scene, SceneContext, SceneSetup
-from sphkit.lattice import fill_polygon, remove_overlaps
+from sphkit.api.plugins import Block, Options, Scene, SceneContext, SceneSetup
+from sphkit.scenes.lattice import fill_polygon, remove_overlaps
+from sphkit.scenes.probes import KineticEnergy, SurfaceElevation
 from sphkit_plugins.scenes._slope import layout, triangle_on_slope
 
 

@@ -5,9 +5,9 @@ import math
 import numpy as np
 from pydantic import Field, model_validator
 
-from sphkit.diagnostics import KineticEnergy, MaxSpeed, PressurePoints
-from sphkit.interfaces import Block, Options, Scene, SceneContext, SceneSetup
-from sphkit.lattice import box_walls, lattice
+from sphkit.api.plugins import Block, Options, Scene, SceneContext, SceneSetup
+from sphkit.scenes.lattice import box_walls, lattice
+from sphkit.scenes.probes import KineticEnergy, MaxSpeed, PressurePoints
 
 
 class TankOptions(Options):

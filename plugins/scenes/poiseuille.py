@@ -3,8 +3,9 @@
 The driving acceleration is the config's gravity: ``gravity = [F, 0.0]`` drives the fluid
 along x with F (m/s^2). Walls of the boundary plugin's layer count lie below y = 0 and above
 y = L; the fluid starts at rest and tends to the steady profile of its rheology
-(:func:`sphkit.analytic.channel_flow` with G = rho F and half-width L/2; for a Newtonian fluid
-the start-up is :func:`sphkit.analytic.poiseuille_newtonian_transient`).
+(:func:`sphkit.reference.analytic.channel_flow`
+with G = rho F and half-width L/2; for a Newtonian fluid
+the start-up is :func:`sphkit.reference.analytic.poiseuille_newtonian_transient`).
 
 With ``top = "free_surface"`` there is no upper wall: the fluid is a layer of depth L on a
 wall, e.g. on an incline (``gravity = [g sin(theta), -g cos(theta)]``), whose steady profile
@@ -20,9 +21,9 @@ from typing import Literal
 import numpy as np
 from pydantic import Field
 
-from sphkit.errors import ConfigError
-from sphkit.interfaces import Block, Scene, SceneContext, SceneSetup
-from sphkit.lattice import lattice
+from sphkit.api.errors import ConfigError
+from sphkit.api.plugins import Block, Scene, SceneContext, SceneSetup
+from sphkit.scenes.lattice import lattice
 from sphkit_plugins.scenes._channel import (
     ChannelOptions,
     channel_probes,
@@ -87,12 +88,13 @@ class Poiseuille(Scene):
 def steady_profile(config, y: np.ndarray) -> np.ndarray:
     """Exact steady x velocity (m/s) at heights ``y`` (m) of a ``poiseuille`` config.
 
-    From :func:`sphkit.analytic.channel_flow` with the config's rheology (first material the
+    From :func:`sphkit.reference.analytic.channel_flow` with the config's rheology
+    (first material the
     scene uses), G = rho F (F = gravity[0], m/s^2) and half-width L/2 (closed channel,
     centreline y = L/2) or L (``top = "free_surface"``: the free surface y = L is the
     centreline of a channel twice as deep). Works for any rheology plugin.
     """
-    from sphkit.analytic import channel_flow
+    from sphkit.reference.analytic import channel_flow
 
     o = config.scene.options
     mat = config.material(o.material)

@@ -3,9 +3,9 @@
 import numpy as np
 from pydantic import Field, model_validator
 
-from sphkit.diagnostics import FrontPosition, KineticEnergy, SurfaceElevation
-from sphkit.interfaces import Block, Options, Scene, SceneContext, SceneSetup
-from sphkit.lattice import distance_to_polygon, inside_polygon
+from sphkit.api.plugins import Block, Options, Scene, SceneContext, SceneSetup
+from sphkit.scenes.lattice import distance_to_polygon, inside_polygon
+from sphkit.scenes.probes import FrontPosition, KineticEnergy, SurfaceElevation
 from sphkit_plugins.scenes._slope import layout, triangle_on_slope
 
 

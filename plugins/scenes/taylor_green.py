@@ -5,10 +5,10 @@ import math
 import numpy as np
 from pydantic import Field
 
-from sphkit.diagnostics import KineticEnergy, MaxSpeed
-from sphkit.errors import ConfigError
-from sphkit.interfaces import Block, Options, Scene, SceneContext, SceneSetup
-from sphkit.lattice import lattice
+from sphkit.api.errors import ConfigError
+from sphkit.api.plugins import Block, Options, Scene, SceneContext, SceneSetup
+from sphkit.scenes.lattice import lattice
+from sphkit.scenes.probes import KineticEnergy, MaxSpeed
 
 
 class TaylorGreenOptions(Options):

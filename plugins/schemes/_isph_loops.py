@@ -1,9 +1,9 @@
 """Jitted loops of the three-step incompressible scheme (arrays and scalars only).
 
 Every pair loop is in gather form (iteration i writes only row i) over the Verlet CSR pair
-list of :class:`sphkit.neighbors.NeighborList`, so ``prange`` is race-free, and each is built
+list of :class:`sphkit.sph.neighbors.NeighborList`, so ``prange`` is race-free, and each is built
 per kernel by a memoised factory (the kernel's ``w`` / ``dwdr`` are inlined by numba).
-Conventions as in :mod:`sphkit.operators`: r_ab = r_a - r_b, grad_a W_ab = dW/dr r_ab / r,
+Conventions as in :mod:`sphkit.sph.kernel_ops`: r_ab = r_a - r_b, grad_a W_ab = dW/dr r_ab / r,
 and ``fr = dW/dr / r`` (<= 0), so r_ab . grad_a W_ab = fr r^2.
 
 Where every term of a sum carries W or dW/dr, the loops do not test r < support: the
@@ -19,9 +19,9 @@ import math
 
 import numpy as np
 
-from sphkit.jit import jit, prange
-from sphkit.neighbors import min_image
-from sphkit.operators import kernel_ops
+from sphkit.sph.jit import jit, prange
+from sphkit.sph.kernel_ops import kernel_ops
+from sphkit.sph.neighbors import min_image
 
 #: row types of the pressure Poisson system
 NO_ROW, LAPLACE_ROW, EXTRAPOLATION_ROW = 0, 1, 2

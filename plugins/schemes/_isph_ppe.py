@@ -5,8 +5,8 @@ a padded buffer sized from the pair list, then a compaction), with int32 indices
 scipy.sparse wraps the arrays without a copy; the buffers are kept and grown, never rebuilt
 per step. Solvers: scipy's preconditioned Krylov methods, a sparse direct solve, and the
 paper's explicit Jacobi iteration (eq. 39). BiCGSTAB with the aggregation-multigrid
-preconditioner (the default; plugins/schemes/_amg.py), the Jacobi one or none runs sphkit's
-compiled iteration (plugins/schemes/_krylov.py; scipy's is kept for comparison,
+preconditioner (the default; sphkit/sph/solvers/amg.py), the Jacobi one or none runs sphkit's
+compiled iteration (sphkit/sph/solvers/krylov.py; scipy's is kept for comparison,
 ``backend="scipy"``), the other combinations run scipy's. Every solve
 reports its iterations and the true relative residual ||b - A x|| / ||b||, computed after
 the solve.
@@ -21,8 +21,8 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from sphkit.errors import ConfigError
-from sphkit_plugins.schemes._amg import (
+from sphkit.api.errors import ConfigError
+from sphkit.sph.solvers.amg import (
     POST_SWEEPS,
     _remap,
     _unsigned,
@@ -31,8 +31,8 @@ from sphkit_plugins.schemes._amg import (
     solve_amg,
     vcycle,
 )
+from sphkit.sph.solvers.krylov import bicgstab_jacobi, residual_norm
 from sphkit_plugins.schemes._isph_loops import jacobi_solve, ppe_loops
-from sphkit_plugins.schemes._krylov import bicgstab_jacobi, residual_norm
 
 
 def _openblas_thread_setters():

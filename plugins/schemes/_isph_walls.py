@@ -17,7 +17,7 @@ import numpy as np
 from scipy import ndimage
 from scipy.spatial import cKDTree
 
-from sphkit.errors import ConfigError
+from sphkit.api.errors import ConfigError
 
 
 @dataclass

@@ -9,9 +9,9 @@ import math
 
 import numpy as np
 
-from sphkit.jit import jit, prange
-from sphkit.neighbors import min_image
-from sphkit.operators import kernel_ops
+from sphkit.sph.jit import jit, prange
+from sphkit.sph.kernel_ops import kernel_ops
+from sphkit.sph.neighbors import min_image
 
 
 @functools.cache

@@ -20,9 +20,9 @@ from typing import TYPE_CHECKING, Literal
 import numpy as np
 from pydantic import Field
 
-from sphkit.errors import ConfigError, SolverError
-from sphkit.interfaces import Needs, Options, Scheme, Stage
-from sphkit.particles import BODY, FLUID, WALL
+from sphkit.api.errors import ConfigError, SolverError
+from sphkit.api.particles import BODY, FLUID, WALL
+from sphkit.api.plugins import Needs, Options, Scheme, Stage
 from sphkit_plugins.schemes._isph_loops import (
     EXTRAPOLATION_ROW,
     LAPLACE_ROW,

@@ -10,8 +10,8 @@ from typing import Literal
 import numpy as np
 from pydantic import Field
 
-from sphkit.interfaces import Needs, Options, Scheme, Stage
-from sphkit.particles import FLUID
+from sphkit.api.particles import FLUID
+from sphkit.api.plugins import Needs, Options, Scheme, Stage
 from sphkit_plugins.schemes._wcsph_loops import (
     force_loop,
     max_speed_and_acceleration,

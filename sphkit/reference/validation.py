@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import xarray as xr
 
-from sphkit import data, metrics
+from sphkit.reference import data, metrics
 
 KO = "dambreak_front_KO1996_experiment_pysph"
 MM = "dambreak_front_MM1952_n2-2_a2.25in_pysph"

@@ -10,13 +10,14 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-from sphkit.assembly import Simulation, assemble
-from sphkit.config import Config
-from sphkit.errors import InstabilityError
-from sphkit.jit import jit
-from sphkit.output import RunWriter
-from sphkit.particles import FLUID
-from sphkit.registry import Registry
+from sphkit.api.errors import InstabilityError
+from sphkit.api.particles import FLUID
+from sphkit.api.state import Simulation
+from sphkit.engine.assembly import assemble
+from sphkit.engine.config import Config
+from sphkit.engine.output import RunWriter
+from sphkit.engine.registry import Registry
+from sphkit.sph.jit import jit
 
 CHECKED = (("pos", "position"), ("vel", "velocity"), ("rho", "density"), ("p", "pressure"))
 
@@ -180,9 +181,9 @@ def run(config: Config | str | Path, output: str | Path | None = None,
         registry: Registry | None = None) -> xr.Dataset:
     """Run a simulation and return its output as an xarray Dataset (also on disk).
 
-    ``config`` is a :class:`sphkit.config.Config` or a path to a config file.
+    ``config`` is a :class:`sphkit.engine.config.Config` or a path to a config file.
     """
-    from sphkit.config import load_config
+    from sphkit.engine.config import load_config
 
     if not isinstance(config, Config):
         config = load_config(config, overrides=overrides, registry=registry)

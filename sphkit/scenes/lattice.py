@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from sphkit.errors import ConfigError
+from sphkit.api.errors import ConfigError
 
 
 def lattice(x0: float, y0: float, x1: float, y1: float, dx: float) -> np.ndarray:

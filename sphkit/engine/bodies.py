@@ -15,15 +15,15 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from sphkit.diagnostics import Probe
-from sphkit.errors import ConfigError, did_you_mean
-from sphkit.jit import jit, prange
-from sphkit.neighbors import min_image
-from sphkit.operators import kernel_ops
-from sphkit.particles import BODY
+from sphkit.api.errors import ConfigError, did_you_mean
+from sphkit.api.particles import BODY
+from sphkit.api.probes import Probe
+from sphkit.sph.jit import jit, prange
+from sphkit.sph.kernel_ops import kernel_ops
+from sphkit.sph.neighbors import min_image
 
 if TYPE_CHECKING:  # pragma: no cover
-    from sphkit.assembly import Simulation
+    from sphkit.api.state import Simulation
 
 
 @functools.cache

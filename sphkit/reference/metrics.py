@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from sphkit.errors import SphkitError
+from sphkit.api.errors import SphkitError
 
 
 def _pair(measured: np.ndarray, predicted: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from sphkit.interfaces import Options, Rheology
+from sphkit.api.plugins import Options, Rheology
 
 #: Gauss-Legendre nodes per sub-interval in :func:`channel_flow`
 _GAUSS_NODES = 8

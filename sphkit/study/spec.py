@@ -36,8 +36,14 @@ from typing import Any, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
-from sphkit.config import Config, format_validation_error, read_file, set_dotted, validate_config
-from sphkit.errors import ConfigError, SphkitError, did_you_mean
+from sphkit.api.errors import ConfigError, SphkitError, did_you_mean
+from sphkit.engine.config import (
+    Config,
+    format_validation_error,
+    read_file,
+    set_dotted,
+    validate_config,
+)
 
 # -- transforms of a probe series into a reference's variables ---------------------------
 
@@ -59,7 +65,7 @@ def dam_break_front(x: np.ndarray, values: np.ndarray, case: CaseInfo
                     ) -> tuple[np.ndarray, np.ndarray]:
     """Surge front in Koshizuka-Oka variables: T = t sqrt(2 g / L), Z = z / L, with L the
     front position at the first sample (the initial column width, as laid out), g from the
-    case's gravity. The same scaling as :func:`sphkit.validation.dam_break_front`."""
+    case's gravity. The same scaling as :func:`sphkit.reference.validation.dam_break_front`."""
     g = abs(float(case.config.get("gravity", (0.0, -9.81))[1]))
     finite = np.isfinite(values)
     if not finite.any():
@@ -96,7 +102,8 @@ class _Strict(BaseModel):
 class DataReference(_Strict):
     """Measured (or published) data: a CSV whose columns are the abscissa and the values."""
 
-    data: str = Field(description="a shipped data name (sphkit.data.available()) or a CSV path "
+    data: str = Field(description="a shipped data name (sphkit.reference.data.available()) "
+                                  "or a CSV path "
                                   "relative to the study file")
     probe: str = Field(description="the probe variable of the runs to compare")
     x: str | None = Field(None, description="CSV column of the abscissa (default: the first)")
@@ -309,7 +316,7 @@ def study_from_dict(raw: dict[str, Any], directory: str | Path = ".", *,
     vary = _flat_vary(spec.vary, where)
     ovr = _flat_overrides(spec.overrides)
     if overrides:
-        from sphkit.config import parse_overrides
+        from sphkit.engine.config import parse_overrides
 
         ovr.update(parse_overrides(overrides) if isinstance(overrides, list) else overrides)
     _check_keys(vary, ovr, where)
@@ -366,7 +373,7 @@ def available_cores() -> int:
 
 
 def _probes(cfg: Config) -> dict[str, ProbeInfo]:
-    from sphkit.assembly import build_scene
+    from sphkit.engine.assembly import build_scene
 
     setup = build_scene(cfg)
     out = {}
@@ -560,11 +567,11 @@ def load_reference_data(name: str, directory: str | Path = "."
     :func:`read_csv_table`); returns its columns and the resolved name or absolute path."""
     from importlib.resources import files
 
-    from sphkit import data
+    from sphkit.reference import data
 
     shipped = data.available()
     if name in shipped:
-        p = Path(str(files("sphkit.data") / f"{name}.csv"))
+        p = Path(str(files("sphkit.reference.data") / f"{name}.csv"))
         resolved = name
     else:
         p = Path(name)

@@ -7,12 +7,12 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from sphkit.jit import jit
-from sphkit.operators import velocity_gradient_loop
-from sphkit.particles import FLUID
+from sphkit.api.particles import FLUID
+from sphkit.sph.jit import jit
+from sphkit.sph.kernel_ops import velocity_gradient_loop
 
 if TYPE_CHECKING:  # pragma: no cover
-    from sphkit.assembly import Simulation
+    from sphkit.api.state import Simulation
 
 
 class ViscosityStage:

@@ -2,7 +2,7 @@
 
 A plugin is a plain class with a ``name``, an ``Options`` pydantic model (its parameters,
 validated with ``extra="forbid"``), a one-line ``description`` and a ``citation``. The core
-never imports a concrete plugin: it finds classes through :mod:`sphkit.registry`.
+never imports a concrete plugin: it finds classes through :mod:`sphkit.engine.registry`.
 """
 
 from __future__ import annotations
@@ -15,8 +15,8 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict
 
 if TYPE_CHECKING:  # pragma: no cover
-    from sphkit.assembly import Simulation
-    from sphkit.diagnostics import Probe
+    from sphkit.api.probes import Probe
+    from sphkit.api.state import Simulation
 
 KINDS = ("kernel", "rheology", "scheme", "boundary", "body", "scene")
 
@@ -48,7 +48,8 @@ class Kernel(Plugin):
     """A 2D smoothing kernel W(r, h) = sigma2d / h**2 * f(r / h), zero for r >= support * h.
 
     ``f`` and ``df`` (its derivative in q = r/h) must be numba-jitted scalar functions; the core
-    inlines them into the pair loops it builds per kernel (:func:`sphkit.operators.kernel_ops`).
+    inlines them into the pair loops it builds per kernel
+    (:func:`sphkit.sph.kernel_ops.kernel_ops`).
     They must be exactly zero for q >= support (several pair loops add the Verlet-skin pairs
     without testing r, relying on it) and are best written without branches on q (e.g.
     ``max(2 - q, 0) ** 3``): in loops that test r < support a branchy cubic spline was 1.3
@@ -240,7 +241,7 @@ class SceneContext:
 
     def density(self, material: str) -> float:
         """Reference density (kg/m^3) of a material the config defines."""
-        from sphkit.errors import ConfigError
+        from sphkit.api.errors import ConfigError
 
         if material not in self.densities:
             raise ConfigError(f"scene material {material!r} is not defined by any "

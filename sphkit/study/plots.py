@@ -24,9 +24,9 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
-from sphkit.compare import STATS, completed_mask, point_coordinate, time_index
-from sphkit.errors import SphkitError
-from sphkit.study import CaseInfo, Reference, references_from_specs
+from sphkit.api.errors import SphkitError
+from sphkit.study.spec import CaseInfo, Reference, references_from_specs
+from sphkit.study.compare import STATS, completed_mask, point_coordinate, time_index
 
 
 def _figure(**kw: Any) -> Any:

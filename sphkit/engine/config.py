@@ -15,9 +15,9 @@ from typing import Annotated, Any
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
-from sphkit.errors import ConfigError, PluginError, did_you_mean
-from sphkit.interfaces import Options, Plugin
-from sphkit.registry import Registry, get_registry
+from sphkit.api.errors import ConfigError, PluginError, did_you_mean
+from sphkit.api.plugins import Options, Plugin
+from sphkit.engine.registry import Registry, get_registry
 
 PositiveFloat = Annotated[float, Field(gt=0, allow_inf_nan=False)]
 """A finite number > 0."""

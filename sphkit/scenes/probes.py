@@ -1,35 +1,18 @@
-"""Probes: quantities sampled during a run into the output's probe time series.
-
-A probe is a small object with ``name``, ``units``, ``long_name``, optional ``points``
-(for probes with one value per location, e.g. surface gauges) and ``__call__(sim)``
-returning a float or an array over its points.
-"""
+"""Ready-made probes for scenes: surge front, column height, surface elevation, kinetic
+energy, largest speed, pressure at points (the base class is :class:`sphkit.api.Probe`)."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
 
-from sphkit.particles import FLUID
+from sphkit.api.particles import FLUID
+from sphkit.api.probes import Probe
 
 if TYPE_CHECKING:  # pragma: no cover
-    from sphkit.assembly import Simulation
-
-
-@dataclass
-class Probe:
-    """Base probe: a named scalar (or vector over ``points``) with CF units."""
-
-    name: str
-    units: str
-    long_name: str
-    points: np.ndarray | None = field(default=None, kw_only=True)
-    point_units: str = field(default="m", kw_only=True)
-
-    def __call__(self, sim: Simulation) -> float | np.ndarray:  # pragma: no cover
-        raise NotImplementedError
+    from sphkit.api.state import Simulation
 
 
 def _fluid(sim: Simulation, material: str | None) -> np.ndarray:

@@ -1,5 +1,5 @@
 """BiCGSTAB on a CSR matrix, compiled whole with numba, preconditioned by the inverse
-diagonal (Jacobi) or by one cycle of the aggregation multigrid (plugins/schemes/_amg.py).
+diagonal (Jacobi) or by one cycle of the aggregation multigrid (sphkit/sph/solvers/amg.py).
 
 scipy's ``bicgstab`` runs its iteration in Python: for the PPE of a 12k-particle dam break
 (10k unknowns, 26 non-zeros a row) about half of its time went to interpreter and
@@ -8,7 +8,7 @@ one compiled function whose vector updates are fused into a few loops (the dot
 products they need are reduced in the same pass). It runs on one thread. A version with
 every vector update, product and the finest level's Gauss-Seidel sweeps split over four
 fixed row blocks (block Jacobi between them) was measured on the 12k-particle dam break with
-numba's OpenMP layer (sphkit/jit.py): idle, its solve took 8.2-9.7 ms a step against
+numba's OpenMP layer (sphkit/sph/jit.py): idle, its solve took 8.2-9.7 ms a step against
 9.8-12.0 ms; with a second process keeping one core busy, 55-57 ms against 10.0-10.4 ms,
 because a solve holds about a hundred parallel regions of tens of microseconds, and each
 waits for a thread that the other process has taken. Under workqueue the two-
@@ -26,8 +26,8 @@ import math
 
 import numpy as np
 
-from sphkit.jit import jit
-from sphkit_plugins.schemes._amg import _vcycle
+from sphkit.sph.jit import jit
+from sphkit.sph.solvers.amg import _vcycle
 
 #: preconditioners of :func:`bicgstab`
 JACOBI, MULTIGRID = 0, 1

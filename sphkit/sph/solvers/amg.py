@@ -37,7 +37,7 @@ Over-correction factors 1.4-1.8 are alike within the spread (1.6 the fewest iter
 recursing (see :func:`_vcycle`).
 
 The matrix need not be symmetric: the pairing reads each row's own couplings, and the outer
-BiCGSTAB (plugins/schemes/_krylov.py; right-preconditioned, so its residual is that of the
+BiCGSTAB (sphkit/sph/solvers/krylov.py; right-preconditioned, so its residual is that of the
 original system) does not need a symmetric preconditioner.
 """
 
@@ -47,7 +47,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sphkit.jit import jit
+from sphkit.sph.jit import jit
 
 #: a level with at most this many unknowns is solved exactly (dense inverse)
 COARSEST = 150
@@ -431,8 +431,8 @@ def solve_amg(hier: Hierarchy, b: np.ndarray, x: np.ndarray, tol: float, maxiter
     """Solve A x = b in place on ``x`` (the initial guess on entry) by BiCGSTAB
     preconditioned with one V-cycle of ``hier`` (built from A by :func:`build_hierarchy`;
     its level 0 is A). Returns (iterations, status), as
-    :func:`sphkit_plugins.schemes._krylov.bicgstab`."""
-    from sphkit_plugins.schemes._krylov import MULTIGRID, bicgstab  # it imports this module
+    :func:`sphkit.sph.solvers.krylov.bicgstab`."""
+    from sphkit.sph.solvers.krylov import MULTIGRID, bicgstab  # it imports this module
 
     return bicgstab(hier.fine_indptr, hier.fine_indices, hier.fine_data, b, x, tol, maxiter,
                     MULTIGRID, hier.dinv, hier.row_off, hier.ptr_off, hier.nnz_off,

@@ -2,7 +2,7 @@
 cluster), merge the runs on a ``case`` dimension, and score each case against references.
 
 Each case writes its own netCDF file under ``<study>_cases/`` (the ordinary run layout of
-:mod:`sphkit.output`); a case that fails is recorded with its status and the others finish.
+:mod:`sphkit.engine.output`); a case that fails is recorded with its status and the others finish.
 The merged study dataset holds what a study compares — probe series on a shared
 ``probe_time`` axis, per-frame diagnostics on ``time``, per-case run statistics — plus the
 per-particle fields when every case has the same particles and frames. Coordinates on
@@ -26,9 +26,9 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
-from sphkit import metrics as _metrics
-from sphkit.errors import InstabilityError, SphkitError
-from sphkit.study import (
+from sphkit.api.errors import InstabilityError, SphkitError
+from sphkit.reference import metrics as _metrics
+from sphkit.study.spec import (
     CaseInfo,
     Reference,
     Study,
@@ -71,9 +71,9 @@ def run_case(name: str, raw: dict[str, Any], source: str, output: str,
     try:
         import netCDF4
 
-        from sphkit.assembly import assemble
-        from sphkit.config import validate_config
-        from sphkit.runner import run_simulation
+        from sphkit.engine.assembly import assemble
+        from sphkit.engine.config import validate_config
+        from sphkit.engine.runner import run_simulation
 
         if threads:
             import numba
@@ -139,7 +139,7 @@ def run_cases(study: Study, report: Report | None = None,
             done(job, run_case(*job.args))
     else:
         procs = min(study.processes, total)
-        from sphkit.study import available_cores
+        from sphkit.study.spec import available_cores
 
         threads = max(1, available_cores() // procs)
         _run_local(_jobs(study, threads), procs, done)
@@ -660,7 +660,7 @@ def compare(study: str | Path | Study, *, overrides: dict[str, Any] | list[str] 
     draw = study.spec.plot.enabled if plots is None else plots
     if draw:
         try:
-            from sphkit.plotting import plot_study
+            from sphkit.study.plots import plot_study
 
             files = plot_study(ds, met, directory=study.output.parent, stem=study.output.stem)
         except ImportError:

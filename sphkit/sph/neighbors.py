@@ -13,9 +13,9 @@ import math
 
 import numpy as np
 
-from sphkit.errors import ConfigError
-from sphkit.jit import jit, prange
-from sphkit.particles import ParticleSet
+from sphkit.api.errors import ConfigError
+from sphkit.api.particles import ParticleSet
+from sphkit.sph.jit import jit, prange
 
 
 @jit

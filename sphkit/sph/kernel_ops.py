@@ -6,7 +6,7 @@ numba's cache keys the closure by its captured values). Every loop is in gather 
 iteration for particle i writes only row i, so ``prange`` is race-free.
 
 Conventions: r_ab = r_a - r_b, grad_a W_ab = dW/dr(r) * r_ab / r, pairs from
-:class:`sphkit.neighbors.NeighborList` (``start``, ``index``), periods ``px, py`` (0: none).
+:class:`sphkit.sph.neighbors.NeighborList` (``start``, ``index``), periods ``px, py`` (0: none).
 """
 
 from __future__ import annotations
@@ -18,9 +18,9 @@ from typing import NamedTuple
 import numpy as np
 from numba.extending import register_jitable
 
-from sphkit.interfaces import Kernel
-from sphkit.jit import jit, prange
-from sphkit.neighbors import min_image
+from sphkit.api.plugins import Kernel
+from sphkit.sph.jit import jit, prange
+from sphkit.sph.neighbors import min_image
 
 
 class KernelOps(NamedTuple):

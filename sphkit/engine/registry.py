@@ -25,9 +25,9 @@ from types import ModuleType
 import pluggy
 from pydantic import BaseModel
 
-from sphkit import hookspecs
-from sphkit.errors import PluginError, did_you_mean
-from sphkit.interfaces import (
+from sphkit.api import hooks as hookspecs
+from sphkit.api.errors import PluginError, did_you_mean
+from sphkit.api.plugins import (
     KINDS,
     Body,
     Boundary,
@@ -149,10 +149,9 @@ class Registry:
         self._pm.register(module, name=name)
         self._current = source or Source(name, "?", "?")
         try:
-            for hook_name in hookspecs.HOOKS_BY_KIND.values():
-                for impl in getattr(self._pm.hook, hook_name).get_hookimpls():
-                    if impl.plugin is module:
-                        impl.function(registry=self)
+            for impl in self._pm.hook.sphkit_register.get_hookimpls():
+                if impl.plugin is module:
+                    impl.function(registry=self)
         finally:
             self._current = Source("<direct>", "?", "?")
 
@@ -219,7 +218,7 @@ def check_plugin_class(cls: type) -> None:
     """Reject a class that is not a well-formed plugin, with the reason."""
     if not isinstance(cls, type) or not issubclass(cls, Plugin):
         raise PluginError(f"{cls!r} is not a sphkit plugin class (subclass one of "
-                          f"sphkit.interfaces.{', '.join(b.__name__ for b in BASES.values())})")
+                          f"sphkit.api.plugins.{', '.join(b.__name__ for b in BASES.values())})")
     if cls.kind not in BASES or not issubclass(cls, BASES[cls.kind]):
         raise PluginError(f"{cls.__qualname__}: kind {cls.kind!r} must be one of {KINDS}")
     if not isinstance(cls.name, str) or not _NAME.match(cls.name):
@@ -229,7 +228,7 @@ def check_plugin_class(cls: type) -> None:
         raise PluginError(f"{cls.kind} plugin {cls.name!r}: Options must be a pydantic model")
     if opts.model_config.get("extra") != "forbid":
         raise PluginError(f"{cls.kind} plugin {cls.name!r}: Options must forbid extra keys "
-                          "(subclass sphkit.interfaces.Options)")
+                          "(subclass sphkit.api.plugins.Options)")
     if cls.kind == "kernel":
         for attr in ("f", "df"):
             if not callable(getattr(cls, attr, None)):

@@ -7,7 +7,7 @@ from importlib.resources import files
 
 import numpy as np
 
-from sphkit.errors import SphkitError
+from sphkit.api.errors import SphkitError
 
 
 def available() -> list[str]:

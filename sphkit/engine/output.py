@@ -20,7 +20,7 @@ import netCDF4
 import numpy as np
 
 if TYPE_CHECKING:  # pragma: no cover
-    from sphkit.assembly import Simulation
+    from sphkit.api.state import Simulation
 
 FRAME_VARS = {
     "x": ("pos", 0, "m", "x position"),
@@ -43,7 +43,7 @@ def _version(dist: str) -> str:
 
 def plugin_versions(sim: Simulation) -> dict[str, str]:
     """Version of the distribution of each plugin the run used."""
-    from sphkit.registry import get_registry
+    from sphkit.engine.registry import get_registry
 
     used = {("scene", sim.config.scene.name), ("scheme", sim.config.scheme.name),
             ("kernel", sim.config.kernel.name), ("boundary", sim.config.boundary.name)}

@@ -7,18 +7,18 @@ Assembly reads each plugin's declared needs: an inviscid scene gets no viscous t
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from typing import Any
+from dataclasses import dataclass
 
 import numpy as np
 
-from sphkit.config import Config
-from sphkit.errors import ConfigError, did_you_mean
-from sphkit.interfaces import Needs, SceneContext, SceneSetup, Stage
-from sphkit.neighbors import NeighborList
-from sphkit.operators import KernelOps, kernel_ops
-from sphkit.particles import BODY, FLUID, KIND_NAMES, WALL, ParticleSet
-from sphkit.registry import Registry, get_registry
+from sphkit.api.errors import ConfigError, did_you_mean
+from sphkit.api.particles import BODY, FLUID, KIND_NAMES, WALL, ParticleSet
+from sphkit.api.plugins import Needs, SceneContext, SceneSetup, Stage
+from sphkit.api.state import Simulation
+from sphkit.engine.config import Config
+from sphkit.engine.registry import Registry, get_registry
+from sphkit.sph.kernel_ops import kernel_ops
+from sphkit.sph.neighbors import NeighborList
 
 BASE_FIELDS = ("pos", "vel", "rho", "p", "m", "kind", "material", "id")
 
@@ -124,31 +124,6 @@ def plan(config: Config) -> Plan:
                 h=config.kernel.h_over_dx * setup.dx, dx=setup.dx)
 
 
-@dataclass
-class Simulation:
-    """A simulation ready to step: particles, neighbours, plugins and derived constants."""
-
-    config: Config
-    setup: SceneSetup
-    needs: Needs
-    particles: ParticleSet
-    neighbors: NeighborList
-    kernel: type
-    kops: KernelOps
-    h: float
-    dx: float
-    gravity: np.ndarray
-    rho0: np.ndarray  # reference density per material, kg/m^3
-    material_names: tuple[str, ...]
-    scheme: Any = None
-    boundary: Any = None
-    viscosity: Any = None
-    body_stage: Any = None
-    t: float = 0.0
-    step: int = 0
-    initial_names: dict[str, np.ndarray] = field(default_factory=dict)
-
-
 def _particles_from_blocks(config: Config, setup: SceneSetup) -> tuple[ParticleSet, dict]:
     names = config.material_names
     rho0 = np.array([m.density for m in config.materials])
@@ -211,7 +186,7 @@ def assemble(config: Config, registry: Registry | None = None) -> Simulation:
             f"the boundaries {', '.join(supported)}")
     nl.build(ps)
     if needs.viscous:
-        from sphkit.viscosity import ViscosityStage
+        from sphkit.sph.viscosity import ViscosityStage
 
         sim.viscosity = ViscosityStage(sim)
     if config.bodies:
@@ -225,7 +200,7 @@ def assemble(config: Config, registry: Registry | None = None) -> Simulation:
             raise ConfigError(
                 f"boundary.name = {config.boundary.name!r}: rigid bodies need a boundary whose "
                 "wall pressure is extrapolated from the fluid (e.g. dummy_particles)")
-        from sphkit.bodies import BodyStage
+        from sphkit.engine.bodies import BodyStage
 
         sim.body_stage = BodyStage(sim, labels["body"])
     sim.boundary = config.boundary.cls(config.boundary.options, sim)

@@ -1,0 +1,45 @@
+"""The plugin contract: everything a plugin author needs, and nothing else.
+
+Base classes per plugin kind (:mod:`sphkit.api.plugins`), the particle state a scheme steps
+(:mod:`sphkit.api.particles`), the simulation object a plugin is handed
+(:mod:`sphkit.api.state`), probes (:mod:`sphkit.api.probes`), the error hierarchy
+(:mod:`sphkit.api.errors`) and the one registration hook (:mod:`sphkit.api.hooks`). This
+layer imports numpy, pydantic and pluggy only, never the engine, numba, scipy, xarray or
+netCDF4, so ``import sphkit.api`` is quick and a plugin's tests start in a blink.
+"""
+
+from sphkit.api.errors import (
+    ConfigError,
+    InstabilityError,
+    PluginError,
+    SolverError,
+    SphkitError,
+)
+from sphkit.api.hooks import hookimpl
+from sphkit.api.particles import BODY, FLUID, WALL, ParticleSet
+from sphkit.api.plugins import (
+    KINDS,
+    Block,
+    Body,
+    Boundary,
+    Kernel,
+    Needs,
+    NoOptions,
+    Options,
+    Plugin,
+    Rheology,
+    Scene,
+    SceneContext,
+    SceneSetup,
+    Scheme,
+    Stage,
+)
+from sphkit.api.probes import Probe
+from sphkit.api.state import Simulation
+
+__all__ = [
+    "BODY", "FLUID", "KINDS", "WALL", "Block", "Body", "Boundary", "ConfigError",
+    "InstabilityError", "Kernel", "Needs", "NoOptions", "Options", "ParticleSet", "Plugin",
+    "PluginError", "Probe", "Rheology", "Scene", "SceneContext", "SceneSetup", "Scheme",
+    "Simulation", "SolverError", "SphkitError", "Stage", "hookimpl",
+]
