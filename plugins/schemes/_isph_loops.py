@@ -19,12 +19,21 @@ import math
 
 import numpy as np
 
+from sphkit.sph import terms
 from sphkit.sph.jit import jit, prange
 from sphkit.sph.kernel_ops import kernel_ops
-from sphkit.sph.neighbors import min_image
 
 #: row types of the pressure Poisson system
 NO_ROW, LAPLACE_ROW, EXTRAPOLATION_ROW = 0, 1, 2
+
+
+def momentum_terms(multiphase: bool) -> terms.MomentumTerms:
+    """The pressure and viscous terms of isph_three_step's momentum equation: the mass forms
+    (REFERENCE.md (40) and (21)), or with ``multiphase`` (several densities: materials, or
+    rigid bodies whose particles carry the body's density) the volume forms. The viscous
+    step, the projection and the body stage (``ISPHThreeStep.body_terms``) all take them
+    from here, so the body reaction is that of the terms the fluid feels."""
+    return terms.VOLUME_FORMS if multiphase else terms.MASS_FORMS
 
 
 @functools.cache
@@ -46,8 +55,13 @@ def viscous_loop(kernel, physical=True, artificial=False, multiphase=False):
     viscosity is added: -sum_b m_b Pi_ab grad_a W_ab, Pi_ab = -alpha c h (u_ab . r_ab) /
     ((r_ab^2 + eta^2) (rho_a + rho_b) / 2) for approaching pairs, all neighbours with their own
     velocity (static walls: 0), as in the wcsph scheme. Writes ``acc[a]`` for a in rows.
+    The terms are :func:`momentum_terms` ``(multiphase).viscous`` and
+    :func:`sphkit.sph.terms.artificial_viscosity`.
     """
     ops = kernel_ops(kernel)
+    geometry = terms.pair_geometry
+    viscous_term = momentum_terms(multiphase).viscous
+    artificial_term = terms.artificial_viscosity
     dwdr = ops.dwdr
 
     @jit(parallel=True)
@@ -61,15 +75,11 @@ def viscous_loop(kernel, physical=True, artificial=False, multiphase=False):
             mui = mu[i] if physical else 0.0
             for k in range(start[i], start[i + 1]):
                 j = index[k]
-                dx = min_image(pos[i, 0] - pos[j, 0], px)
-                dy = min_image(pos[i, 1] - pos[j, 1], py)
-                r2 = dx * dx + dy * dy
+                dx, dy, r2 = geometry(pos, i, j, px, py)
                 if r2 == 0.0:
                     continue
                 r = math.sqrt(r2)
                 fr = dwdr(r, h) / r
-                rs = rhoi + rho[j]
-                inv = 1.0 / (r2 + eta2)
                 # selects and min() instead of branches: the kind of a neighbour and the
                 # sign of u_ab . r_ab vary from pair to pair, and mispredicted branches made
                 # this loop about 1.5 times slower (measured on the 12k dam break)
@@ -78,18 +88,15 @@ def viscous_loop(kernel, physical=True, artificial=False, multiphase=False):
                     vjx = vel[j, 0] if fluid else vwall[j, 0]
                     vjy = vel[j, 1] if fluid else vwall[j, 1]
                     muj = mu[j] if fluid else mui
-                    if multiphase:
-                        f = m[j] / rho[j] * (mui + muj) * fr * r2 * inv / rhoi
-                    else:
-                        f = 4.0 * m[j] * (mui + muj) * fr * r2 * inv / (rs * rs)
+                    f = viscous_term(m[j], rhoi, rho[j], mui, muj, fr * r2, r2, eta2)
                     ax += f * (vel[i, 0] - vjx)
                     ay += f * (vel[i, 1] - vjy)
                 if artificial:
-                    # Pi_ab m_b with Pi_ab = 0 for receding pairs (vr > 0)
-                    vr = min((vel[i, 0] - vel[j, 0]) * dx + (vel[i, 1] - vel[j, 1]) * dy, 0.0)
-                    g = 2.0 * alpha * c * h * vr * inv / rs * m[j] * fr
-                    ax += g * dx
-                    ay += g * dy
+                    # m_b Pi_ab, 0 for receding pairs (the term takes min(vr, 0), no branch)
+                    vr = (vel[i, 0] - vel[j, 0]) * dx + (vel[i, 1] - vel[j, 1]) * dy
+                    g = artificial_term(m[j], rhoi, rho[j], vr, r2, h, alpha, c, eta2) * fr
+                    ax -= g * dx
+                    ay -= g * dy
             acc[i, 0] = ax
             acc[i, 1] = ay
 
@@ -107,6 +114,7 @@ def number_density_loop(kernel):
     identical to sum_b m_b W_ab for equal masses and sound across density jumps).
     """
     ops = kernel_ops(kernel)
+    geometry = terms.pair_geometry
     w = ops.w
     dwdr = ops.dwdr
     support = ops.support
@@ -121,9 +129,7 @@ def number_density_loop(kernel):
             c = 0
             for k in range(start[i], start[i + 1]):
                 j = index[k]
-                dx = min_image(pos[i, 0] - pos[j, 0], px)
-                dy = min_image(pos[i, 1] - pos[j, 1], py)
-                r2 = dx * dx + dy * dy
+                dx, dy, r2 = geometry(pos, i, j, px, py)
                 r = math.sqrt(r2)
                 s += w(r, h)
                 c += (kind[j] == 0) & (r2 < rc2)
@@ -139,8 +145,11 @@ def number_density_loop(kernel):
 def continuity_loop(kernel):
     """Rate of density change, eqs. (31)-(32), in the form
     drho_a/dt = rho_a sum_b (m_b / rho_b) (u_a - u_b) . grad_a W_ab for a in ``rows``
-    (neighbours of every kind with their own velocity: static walls have u = 0)."""
+    (neighbours of every kind with their own velocity: static walls have u = 0), the term
+    :func:`sphkit.sph.terms.continuity`."""
     ops = kernel_ops(kernel)
+    geometry = terms.pair_geometry
+    continuity_term = terms.continuity
     dwdr = ops.dwdr
 
     @jit(parallel=True)
@@ -150,15 +159,13 @@ def continuity_loop(kernel):
             acc = 0.0
             for k in range(start[i], start[i + 1]):
                 j = index[k]
-                dx = min_image(pos[i, 0] - pos[j, 0], px)
-                dy = min_image(pos[i, 1] - pos[j, 1], py)
-                r2 = dx * dx + dy * dy
+                dx, dy, r2 = geometry(pos, i, j, px, py)
                 if r2 == 0.0:
                     continue
                 r = math.sqrt(r2)
                 fr = dwdr(r, h) / r
-                acc += m[j] / rho[j] * fr * ((vel[i, 0] - vel[j, 0]) * dx
-                                             + (vel[i, 1] - vel[j, 1]) * dy)
+                acc += continuity_term(m[j] / rho[j], vel[i, 0] - vel[j, 0],
+                                       vel[i, 1] - vel[j, 1], fr * dx, fr * dy)
             drho[i] = rho[i] * acc
 
     return continuity
@@ -174,6 +181,8 @@ def continuity_step_loop(kernel):
     density: p = 0 is imposed there, so its continuity density carries no information).
     Writes ``rho[a]``."""
     ops = kernel_ops(kernel)
+    geometry = terms.pair_geometry
+    continuity_term = terms.continuity
     dwdr = ops.dwdr
 
     @jit(parallel=True)
@@ -189,9 +198,7 @@ def continuity_step_loop(kernel):
             acc = 0.0
             for k in range(start[i], start[i + 1]):
                 j = index[k]
-                dx = min_image(pos[i, 0] - pos[j, 0], px)
-                dy = min_image(pos[i, 1] - pos[j, 1], py)
-                r2 = dx * dx + dy * dy
+                dx, dy, r2 = geometry(pos, i, j, px, py)
                 if r2 == 0.0:
                     continue
                 # u_bar_j = a u_{t+1} + b u_t by kind, without branches (see viscous_loop)
@@ -202,7 +209,7 @@ def continuity_step_loop(kernel):
                 ujy = a * vel[j, 1] + b * vel_t[j, 1]
                 r = math.sqrt(r2)
                 fr = dwdr(r, h) / r
-                acc += m[j] / rho_t[j] * fr * ((uix - ujx) * dx + (uiy - ujy) * dy)
+                acc += continuity_term(m[j] / rho_t[j], uix - ujx, uiy - ujy, fr * dx, fr * dy)
             rho[i] = rho_t[i] * (1.0 + dt * acc)
 
     return continuity_step
@@ -242,8 +249,12 @@ def ppe_loops(kernel, multiphase=False):
     assembly at 7.8 ms per step before and 6.2 ms after, in runs that vary by ~8%), its
     length into ``rowlen``, its right-hand side into ``rhs`` and its diagonal into ``diag``;
     ``compact`` copies the rows into CSR arrays given ``indptr`` = cumsum(rowlen).
+    The coefficients are :func:`sphkit.sph.terms.laplacian_mass` and ``laplacian_volume``.
     """
     ops = kernel_ops(kernel)
+    geometry = terms.pair_geometry
+    laplacian_mass = terms.laplacian_mass
+    laplacian_volume = terms.laplacian_volume
     w = ops.w
     dwdr = ops.dwdr
     support = ops.support
@@ -267,12 +278,9 @@ def ppe_loops(kernel, multiphase=False):
                 b_r = src[a]
                 for k in range(start[a], start[a + 1]):
                     j = index[k]
-                    dx = min_image(pos[a, 0] - pos[j, 0], px)
-                    dy = min_image(pos[a, 1] - pos[j, 1], py)
-                    r2 = dx * dx + dy * dy
+                    dx, dy, r2 = geometry(pos, a, j, px, py)
                     rr = math.sqrt(r2)
-                    rs = rhoa + rho[j]
-                    c = -8.0 * m[j] * dwdr(rr, h) * rr / (rs * rs * (r2 + eta2))
+                    c = laplacian_mass(m[j], rhoa, rho[j], dwdr(rr, h) * rr, r2, eta2)
                     cj = col[j]
                     d += c
                     fixed = cj < 0
@@ -285,18 +293,16 @@ def ppe_loops(kernel, multiphase=False):
                 b_r = src[a]
                 for k in range(start[a], start[a + 1]):
                     j = index[k]
-                    dx = min_image(pos[a, 0] - pos[j, 0], px)
-                    dy = min_image(pos[a, 1] - pos[j, 1], py)
-                    r2 = dx * dx + dy * dy
+                    dx, dy, r2 = geometry(pos, a, j, px, py)
                     if r2 >= rc2 or r2 == 0.0:
                         continue
                     rr = math.sqrt(r2)
                     if multiphase:
-                        rs = rhoa + (rho[j] if kind[j] == 0 else rhoa)
-                        c = -4.0 * m[j] / rho[j] * dwdr(rr, h) * rr / (rs * (r2 + eta2))
+                        rhob = rho[j] if kind[j] == 0 else rhoa
+                        c = laplacian_volume(m[j] / rho[j], rhoa, rhob, dwdr(rr, h) * rr, r2,
+                                             eta2)
                     else:
-                        rs = rhoa + rho[j]
-                        c = -8.0 * m[j] * dwdr(rr, h) * rr / (rs * rs * (r2 + eta2))
+                        c = laplacian_mass(m[j], rhoa, rho[j], dwdr(rr, h) * rr, r2, eta2)
                     cj = col[j]
                     if cj == r:
                         continue  # an alias of this unknown: p_a - p_a = 0
@@ -321,9 +327,7 @@ def ppe_loops(kernel, multiphase=False):
                     j = index[k]
                     if kind[j] != 0:
                         continue
-                    dx = min_image(pos[a, 0] - pos[j, 0], px)
-                    dy = min_image(pos[a, 1] - pos[j, 1], py)
-                    r2 = dx * dx + dy * dy
+                    dx, dy, r2 = geometry(pos, a, j, px, py)
                     if r2 >= rc2:
                         continue
                     sw += w(math.sqrt(r2), h)
@@ -333,9 +337,7 @@ def ppe_loops(kernel, multiphase=False):
                         j = index[k]
                         if kind[j] != 0:
                             continue
-                        dx = min_image(pos[a, 0] - pos[j, 0], px)
-                        dy = min_image(pos[a, 1] - pos[j, 1], py)
-                        r2 = dx * dx + dy * dy
+                        dx, dy, r2 = geometry(pos, a, j, px, py)
                         if r2 >= rc2:
                             continue
                         c = w(math.sqrt(r2), h) / sw
@@ -396,9 +398,12 @@ def pressure_gradient_loop(kernel, multiphase=False):
       form above). For particles on and next to a free surface, where p = 0 is imposed on the
       surface particles while the Poisson solution places its zero about dx/2 beyond them.
 
-    Neighbours of every kind count (walls with their pressure and density).
+    Neighbours of every kind count (walls with their pressure and density). The symmetric
+    and volume forms are :func:`momentum_terms` ``(multiphase).pressure``.
     """
     ops = kernel_ops(kernel)
+    geometry = terms.pair_geometry
+    pressure = momentum_terms(multiphase).pressure
     w = ops.w
     dwdr = ops.dwdr
     support = ops.support
@@ -426,9 +431,9 @@ def pressure_gradient_loop(kernel, multiphase=False):
                     j = i if k == start[i + 1] else index[k]
                     if fixed[j]:
                         continue
-                    dx = -min_image(pos[i, 0] - pos[j, 0], px)
-                    dy = -min_image(pos[i, 1] - pos[j, 1], py)
-                    r2 = dx * dx + dy * dy
+                    dx, dy, r2 = geometry(pos, i, j, px, py)
+                    dx = -dx
+                    dy = -dy
                     if r2 >= rc2:
                         continue
                     wj = m[j] / rho[j] * w(math.sqrt(r2), h)
@@ -458,7 +463,6 @@ def pressure_gradient_loop(kernel, multiphase=False):
                     continue
             double = mirror and surface[i] and not corrected
             pi = 0.0 if double else p[i]
-            pri = pi / (rho[i] * rho[i])
             gx = 0.0
             gy = 0.0
             if corrected:
@@ -468,9 +472,7 @@ def pressure_gradient_loop(kernel, multiphase=False):
                 l11 = 0.0
                 for k in range(start[i], start[i + 1]):
                     j = index[k]
-                    dx = min_image(pos[i, 0] - pos[j, 0], px)
-                    dy = min_image(pos[i, 1] - pos[j, 1], py)
-                    r2 = dx * dx + dy * dy
+                    dx, dy, r2 = geometry(pos, i, j, px, py)
                     if r2 == 0.0:
                         continue
                     r = math.sqrt(r2)
@@ -491,16 +493,11 @@ def pressure_gradient_loop(kernel, multiphase=False):
                 continue
             for k in range(start[i], start[i + 1]):
                 j = index[k]
-                dx = min_image(pos[i, 0] - pos[j, 0], px)
-                dy = min_image(pos[i, 1] - pos[j, 1], py)
-                r2 = dx * dx + dy * dy
+                dx, dy, r2 = geometry(pos, i, j, px, py)
                 if r2 == 0.0:
                     continue
                 r = math.sqrt(r2)
-                if multiphase:
-                    f = m[j] / rho[j] * (pi + p[j]) * dwdr(r, h) / (r * rho[i])
-                else:
-                    f = m[j] * (pri + p[j] / (rho[j] * rho[j])) * dwdr(r, h) / r
+                f = pressure(m[j], rho[i], rho[j], pi, p[j]) * dwdr(r, h) / r
                 gx += f * dx
                 gy += f * dy
             if double:
@@ -619,6 +616,7 @@ def wall_impact_loop(kernel):
     hydrostatic term); n_w is the wall's unit normal into the wall. Fluid neighbours only.
     """
     ops = kernel_ops(kernel)
+    geometry = terms.pair_geometry
     w = ops.w
     support = ops.support
 
@@ -636,9 +634,7 @@ def wall_impact_loop(kernel):
                 j = index[k]
                 if kind[j] != 0:
                     continue
-                dx = min_image(pos[a, 0] - pos[j, 0], px)
-                dy = min_image(pos[a, 1] - pos[j, 1], py)
-                r2 = dx * dx + dy * dy
+                dx, dy, r2 = geometry(pos, a, j, px, py)
                 if r2 >= rc2:
                     continue
                 wj = w(math.sqrt(r2), h)
@@ -663,6 +659,7 @@ def shepard_density_loop(kernel):
     more than its density and the sand up to 18% less: a compression that the next pressure
     solve removes by pushing the two materials apart.) Writes ``out[a]``."""
     ops = kernel_ops(kernel)
+    geometry = terms.pair_geometry
     w = ops.w
 
     @jit(parallel=True)
@@ -676,9 +673,8 @@ def shepard_density_loop(kernel):
                 j = index[k]
                 # weight 0 for walls and other materials, without a branch (see viscous_loop)
                 same = (kind[j] == 0) & (material[j] == material[i])
-                dx = min_image(pos[i, 0] - pos[j, 0], px)
-                dy = min_image(pos[i, 1] - pos[j, 1], py)
-                wj = w(math.sqrt(dx * dx + dy * dy), h) if same else 0.0
+                dx, dy, r2 = geometry(pos, i, j, px, py)
+                wj = w(math.sqrt(r2), h) if same else 0.0
                 num += m[j] * wj
                 den += m[j] / rho[j] * wj
             out[i] = num / den
@@ -691,6 +687,7 @@ def touches_loop(kernel):
     """``out[a]`` = True for a in ``rows`` if a or a neighbour within the kernel support has
     ``flag`` set (e.g. particles next to the free surface)."""
     support = kernel_ops(kernel).support
+    geometry = terms.pair_geometry
 
     @jit(parallel=True)
     def touches(rows, flag, pos, start, index, h, px, py, out):
@@ -703,9 +700,8 @@ def touches_loop(kernel):
                     j = index[k]
                     if not flag[j]:
                         continue
-                    dx = min_image(pos[i, 0] - pos[j, 0], px)
-                    dy = min_image(pos[i, 1] - pos[j, 1], py)
-                    if dx * dx + dy * dy < rc2:
+                    dx, dy, r2 = geometry(pos, i, j, px, py)
+                    if r2 < rc2:
                         hit = True
                         break
             out[i] = hit

@@ -1,7 +1,9 @@
 """Jitted loops of the weakly-compressible scheme (arrays and scalars only).
 
 ``force_loop`` is built per kernel and per combination of terms, so a term that a scene
-does not need is not in the compiled loop at all.
+does not need is not in the compiled loop at all. The formulas are those of
+:mod:`sphkit.sph.terms`, inlined; each factory captures the terms it uses as local names, so
+numba's cache of a loop follows their code (see the note at the top of terms).
 """
 
 import functools
@@ -9,14 +11,21 @@ import math
 
 import numpy as np
 
+from sphkit.sph import terms
 from sphkit.sph.jit import jit, prange
 from sphkit.sph.kernel_ops import kernel_ops
-from sphkit.sph.neighbors import min_image
+
+#: the pressure and viscous terms of the wcsph momentum equation (the mass forms, REFERENCE.md
+#: (12) and (21)); the body stage sums their reaction (``WCSPH.body_terms``)
+MOMENTUM_TERMS = terms.MASS_FORMS
 
 
 @functools.cache
-def force_loop(kernel, viscous, artificial, delta_sph, wall_continuity):
-    """Continuity, pressure gradient, gravity and the optional terms in one pass.
+def force_loop(kernel, viscous, artificial, delta_sph, wall_continuity,
+               momentum=MOMENTUM_TERMS):
+    """Continuity, pressure gradient, gravity and the optional terms in one pass, with the
+    pressure and viscous terms ``momentum`` (:class:`sphkit.sph.terms.MomentumTerms`; by
+    default the mass forms written here):
 
     drho_a/dt = rho_a sum_b V_b u_ab . grad_a W_ab  [+ delta-SPH (Molteni & Colagrossi 2009),
                 between fluid particles of the same material only: across an interface the
@@ -29,18 +38,22 @@ def force_loop(kernel, viscous, artificial, delta_sph, wall_continuity):
     ops = kernel_ops(kernel)
     dwdr = ops.dwdr
     support = ops.support
+    geometry = terms.pair_geometry
+    continuity = terms.continuity
+    diffusion = terms.density_diffusion
+    artificial_term = terms.artificial_viscosity
+    pressure = momentum.pressure
+    viscous_term = momentum.viscous
 
     @jit(parallel=True)
     def forces(pos, vel, vwall, rho, p, m, mu, kind, material, start, index, h, px, py, eta2,
                alpha, c0, delta, gx, gy, acc, drho):
         rc = support * h
         n = pos.shape[0]
-        # per-particle quotients once, not once per pair
+        # per-particle volumes once, not once per pair
         vol = np.empty(n)
-        prho2 = np.empty(n)
         for i in prange(n):
             vol[i] = m[i] / rho[i]
-            prho2[i] = p[i] / (rho[i] * rho[i])
         for i in prange(n):
             ki = kind[i]
             acc[i, 0] = 0.0
@@ -52,12 +65,10 @@ def force_loop(kernel, viscous, artificial, delta_sph, wall_continuity):
             ay = 0.0
             dr = 0.0
             rhoi = rho[i]
-            pri = prho2[i]
+            pi = p[i]
             for k in range(start[i], start[i + 1]):
                 j = index[k]
-                dx = min_image(pos[i, 0] - pos[j, 0], px)
-                dy = min_image(pos[i, 1] - pos[j, 1], py)
-                r2 = dx * dx + dy * dy
+                dx, dy, r2 = geometry(pos, i, j, px, py)
                 if r2 >= rc * rc or r2 == 0.0:
                     continue
                 r = math.sqrt(r2)
@@ -68,19 +79,17 @@ def force_loop(kernel, viscous, artificial, delta_sph, wall_continuity):
                 uyij = vel[i, 1] - vel[j, 1]
                 rhoj = rho[j]
                 volj = vol[j]
-                dr += volj * (uxij * gwx + uyij * gwy)
+                dr += continuity(volj, uxij, uyij, gwx, gwy)
                 if delta_sph and ki == 0 and kind[j] == 0 and material[j] == material[i]:
-                    dr += delta * h * c0 * 2.0 * (rhoj - rhoi) * (-fr) * volj / rhoi
+                    dr += diffusion(volj, rhoi, rhoj, fr, h, c0, delta)
                 if ki != 0:
                     continue
-                coef = pri + prho2[j]
+                coef = pressure(m[j], rhoi, rhoj, pi, p[j])
                 if artificial:
-                    vr = uxij * dx + uyij * dy
-                    if vr < 0.0:
-                        mu_ab = h * vr / (r2 + eta2)
-                        coef -= alpha * c0 * mu_ab / (0.5 * (rhoi + rhoj))
-                ax -= m[j] * coef * gwx
-                ay -= m[j] * coef * gwy
+                    coef += artificial_term(m[j], rhoi, rhoj, uxij * dx + uyij * dy, r2, h,
+                                            alpha, c0, eta2)
+                ax -= coef * gwx
+                ay -= coef * gwy
                 if viscous:
                     if kind[j] == 0:
                         vjx = vel[j, 0]
@@ -90,8 +99,7 @@ def force_loop(kernel, viscous, artificial, delta_sph, wall_continuity):
                         vjx = vwall[j, 0]
                         vjy = vwall[j, 1]
                         muj = mu[i]
-                    rs = rhoi + rhoj
-                    f = 4.0 * m[j] * (mu[i] + muj) * fr * r2 / (rs * rs * (r2 + eta2))
+                    f = viscous_term(m[j], rhoi, rhoj, mu[i], muj, fr * r2, r2, eta2)
                     ax += f * (vel[i, 0] - vjx)
                     ay += f * (vel[i, 1] - vjy)
             if ki == 0:
@@ -102,43 +110,48 @@ def force_loop(kernel, viscous, artificial, delta_sph, wall_continuity):
     return forces
 
 
-@jit(parallel=True)
-def tait_pressure(rho, p, material, kind, rho0, B, gamma, pb, wall_continuity):
-    """p = B ((rho / rho0)^gamma - 1) + pb for fluid (and walls integrated by continuity)."""
-    seven = gamma == 7.0
-    for i in prange(rho.shape[0]):
-        if kind[i] == 0 or (wall_continuity and kind[i] == 1):
+@functools.cache
+def _eos_loops():
+    """The Tait loops (a factory so that they capture the terms, see the module docstring)."""
+    pressure = terms.tait_pressure
+    density = terms.tait_density
+
+    @jit(parallel=True)
+    def tait_pressure_loop(rho, p, material, kind, rho0, B, gamma, pb, wall_continuity):
+        """p = B ((rho / rho0)^gamma - 1) + pb (:func:`sphkit.sph.terms.tait_pressure`) for
+        fluid (and walls integrated by continuity), per material: ``rho0``, ``B`` arrays."""
+        for i in prange(rho.shape[0]):
+            if kind[i] == 0 or (wall_continuity and kind[i] == 1):
+                k = material[i]
+                p[i] = pressure(rho[i], rho0[k], B[k], gamma, pb)
+
+    @jit(parallel=True)
+    def tait_density_loop(rows, rho, p, material, rho0, B, gamma, pb):
+        """Inverse of the Tait equation (:func:`sphkit.sph.terms.tait_density`) for the given
+        rows (walls with extrapolated pressure)."""
+        for t in prange(rows.shape[0]):
+            i = rows[t]
             k = material[i]
-            x = rho[i] / rho0[k]
-            if seven:
-                x2 = x * x
-                xg = x2 * x2 * x2 * x
-            else:
-                xg = x**gamma
-            p[i] = B[k] * (xg - 1.0) + pb
+            rho[i] = density(p[i], rho0[k], B[k], gamma, pb)
+
+    return tait_pressure_loop, tait_density_loop
 
 
-@jit(parallel=True)
-def tait_density(rows, rho, p, material, rho0, B, gamma, pb):
-    """Inverse of the Tait equation for the given rows (walls with extrapolated pressure)."""
-    for t in prange(rows.shape[0]):
-        i = rows[t]
-        k = material[i]
-        base = (p[i] - pb) / B[k] + 1.0
-        if base < 0.01:
-            base = 0.01
-        rho[i] = rho0[k] * base ** (1.0 / gamma)
+tait_pressure_loop, tait_density_loop = _eos_loops()
 
 
 @functools.cache
 def shift_gradient_loop(kernel):
     """Concentration gradient for particle shifting (Lind et al. 2012, eq. 16):
-    grad C_a = sum_b V_b (1 + R (W_ab / W(dx))^n) grad_a W_ab, R = 0.2, n = 4, for fluid
-    rows; neighbours of every kind count."""
+    grad C_a = sum_b V_b (1 + R (W_ab / W(dx))^n) grad_a W_ab, R = 0.2, n = 4
+    (:func:`sphkit.sph.terms.shifting_weight`), for fluid rows; neighbours of every kind
+    count."""
     ops = kernel_ops(kernel)
     w = ops.w
     dwdr = ops.dwdr
     support = ops.support
+    geometry = terms.pair_geometry
+    weight = terms.shifting_weight
 
     @jit(parallel=True)
     def shift_gradient(rows, pos, rho, m, start, index, h, px, py, dx, out):
@@ -150,13 +163,11 @@ def shift_gradient_loop(kernel):
             gy = 0.0
             for k in range(start[i], start[i + 1]):
                 j = index[k]
-                ddx = min_image(pos[i, 0] - pos[j, 0], px)
-                ddy = min_image(pos[i, 1] - pos[j, 1], py)
-                r = math.sqrt(ddx * ddx + ddy * ddy)
+                ddx, ddy, r2 = geometry(pos, i, j, px, py)
+                r = math.sqrt(r2)
                 if r >= rc or r == 0.0:
                     continue
-                q = w(r, h) / wdx
-                f = m[j] / rho[j] * (1.0 + 0.2 * q * q * q * q) * dwdr(r, h) / r
+                f = m[j] / rho[j] * weight(w(r, h), wdx) * dwdr(r, h) / r
                 gx += f * ddx
                 gy += f * ddy
             out[t, 0] = gx

@@ -23,6 +23,7 @@ from pydantic import Field
 from sphkit.api.errors import ConfigError, SolverError
 from sphkit.api.particles import BODY, FLUID, WALL
 from sphkit.api.plugins import Needs, Options, Scheme, Stage
+from sphkit.sph.terms import MomentumTerms
 from sphkit_plugins.schemes._isph_loops import (
     EXTRAPOLATION_ROW,
     LAPLACE_ROW,
@@ -31,6 +32,7 @@ from sphkit_plugins.schemes._isph_loops import (
     correct,
     drift,
     max_norm,
+    momentum_terms,
     number_density_loop,
     predict,
     pressure_gradient_loop,
@@ -161,7 +163,6 @@ class ISPHThreeStep(Scheme):
                 "section 2.5 (REFERENCE.md)")
     Options = ISPHOptions
     supports_bodies = True
-    volume_forms = True  # bodies make a scene multi-density: see self.multiphase
     # The list is rebuilt at x* in every step anyway (x* is up to alpha h from x_t), and
     # x_{t+1} lies within dt^2 |a| / 2 of x* (~1e-3 dx in the dam break), so a thin skin
     # keeps one build per step with 9% fewer pairs in every loop than wcsph's 0.1 (0.02: 14%
@@ -197,6 +198,18 @@ class ISPHThreeStep(Scheme):
         st.append(Stage("projection", ("pressure_gradient", options.free_surface.gradient),
                         "u_{t+1}, x_{t+1} = x_t + dt (u_{t+1} + u_t) / 2"))
         return st
+
+    @staticmethod
+    def _multiphase(needs: Needs) -> bool:
+        """Several densities (materials, or rigid bodies whose particles carry the body's):
+        the volume forms of the viscous term, the Laplacian and the pressure gradient."""
+        return bool(needs.multi_material or needs.bodies)
+
+    @classmethod
+    def body_terms(cls, options: ISPHOptions, needs: Needs) -> MomentumTerms:
+        """The pressure and viscous terms of the viscous step and the projection
+        (``_isph_loops.momentum_terms``): with bodies always the volume forms."""
+        return momentum_terms(cls._multiphase(needs))
 
     @classmethod
     def fields(cls, options: ISPHOptions, needs: Needs) -> tuple[str, ...]:
@@ -236,9 +249,7 @@ class ISPHThreeStep(Scheme):
         self.c_lattice = lattice_number_density(sim.kernel, sim.config.kernel.h_over_dx)
         artificial = options.artificial_viscosity > 0
         self.c_art = float(options.artificial_speed_factor * sim.setup.velocity_scale)
-        # several densities (materials, or rigid bodies whose particles carry the body's):
-        # the volume forms of the viscous term, the Laplacian and the pressure gradient
-        self.multiphase = bool(needs.multi_material or needs.bodies)
+        self.multiphase = self._multiphase(needs)
         self._viscous = (viscous_loop(sim.kernel, needs.viscous, artificial, self.multiphase)
                          if needs.viscous or artificial else None)
         self._mu_dummy = np.zeros(len(sim.particles))

@@ -12,12 +12,14 @@ from pydantic import Field
 
 from sphkit.api.particles import FLUID
 from sphkit.api.plugins import Needs, Options, Scheme, Stage
+from sphkit.sph.terms import MomentumTerms
 from sphkit_plugins.schemes._wcsph_loops import (
+    MOMENTUM_TERMS,
     force_loop,
     max_speed_and_acceleration,
     shift_gradient_loop,
-    tait_density,
-    tait_pressure,
+    tait_density_loop,
+    tait_pressure_loop,
 )
 
 
@@ -88,6 +90,12 @@ class WCSPH(Scheme):
         return st
 
     @classmethod
+    def body_terms(cls, options: WCSPHOptions, needs: Needs) -> MomentumTerms:
+        """The mass forms of the pressure and viscous terms (``MOMENTUM_TERMS``), which
+        the force loop inlines and whose reaction the body stage sums."""
+        return MOMENTUM_TERMS
+
+    @classmethod
     def fields(cls, options: WCSPHOptions, needs: Needs) -> tuple[str, ...]:
         extra = ("vel_half", "rho_half") if options.integrator == "kdk" else (
             "pos_start", "vel_start", "rho_start")
@@ -105,7 +113,8 @@ class WCSPH(Scheme):
             shape = (2,) if name in ("acc", "vel_half", "pos_start", "vel_start") else ()
             ps.add_field(name, shape)
         self._forces = force_loop(sim.kernel, needs.viscous, options.artificial_viscosity > 0,
-                                  options.delta > 0, self.wall_continuity)
+                                  options.delta > 0, self.wall_continuity,
+                                  self.body_terms(options, needs))
         self._mu_dummy = np.zeros(1)
         self.eta2 = (0.1 * sim.h) ** 2
         self._shift = shift_gradient_loop(sim.kernel) if options.shifting > 0 else None
@@ -114,7 +123,7 @@ class WCSPH(Scheme):
     # -- pieces ------------------------------------------------------------------------------
     def _eos(self) -> None:
         ps = self.sim.particles
-        tait_pressure(ps.rho, ps.p, ps.material, ps.kind, self.sim.rho0, self.B,
+        tait_pressure_loop(ps.rho, ps.p, ps.material, ps.kind, self.sim.rho0, self.B,
                       self.options.gamma, self.options.background_pressure,
                       self.wall_continuity)
 
@@ -126,7 +135,7 @@ class WCSPH(Scheme):
         if sim.needs.walls:
             sim.boundary.update()
             if not self.wall_continuity:
-                tait_density(ps.solids(), ps.rho, ps.p, ps.material, sim.rho0, self.B,
+                tait_density_loop(ps.solids(), ps.rho, ps.p, ps.material, sim.rho0, self.B,
                              self.options.gamma, self.options.background_pressure)
             vwall = ps.fields.get("vel_wall", ps.vel)
         if sim.viscosity is not None:
@@ -148,7 +157,7 @@ class WCSPH(Scheme):
         sim = self.sim
         ps = sim.particles
         fluid = ps.indices(FLUID)
-        tait_density(fluid, ps.rho, ps.p, ps.material, sim.rho0, self.B, self.options.gamma,
+        tait_density_loop(fluid, ps.rho, ps.p, ps.material, sim.rho0, self.B, self.options.gamma,
                      0.0)
         self._evaluate()
 

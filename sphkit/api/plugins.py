@@ -14,6 +14,8 @@ from typing import TYPE_CHECKING, Any, ClassVar
 import numpy as np
 from pydantic import BaseModel, ConfigDict
 
+from sphkit.api.errors import PluginError
+
 if TYPE_CHECKING:  # pragma: no cover
     from sphkit.api.probes import Probe
     from sphkit.api.state import Simulation
@@ -104,9 +106,6 @@ class Scheme(Plugin):
     #: whether the scheme moves rigid bodies (calls the body stage); assembly refuses
     #: [[bodies]] for a scheme that does not
     supports_bodies: ClassVar[bool] = False
-    #: whether, in scenes with bodies, the scheme's pressure and viscous terms are the volume
-    #: (V = m / rho) forms; the body stage then sums their reaction on body particles
-    volume_forms: ClassVar[bool] = False
     #: Verlet skin of the neighbour list as a fraction of the kernel support, used unless
     #: the config sets run.neighbor_skin: the trade between pairs per loop and rebuilds
     neighbor_skin: ClassVar[float] = 0.1
@@ -124,6 +123,19 @@ class Scheme(Plugin):
     def fields(cls, options: Options, needs: Needs) -> tuple[str, ...]:
         """Per-particle fields the scheme allocates beyond the base set."""
         return ()
+
+    @classmethod
+    def body_terms(cls, options: Options, needs: Needs
+                   ) -> tuple[Callable[..., float], Callable[..., float]]:
+        """The (pressure, viscous) pair terms of the scheme's fluid momentum equation for a
+        scene with these needs: two functions of :mod:`sphkit.sph.terms` or of their
+        signatures (e.g. ``terms.MASS_FORMS``). The body stage sums their reaction on body
+        particles, so the force on a body is always that of the terms the fluid feels.
+        Required when ``supports_bodies`` is set."""
+        raise PluginError(
+            f"scheme {cls.name!r} sets supports_bodies but does not declare body_terms(options, "
+            "needs): the body stage sums the reaction of the scheme's pressure and viscous "
+            "terms and needs to know which they are (e.g. return sphkit.sph.terms.MASS_FORMS)")
 
     def initialise(self) -> None:
         """Called once before the first step (initial pressure, wall state ...)."""

@@ -3,7 +3,8 @@
 Body particles act on the fluid like moving wall particles (the boundary plugin sets their
 pressure and viscous velocity; they carry their body's velocity). This stage sums the force
 the fluid exerts on each body, the reaction of the pressure and viscous terms the fluid
-particles feel from the body particles, and asks each body plugin for its new velocity.
+particles feel from the body particles (the scheme's own terms, ``Scheme.body_terms``), and
+asks each body plugin for its new velocity.
 """
 
 from __future__ import annotations
@@ -18,27 +19,35 @@ import numpy as np
 from sphkit.api.errors import ConfigError, did_you_mean
 from sphkit.api.particles import BODY
 from sphkit.api.probes import Probe
+from sphkit.sph import terms
 from sphkit.sph.jit import jit, prange
 from sphkit.sph.kernel_ops import kernel_ops
-from sphkit.sph.neighbors import min_image
 
 if TYPE_CHECKING:  # pragma: no cover
     from sphkit.api.state import Simulation
 
 
 @functools.cache
-def body_force_loop(kernel, viscous, volume=False):
-    """Force on each body particle b from fluid particles f (N/m):
-    F_b = -sum_f m_b m_f (p_b/rho_b^2 + p_f/rho_f^2) grad_b W_bf
-          - sum_f m_f 4 m_b (mu_f + mu_f) r_fb . grad_f W_fb (u_f - u_b^visc)
-            / ((rho_f + rho_b)^2 (r^2 + eta^2)),
-    the reaction of the pressure and Shao-Lo viscous terms of the fluid equations. With
-    ``volume``, the reaction of the volume forms (a scheme's multi-density terms, V = m/rho):
-    F_b = -sum_f V_b V_f (p_b + p_f) grad_b W_bf
-          - sum_f V_f V_b 2 mu_f r_fb . grad_f W_fb (u_f - u_b^visc) / (r^2 + eta^2)."""
+def body_force_loop(kernel, momentum, viscous):
+    """Force on each body particle b from fluid particles f (N/m): the reaction of the
+    pressure and viscous terms ``momentum`` = (pressure, viscous) that the fluid equations of
+    the scheme use (``Scheme.body_terms``), summed by
+    :func:`sphkit.sph.terms.body_reaction`:
+
+    F_b = -sum_f m_f (-C_fb grad_f W_fb + K_fb (u_f - u_b^visc)),
+
+    C_fb = pressure(m_b, rho_f, rho_b, p_f, p_b), K_fb = viscous(m_b, rho_f, rho_b, mu_f,
+    mu_f, r_fb . grad_f W_fb, r^2, eta^2) (the body particle takes the fluid's viscosity, as
+    walls do); with ``viscous`` False the viscous term is left out. For the mass forms
+    (``terms.MASS_FORMS``) this is -sum_f m_b m_f (p_b/rho_b^2 + p_f/rho_f^2) grad_b W_bf
+    minus the reaction of the Shao-Lo term (21); for the volume forms the same with V = m/rho.
+    """
     ops = kernel_ops(kernel)
     dwdr = ops.dwdr
     support = ops.support
+    geometry = terms.pair_geometry
+    pressure, viscous_term = momentum
+    reaction = terms.body_reaction(pressure, viscous_term if viscous else None)
 
     @jit(parallel=True)
     def body_force(rows, pos, vel, vwall, rho, p, m, mu, kind, start, index, h, px, py, eta2,
@@ -48,32 +57,21 @@ def body_force_loop(kernel, viscous, volume=False):
             b = rows[t]
             fx = 0.0
             fy = 0.0
-            prb = p[b] / (rho[b] * rho[b])
             for k in range(start[b], start[b + 1]):
                 f = index[k]
                 if kind[f] != 0:
                     continue
-                dx = min_image(pos[b, 0] - pos[f, 0], px)
-                dy = min_image(pos[b, 1] - pos[f, 1], py)
-                r2 = dx * dx + dy * dy
+                dx, dy, r2 = geometry(pos, f, b, px, py)  # r_fb
                 if r2 >= rc * rc or r2 == 0.0:
                     continue
                 r = math.sqrt(r2)
                 fr = dwdr(r, h) / r
-                if volume:
-                    c = m[b] / rho[b] * m[f] / rho[f] * (p[b] + p[f])
-                else:
-                    c = m[b] * m[f] * (prb + p[f] / (rho[f] * rho[f]))
-                fx -= c * fr * dx
-                fy -= c * fr * dy
-                if viscous:
-                    if volume:
-                        g = m[b] / rho[b] * 2.0 * mu[f] * fr * r2 / (rho[f] * (r2 + eta2))
-                    else:
-                        rs = rho[f] + rho[b]
-                        g = 4.0 * m[b] * 2.0 * mu[f] * fr * r2 / (rs * rs * (r2 + eta2))
-                    fx -= m[f] * g * (vel[f, 0] - vwall[b, 0])
-                    fy -= m[f] * g * (vel[f, 1] - vwall[b, 1])
+                mu_f = mu[f] if viscous else 0.0
+                gx, gy = reaction(m[f], m[b], rho[f], rho[b], p[f], p[b], mu_f, fr * dx,
+                                  fr * dy, fr * r2, r2, eta2, vel[f, 0] - vwall[b, 0],
+                                  vel[f, 1] - vwall[b, 1])
+                fx += gx
+                fy += gy
             out[t, 0] = fx
             out[t, 1] = fy
 
@@ -125,9 +123,10 @@ class BodyStage:
             mass = float(ps.m[rows].sum())
             centroid = ps.pos[rows].mean(axis=0)
             self.bodies.append(choice.cls(choice.options, sim, mass, centroid))
-        # the body force is the reaction of the scheme's own form of the fluid terms
-        self._loop = body_force_loop(sim.kernel, sim.needs.viscous,
-                                     sim.config.scheme.cls.volume_forms)
+        # the body force is the reaction of the scheme's own pressure and viscous terms
+        scheme = sim.config.scheme
+        momentum = tuple(scheme.cls.body_terms(scheme.options, sim.needs))
+        self._loop = body_force_loop(sim.kernel, momentum, sim.needs.viscous)
         sim.setup.probes.extend(_BodyProbe(f"{b.options.body}_{q}", units, long, k, q)
                                 for k, b in enumerate(self.bodies)
                                 for q, units, long in _BODY_PROBES)
