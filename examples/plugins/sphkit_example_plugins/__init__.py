@@ -10,10 +10,11 @@
 
 from sphkit.api import hookimpl
 from sphkit_example_plugins.casson import Casson
+from sphkit_example_plugins.edac import EDAC
 from sphkit_example_plugins.quintic import QuinticSpline
 from sphkit_example_plugins.sloshing import SloshingTank
 
-PLUGINS = (Casson, QuinticSpline, SloshingTank)
+PLUGINS = (Casson, QuinticSpline, SloshingTank, EDAC)
 
 
 @hookimpl

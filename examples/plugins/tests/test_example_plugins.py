@@ -61,17 +61,30 @@ def _period_from_crossings(t, c):
     return 2.0 * (tz[1] - tz[0])
 
 
-def test_sloshing_period_matches_linear_theory(tmp_path):
-    """First-mode sloshing, W = 1 m, H = 0.5 m, a = 0.05 m, 25 particles deep: the centre of
-    mass oscillates with the linear-theory period 2 pi / sqrt(g k tanh(k H)) = 1.182 s.
-    Measured 1.168 s (-1.2 %) with WCSPH: a/H = 0.1 (finite amplitude) and the coarse lattice
-    account for a few per cent, so 3 % is the bound."""
+def _sloshing(tmp_path, scheme):
     import sphkit
     from sphkit.engine.config import validate_config
 
-    ds = sphkit.run(validate_config(SLOSHING), tmp_path / "slosh.nc",
-                    progress=False)
+    cfg = validate_config({**SLOSHING, "scheme": {"name": scheme}})
+    return sphkit.run(cfg, tmp_path / f"slosh_{scheme}.nc", progress=False)
+
+
+@pytest.mark.parametrize("scheme", ["wcsph", "edac"])
+def test_sloshing_period_matches_linear_theory(tmp_path, scheme):
+    """First-mode sloshing, W = 1 m, H = 0.5 m, a = 0.05 m, 25 particles deep: the centre of
+    mass oscillates with the linear-theory period 2 pi / sqrt(g k tanh(k H)) = 1.182 s.
+    Measured 1.168 s (-1.2 %) with WCSPH and 1.162 s (-1.7 %) with EDAC: a/H = 0.1 (finite
+    amplitude) and the coarse lattice account for a few per cent, so 3 % is the bound."""
+    ds = _sloshing(tmp_path, scheme)
     period = _period_from_crossings(ds.probe_time.values, ds.centre_of_mass_x.values)
     theory = 2 * math.pi / sloshing_frequency(1.0, 0.5, 9.81)
     assert theory == pytest.approx(1.1818, abs=1e-4)
     assert period == pytest.approx(theory, rel=0.03)
+    if scheme == "edac":
+        # EDAC's pressure diffusion removes the acoustic noise of a Tait pressure: in slow
+        # sloshing p stays near hydrostatic, never in tension. Measured at t = 1 s: fluid
+        # pressures 54 Pa to 5230 Pa (WCSPH: -2533 Pa to 6423 Pa); rho g H = 4905 Pa.
+        p = ds.p.isel(time=-1).values[ds.kind.values == "fluid"]
+        rho_g_h = 1000.0 * 9.81 * 0.5
+        assert p.min() > -0.05 * rho_g_h
+        assert p.max() < 1.2 * rho_g_h
