@@ -2,15 +2,17 @@
 Moyce 1952), hydrostatic tank (each boundary plugin), Taylor-Green decay."""
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 import sphkit
-from sphkit.engine.registry import get_registry
+from sphkit.engine.assembly import compatible
 from sphkit.reference import metrics
 from sphkit.reference.validation import KO, MM, front_statistics
 
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 T_END = 3.0  # T = t sqrt(2 g / L)
 L = 0.146
 
@@ -60,8 +62,8 @@ def test_dam_break_front_converges(examples, tmp_path):
     assert np.abs(z[96] - z[48]).max() < np.abs(z[48] - z[24]).max()
 
 
-BOUNDARIES = [n for n in get_registry().names("boundary")
-              if n in get_registry().get("scheme", "wcsph").supported_boundaries]
+# every registered boundary that meets wcsph's declared requirements in this scene
+BOUNDARIES = compatible(sphkit.load_config(EXAMPLES / "hydrostatic_tank.toml"), "boundary")
 
 
 @pytest.mark.parametrize("boundary", BOUNDARIES)

@@ -1,5 +1,6 @@
-"""Regenerate docs/config.md from the pydantic models of the core and of every registered
-plugin: ``python docs/scripts/config_reference.py`` (tests check the file is current)."""
+"""Regenerate docs/config.md from the pydantic models of the core and of sphkit's own
+plugins (whatever else is installed): ``python docs/scripts/config_reference.py`` (tests
+check the file is current)."""
 
 from __future__ import annotations
 
@@ -11,7 +12,7 @@ from pydantic_core import PydanticUndefined
 
 from sphkit.api.plugins import KINDS
 from sphkit.engine.config import RunConfig
-from sphkit.engine.registry import get_registry
+from sphkit.engine.registry import distribution_registry
 
 OUT = Path(__file__).resolve().parents[1] / "config.md"
 SECTION = {"kernel": "[kernel]", "rheology": "rheology = { model = ... }",
@@ -35,7 +36,7 @@ def table(model: type[BaseModel]) -> list[str]:
 
 
 def render() -> str:
-    reg = get_registry()
+    reg = distribution_registry("sphkit")
     lines = [
         "# Configuration reference",
         "",

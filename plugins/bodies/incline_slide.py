@@ -1,6 +1,7 @@
 """A rigid block sliding without friction down an incline: one degree of freedom."""
 
 import math
+from typing import ClassVar
 
 import numpy as np
 from pydantic import Field
@@ -24,6 +25,8 @@ class InclineSlide(Body):
     description = "frictionless 1-DOF slide down an incline, stopped at the foot"
     citation = "Heinrich (1992), J. Waterway Port Coastal Ocean Eng. 118:249-266"
     Options = InclineOptions
+    #: its velocity follows the fluid force (two-way coupling)
+    capabilities: ClassVar[tuple[str, ...]] = ("fluid_force",)
 
     def __init__(self, options, sim, mass, centroid):
         super().__init__(options, sim, mass, centroid)

@@ -1,5 +1,7 @@
 """A body whose displacement is prescribed as a time series (linear interpolation)."""
 
+from typing import ClassVar
+
 import numpy as np
 from pydantic import Field, model_validator
 
@@ -31,6 +33,8 @@ class Prescribed(Body):
     description = "displacement prescribed by a time series"
     citation = "sphkit"
     Options = PrescribedOptions
+    #: the motion ignores the fluid force (one-way coupling)
+    capabilities: ClassVar[tuple[str, ...]] = ()
 
     def _at(self, t: float) -> np.ndarray:
         o = self.options

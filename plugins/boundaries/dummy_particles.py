@@ -6,7 +6,7 @@ from typing import ClassVar, Literal
 
 from pydantic import Field
 
-from sphkit.api.plugins import Boundary, Options
+from sphkit.api.plugins import BODY_PARTICLES, WALL_EXTRAPOLATED, Boundary, Options
 from sphkit_plugins.boundaries._loops import adami_loop
 
 
@@ -28,8 +28,9 @@ class DummyParticles(Boundary):
     description = "fixed wall layers, pressure and velocity extrapolated from the fluid"
     citation = "Adami, Hu & Adams (2012), J. Comput. Phys. 231:7057-7075"
     Options = DummyOptions
-    wall_density = "extrapolated"
-    fields: ClassVar[tuple[str, ...]] = ("vel_wall",)
+    #: the velocity (m/s) the viscous terms see at wall and body particles
+    provides: ClassVar[tuple[str, ...]] = ("vel_wall",)
+    capabilities: ClassVar[tuple[str, ...]] = (WALL_EXTRAPOLATED, BODY_PARTICLES)
 
     @classmethod
     def wall_layers(cls, options: DummyOptions, support_over_dx: float) -> int:
@@ -37,7 +38,8 @@ class DummyParticles(Boundary):
 
     def __init__(self, options, sim):
         super().__init__(options, sim)
-        self.vwall = sim.particles.add_field("vel_wall", (2,))
+        if sim.needs.walls:  # what ``provides`` declares, allocated when there are walls
+            sim.particles.add_field("vel_wall", (2,))
         self._loop = adami_loop(sim.kernel, options.slip == "no_slip")
 
     def update(self) -> None:

@@ -3,10 +3,11 @@ follows the continuity equation and whose pressure follows the scheme's equation
 so fluid approaching a wall compresses it and is pushed back."""
 
 import math
+from typing import ClassVar
 
 from pydantic import Field
 
-from sphkit.api.plugins import Boundary, Options
+from sphkit.api.plugins import WALL_CONTINUITY, Boundary, Options
 
 
 class DynamicOptions(Options):
@@ -22,12 +23,10 @@ class DynamicBoundary(Boundary):
     description = "wall particles obeying the continuity equation (no extrapolation)"
     citation = "Crespo, Gomez-Gesteira & Dalrymple (2007), CMC 5:173-184"
     Options = DynamicOptions
-    wall_density = "continuity"
+    #: no fields: the viscous terms see the wall particles' own velocity (zero)
+    provides: ClassVar[tuple[str, ...]] = ()
+    capabilities: ClassVar[tuple[str, ...]] = (WALL_CONTINUITY,)
 
     @classmethod
     def wall_layers(cls, options: DynamicOptions, support_over_dx: float) -> int:
         return options.layers or max(1, math.ceil(support_over_dx - 1e-9))
-
-    def __init__(self, options, sim):
-        super().__init__(options, sim)
-        self.vwall = sim.particles.vel

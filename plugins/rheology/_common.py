@@ -1,7 +1,8 @@
 """Shared pieces of the built-in generalised-Newtonian rheologies.
 
-* :class:`ShearRateOptions`: the ``shear_rate`` convention field every shear-rate-dependent
-  built-in carries (see docs/rheology.md, "Which shear rate").
+* :class:`ShearRateOptions` and :func:`model_rate` (defined in :mod:`sphkit.api.plugins`,
+  re-exported here): the ``shear_rate`` convention field every shear-rate-dependent built-in
+  carries (see docs/rheology.md, "Which shear rate").
 * overflow- and underflow-free building blocks (``softplus``, ``safe_exp``, ``log_rate``,
   ``papanastasiou_factor``) so that every model is finite, positive and silent (no numpy
   floating-point warnings, even under ``np.errstate(all="raise")``) from a shear rate of 0
@@ -11,15 +12,15 @@
 from __future__ import annotations
 
 import math
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 from pydantic import Field
 
-from sphkit.api.plugins import Options
+from sphkit.api.plugins import INV_SQRT2, ShearRateOptions, model_rate
 
-#: 1 / sqrt(2): |D| = sqrt(D:D) = gamma_dot / sqrt(2)
-INV_SQRT2 = 1.0 / math.sqrt(2.0)
+__all__ = ["INV_SQRT2", "ShearRateOptions", "log_rate", "model_rate", "non_negative",
+           "papanastasiou_factor", "positive", "safe_exp", "softplus"]
 
 #: exponents are clipped to this range before ``exp`` so it neither overflows nor underflows
 #: (exp(-700) ~ 1e-304 is still a normal double)
@@ -30,31 +31,6 @@ _SOFTPLUS_CUT = 40.0
 
 #: beyond m * gamma_dot > 40, 1 - exp(-m gamma_dot) equals 1 to double precision
 _PAPANASTASIOU_CUT = 40.0
-
-
-class ShearRateOptions(Options):
-    """Base of the options of a shear-rate-dependent model: the shear-rate convention."""
-
-    shear_rate: Literal["gamma_dot", "D_norm"] = Field(
-        default="gamma_dot",
-        description=(
-            "which shear rate the formula is written in: 'gamma_dot' = sqrt(2 D:D), 1/s, the "
-            "engineering rate (simple shear u = (G y, 0) gives G); 'D_norm' = |D| = "
-            "sqrt(D:D) = gamma_dot / sqrt(2), 1/s, as in the reference Carreau-Yasuda ISPH "
-            "paper (the formula is then evaluated at gamma_dot / sqrt(2))"),
-    )
-
-
-def model_rate(shear_rate: np.ndarray | float, params: ShearRateOptions) -> np.ndarray:
-    """The rate (1/s) the model formula is evaluated at, as a float64 array.
-
-    The core always passes gamma_dot = sqrt(2 D:D); with ``shear_rate = "D_norm"`` this is
-    gamma_dot / sqrt(2). Negative input is taken by magnitude; NaN passes through.
-    """
-    g = np.abs(np.asarray(shear_rate, dtype=np.float64))
-    if params.shear_rate == "D_norm":
-        g = g * INV_SQRT2
-    return g
 
 
 def log_rate(g: np.ndarray, scale: float) -> tuple[np.ndarray, np.ndarray]:

@@ -119,6 +119,13 @@ class Bingham(Rheology):
         return np.where(below, params.rest_viscosity, params.mu_p + params.tau_y / gs)
 
     @classmethod
+    def constant_viscosity(cls, params: BinghamParams) -> float | None:
+        """mu_p without a yield stress (tau_y = 0, either regularisation); else None."""
+        if params.tau_y == 0.0:
+            return params.mu_p
+        return None
+
+    @classmethod
     def max_viscosity(cls, params: BinghamParams) -> float:
         """The rest viscosity: mu_p + tau_y m (Papanastasiou) or mu_max (bi-viscosity)."""
         return params.rest_viscosity

@@ -78,6 +78,13 @@ class CarreauYasuda(Rheology):
         return params.mu_inf + safe_exp(math.log(dmu) + power * softplus(params.a * log_x))
 
     @classmethod
+    def constant_viscosity(cls, params: CarreauYasudaParams) -> float | None:
+        """mu_0 at the Newtonian limits lambda = 0, n = 1 or mu_0 = mu_inf; else None."""
+        if params.mu_0 == params.mu_inf or params.lambda_ == 0.0 or params.n == 1.0:
+            return params.mu_0
+        return None
+
+    @classmethod
     def max_viscosity(cls, params: CarreauYasudaParams) -> float:
         """mu_0 when n <= 1 (mu falls from mu_0 towards mu_inf); inf when n > 1 (unbounded)."""
         return params.mu_0 if params.n <= 1.0 else math.inf

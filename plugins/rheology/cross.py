@@ -69,6 +69,13 @@ class Cross(Rheology):
         return params.mu_inf + safe_exp(math.log(dmu) - softplus(params.m * log_x))
 
     @classmethod
+    def constant_viscosity(cls, params: CrossParams) -> float | None:
+        """mu_0 at the Newtonian limits K = 0 or mu_0 = mu_inf; else None."""
+        if params.mu_0 == params.mu_inf or params.K == 0.0:
+            return params.mu_0
+        return None
+
+    @classmethod
     def max_viscosity(cls, params: CrossParams) -> float:
         """mu_0: mu falls monotonically from mu_0 (rest) towards mu_inf."""
         return params.mu_0

@@ -67,6 +67,13 @@ class HerschelBulkley(Rheology):
         return np.minimum(mu, params.mu_max)
 
     @classmethod
+    def constant_viscosity(cls, params: HerschelBulkleyParams) -> float | None:
+        """min(K, mu_max) at tau_y = 0 and n = 1 (Newtonian); else None."""
+        if params.tau_y == 0.0 and params.n == 1.0:
+            return min(params.K, params.mu_max)
+        return None
+
+    @classmethod
     def max_viscosity(cls, params: HerschelBulkleyParams) -> float:
         """mu_max; for n = 1 the tighter min(mu_max, K + tau_y m)."""
         if params.n == 1.0:

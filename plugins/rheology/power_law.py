@@ -67,6 +67,13 @@ class PowerLaw(Rheology):
         return np.clip(safe_exp(expo), lo, hi)
 
     @classmethod
+    def constant_viscosity(cls, params: PowerLawParams) -> float | None:
+        """K clipped to [mu_min, mu_max] at n = 1 (Newtonian); else None."""
+        if params.n == 1.0:
+            return min(max(params.K, params.mu_min), params.mu_max)
+        return None
+
+    @classmethod
     def max_viscosity(cls, params: PowerLawParams) -> float:
         """mu_max (the cap is reached at one end of the rate range unless n = 1)."""
         if params.n == 1.0:

@@ -22,7 +22,7 @@ from pydantic import Field
 
 from sphkit.api.errors import ConfigError, SolverError
 from sphkit.api.particles import BODY, FLUID, WALL
-from sphkit.api.plugins import Needs, Options, Scheme, Stage
+from sphkit.api.plugins import WALL_EXTRAPOLATED, Needs, Options, Requirement, Scheme, Stage
 from sphkit_plugins.schemes._isph_loops import (
     EXTRAPOLATION_ROW,
     LAPLACE_ROW,
@@ -45,15 +45,28 @@ if TYPE_CHECKING:  # pragma: no cover
 
 TIMERS = ("neighbours", "viscosity", "density", "assembly", "solve", "correction")
 
-DYNAMIC_WHY = (
-    "boundary.name = 'dynamic': isph_three_step cannot use dynamic boundary particles. Their "
-    "wall pressure comes from the wall density (continuity equation) through a weakly-"
-    "compressible equation of state; isph_three_step has no equation of state (pressure is "
-    "the solution of the Poisson equation), and giving the walls one would bring back the "
-    "acoustic time-step limit (dt ~ h / c0) that an incompressible scheme exists to avoid, "
-    "while walls solved in the Poisson equation without an equation of state are what "
-    "boundary.name = 'dummy_particles' with scheme.wall_pressure = 'ppe' already does. Use "
-    "boundary.name = 'dummy_particles'.")
+#: why walls whose density follows the continuity equation are refused
+CONTINUITY_WHY = (
+    "Walls whose density follows the continuity equation get their pressure from it through "
+    "a weakly-compressible equation of state; isph_three_step has no equation of state "
+    "(pressure is the solution of the Poisson equation), and giving the walls one would bring "
+    "back the acoustic time-step limit (dt ~ h / c0) that an incompressible scheme exists to "
+    "avoid, while walls solved in the Poisson equation without an equation of state are what "
+    "scheme.wall_pressure = 'ppe' does with a boundary that extrapolates.")
+
+#: the stages of a step, as the plan prints them and ``step`` asks for them
+BODIES = "bodies"
+NEIGHBOURS = "neighbour list"
+BODY_FORCE = "body force"
+WALLS = "wall velocity"
+STRAIN_RATE = "strain rate and viscosity"
+VISCOUS = "viscous step"
+PREDICTOR = "predictor"
+DENSITY = "density"
+PPE = "pressure Poisson equation"
+PROJECTION = "projection"
+#: the field the boundary must provide: the velocity walls show the viscous terms
+WALL_VELOCITY = "vel_wall"
 
 
 class PPEOptions(Options):
@@ -170,33 +183,48 @@ class ISPHThreeStep(Scheme):
 
     @classmethod
     def stages(cls, options: ISPHOptions, needs: Needs) -> list[Stage]:
-        st = [Stage("neighbour list", ("verlet_list",), "checked at x_t and at x*"),
-              Stage("body force", ("gravity",), "u* = u_t + g dt")]
-        if needs.bodies:
-            st.insert(0, Stage("bodies", ("body plugins", "body_force"),
+        st = [Stage(NEIGHBOURS, ("verlet_list",), "checked at x_t and at x*"),
+              Stage(BODY_FORCE, ("gravity",), "u* = u_t + g dt")]
+        if needs.moving_bodies:
+            st.insert(0, Stage(BODIES, ("body plugins", "body_force"),
                                "moved over the step with the last step's fluid force"))
         if needs.walls:
-            st.append(Stage("wall velocity", ("boundary plugin",)))
+            st.append(Stage(WALLS, ("boundary plugin",)))
         if needs.strain_rate:
-            st.append(Stage("strain rate and viscosity", ("velocity_gradient", "rheology")))
+            st.append(Stage(STRAIN_RATE, ("velocity_gradient", "rheology")))
         if needs.viscous or options.artificial_viscosity > 0:
             terms = ("viscous_shao_lo",) if needs.viscous else ()
             if options.artificial_viscosity > 0:
                 terms += ("artificial_viscosity",)
-            st.append(Stage("viscous step", terms, "u** = u* + a dt, x*"))
+            st.append(Stage(VISCOUS, terms, "u** = u* + a dt, x*"))
         else:
-            st.append(Stage("predictor", (), "u** = u*, x* = x_t + u** dt"))
-        st.append(Stage("density", (options.density, "free_surface_" +
-                                    options.free_surface.method)))
+            st.append(Stage(PREDICTOR, (), "u** = u*, x* = x_t + u** dt"))
+        st.append(Stage(DENSITY, (options.density, "free_surface_" +
+                                  options.free_surface.method)))
         ppe_terms = ["laplacian_shao_lo", f"{options.ppe.solver}"]
         if options.ppe.solver in ("bicgstab", "cg", "gmres"):
             ppe_terms.append(f"precond_{options.ppe.preconditioner}")
         if needs.walls:
             ppe_terms.append(f"walls_{options.wall_pressure}")
-        st.append(Stage("pressure Poisson equation", tuple(ppe_terms)))
-        st.append(Stage("projection", ("pressure_gradient", options.free_surface.gradient),
+        st.append(Stage(PPE, tuple(ppe_terms)))
+        st.append(Stage(PROJECTION, ("pressure_gradient", options.free_surface.gradient),
                         "u_{t+1}, x_{t+1} = x_t + dt (u_{t+1} + u_t) / 2"))
         return st
+
+    @classmethod
+    def requires(cls, options: ISPHOptions, needs: Needs) -> tuple[Requirement, ...]:
+        """With walls: a wall pressure extrapolated from the fluid by the boundary (the
+        walls' rows of the Poisson equation), and the boundary's wall velocity."""
+        if not needs.walls:
+            return ()
+        return (
+            Requirement("boundary", capability=(WALL_EXTRAPOLATED,), why=CONTINUITY_WHY,
+                        purpose="walls whose pressure the boundary extrapolates from the "
+                                "fluid: the wall rows of the Poisson equation"),
+            Requirement("boundary", field=WALL_VELOCITY,
+                        purpose="the velocity walls show the viscous terms, the strain rate "
+                                "and the body stage"),
+        )
 
     @classmethod
     def fields(cls, options: ISPHOptions, needs: Needs) -> tuple[str, ...]:
@@ -212,12 +240,9 @@ class ISPHThreeStep(Scheme):
     def __init__(self, options: ISPHOptions, sim) -> None:
         super().__init__(options, sim)
         needs = sim.needs
-        if needs.walls and sim.config.boundary.name != "dummy_particles":
-            if sim.config.boundary.name == "dynamic":
-                raise ConfigError(DYNAMIC_WHY)
-            raise ConfigError(
-                f"boundary.name = {sim.config.boundary.name!r}: isph_three_step works with "
-                "the boundary dummy_particles only")
+        self._bodies = self.runs(BODIES)
+        self._walls = self.runs(WALLS)
+        self._strain = self.runs(STRAIN_RATE)
         if needs.bodies and options.wall_pressure == "ppe":
             raise ConfigError(
                 "scheme.wall_pressure = 'ppe' with rigid bodies ([[bodies]]): body particles "
@@ -240,7 +265,7 @@ class ISPHThreeStep(Scheme):
         # the volume forms of the viscous term, the Laplacian and the pressure gradient
         self.multiphase = bool(needs.multi_material or needs.bodies)
         self._viscous = (viscous_loop(sim.kernel, needs.viscous, artificial, self.multiphase)
-                         if needs.viscous or artificial else None)
+                         if self.runs(VISCOUS) else None)
         self._mu_dummy = np.zeros(len(sim.particles))
         self._numdens = number_density_loop(sim.kernel)
         self._continuity = continuity_loop(sim.kernel) if options.density == "continuity" \
@@ -343,11 +368,11 @@ class ISPHThreeStep(Scheme):
         ps.rho[fluid] = self._rho_ref(fluid)
         self._set_wall_density()
         vwall = ps.vel
-        if sim.needs.walls:
+        if self._walls:
             sim.boundary.update()
-            vwall = ps.vel_wall
+            vwall = ps.fields[WALL_VELOCITY]
             self._set_wall_density()
-        if sim.viscosity is not None:
+        if self._strain:
             sim.viscosity.update(vwall)  # so that the first time step sees the viscosity
         self._density_pass()
         self._flag_surface()
@@ -415,8 +440,9 @@ class ISPHThreeStep(Scheme):
             proposed = self.dt_last if math.isfinite(self.dt_last) else dt
         self._tau = max(dt, proposed)
         self._dt_proposed = None
-        stage = sim.body_stage
+        stage = sim.body_stage if self._bodies else None
         if stage is not None:
+            self.ran(BODIES)
             # body velocity over this step from the last step's force; the body moves to its
             # end-of-step position first, so the pressure solve sees it there
             stage.advance(sim.t, dt, stage.last_force)
@@ -424,6 +450,7 @@ class ISPHThreeStep(Scheme):
             ps.pos[bodies] += dt * ps.vel[bodies]
             ps.u_prime[bodies] = ps.vel[bodies]
             nb.wrap(ps.pos)
+        self.ran(NEIGHBOURS)
         nb.update(ps)
         t0 = self._tick("neighbours", t0)
         fluid = ps.indices(FLUID)
@@ -437,12 +464,16 @@ class ISPHThreeStep(Scheme):
         # increment (a fluid at rest beside a side wall would be pulled up by ~nu g dt / dx^2
         # every step): the walls see u_t, and a_visc is evaluated on u_t.
         vwall = ps.vel
-        if sim.needs.walls:
+        if self._walls:
+            self.ran(WALLS)
             sim.boundary.update()
-            vwall = ps.vel_wall
+            vwall = ps.fields[WALL_VELOCITY]
             self._set_wall_density()
-        if sim.viscosity is not None:
+        if self._strain:
+            self.ran(STRAIN_RATE)
             sim.viscosity.update(vwall)
+        self.ran(BODY_FORCE)
+        self.ran(VISCOUS if self._viscous is not None else PREDICTOR)
         if self._viscous is not None:
             mu = ps.mu if sim.needs.viscous else self._mu_dummy
             self._viscous(fluid, ps.pos, ps.vel, vwall, ps.rho, ps.m, mu, ps.kind, nb.start,
@@ -461,10 +492,13 @@ class ISPHThreeStep(Scheme):
         nb.update(ps)
         t0 = self._tick("neighbours", t0)
         fluid = ps.indices(FLUID)
+        self.ran(DENSITY)
         self._density_pass()
         self._flag_surface()
         t0 = self._tick("density", t0)
+        self.ran(PPE)
         self._pressure(dt)
+        self.ran(PROJECTION)
         t0 = time.perf_counter()
         mode = self.options.free_surface.gradient
         if mode == "fit":

@@ -11,7 +11,15 @@ import numpy as np
 from pydantic import Field
 
 from sphkit.api.particles import FLUID
-from sphkit.api.plugins import Needs, Options, Scheme, Stage
+from sphkit.api.plugins import (
+    WALL_CONTINUITY,
+    WALL_EXTRAPOLATED,
+    Needs,
+    Options,
+    Requirement,
+    Scheme,
+    Stage,
+)
 from sphkit_plugins.schemes._wcsph_loops import (
     force_loop,
     max_speed_and_acceleration,
@@ -19,6 +27,18 @@ from sphkit_plugins.schemes._wcsph_loops import (
     tait_density,
     tait_pressure,
 )
+
+#: the stages of a step, as the plan prints them and ``step`` asks for them
+BODIES = "bodies"
+NEIGHBOURS = "neighbour list"
+EOS = "equation of state"
+WALLS = "wall update"
+STRAIN_RATE = "strain rate and viscosity"
+FORCES = "forces"
+INTEGRATE = "integrate"
+SHIFTING = "particle shifting"
+#: the field a boundary may provide for the velocity walls show the viscous terms
+WALL_VELOCITY = "vel_wall"
 
 
 class WCSPHOptions(Options):
@@ -56,7 +76,6 @@ class WCSPH(Scheme):
     description = "weakly-compressible SPH (Tait EOS, continuity, Shao-Lo viscosity)"
     citation = "Monaghan (1994), J. Comput. Phys. 110:399-406; Morris et al. (1997)"
     Options = WCSPHOptions
-    supported_boundaries = ("dummy_particles", "dynamic")
     supports_bodies = True
 
     @classmethod
@@ -73,19 +92,35 @@ class WCSPH(Scheme):
     @classmethod
     def stages(cls, options: WCSPHOptions, needs: Needs) -> list[Stage]:
         evals = 1 if options.integrator == "kdk" else 2
-        st = [Stage("neighbour list", ("verlet_list",), "rebuilt when a particle moves skin/2"),
-              Stage("equation of state", ("tait",))]
-        if needs.bodies:
-            st.insert(0, Stage("bodies", ("body plugins", "body_force")))
+        st = [Stage(NEIGHBOURS, ("verlet_list",), "rebuilt when a particle moves skin/2"),
+              Stage(EOS, ("tait",))]
+        if needs.moving_bodies:
+            st.insert(0, Stage(BODIES, ("body plugins", "body_force")))
         if needs.walls:
-            st.append(Stage("wall update", ("boundary plugin",)))
+            st.append(Stage(WALLS, ("boundary plugin",)))
         if needs.strain_rate:
-            st.append(Stage("strain rate and viscosity", ("velocity_gradient", "rheology")))
-        st.append(Stage("forces", cls._terms(options, needs), f"{evals} evaluation(s) per step"))
-        st.append(Stage("integrate", (options.integrator,)))
+            st.append(Stage(STRAIN_RATE, ("velocity_gradient", "rheology")))
+        st.append(Stage(FORCES, cls._terms(options, needs), f"{evals} evaluation(s) per step"))
+        st.append(Stage(INTEGRATE, (options.integrator,)))
         if options.shifting > 0:
-            st.append(Stage("particle shifting", ("lind_2012",)))
+            st.append(Stage(SHIFTING, ("lind_2012",)))
         return st
+
+    @classmethod
+    def requires(cls, options: WCSPHOptions, needs: Needs) -> tuple[Requirement, ...]:
+        """With walls: a wall pressure extrapolated by the boundary or a wall density
+        integrated here by continuity; the boundary's wall velocity for the viscous terms
+        if it provides one (else the wall particles' own velocity)."""
+        if not needs.walls:
+            return ()
+        return (
+            Requirement("boundary", capability=(WALL_EXTRAPOLATED, WALL_CONTINUITY),
+                        purpose="the wall pressure: extrapolated from the fluid by the "
+                                "boundary, or from a wall density integrated by continuity "
+                                "and the Tait equation"),
+            Requirement("boundary", field=WALL_VELOCITY, optional=True, fallback="vel",
+                        purpose="the velocity walls show the viscous terms"),
+        )
 
     @classmethod
     def fields(cls, options: WCSPHOptions, needs: Needs) -> tuple[str, ...]:
@@ -100,7 +135,13 @@ class WCSPH(Scheme):
         setup = sim.setup
         self.c0 = float(options.sound_speed or options.sound_speed_factor * setup.velocity_scale)
         self.B = sim.rho0 * self.c0**2 / options.gamma
-        self.wall_continuity = sim.boundary.wall_density == "continuity"
+        boundary = type(sim.boundary)
+        self.wall_continuity = WALL_CONTINUITY in boundary.capabilities
+        # the wall velocity through the declared name, or the walls' own velocity
+        self._wall_velocity = WALL_VELOCITY if WALL_VELOCITY in boundary.provides else "vel"
+        self._bodies = self.runs(BODIES)
+        self._walls = self.runs(WALLS)
+        self._strain = self.runs(STRAIN_RATE)
         for name in self.fields(options, needs):
             shape = (2,) if name in ("acc", "vel_half", "pos_start", "vel_start") else ()
             ps.add_field(name, shape)
@@ -108,11 +149,12 @@ class WCSPH(Scheme):
                                   options.delta > 0, self.wall_continuity)
         self._mu_dummy = np.zeros(1)
         self.eta2 = (0.1 * sim.h) ** 2
-        self._shift = shift_gradient_loop(sim.kernel) if options.shifting > 0 else None
+        self._shift = shift_gradient_loop(sim.kernel) if self.runs(SHIFTING) else None
         self.evaluations = 0
 
     # -- pieces ------------------------------------------------------------------------------
     def _eos(self) -> None:
+        self.ran(EOS)
         ps = self.sim.particles
         tait_pressure(ps.rho, ps.p, ps.material, ps.kind, self.sim.rho0, self.B,
                       self.options.gamma, self.options.background_pressure,
@@ -123,21 +165,25 @@ class WCSPH(Scheme):
         ps = sim.particles
         self._eos()
         vwall = ps.vel
-        if sim.needs.walls:
+        if self._walls:
+            self.ran(WALLS)
             sim.boundary.update()
             if not self.wall_continuity:
                 tait_density(ps.solids(), ps.rho, ps.p, ps.material, sim.rho0, self.B,
                              self.options.gamma, self.options.background_pressure)
-            vwall = ps.fields.get("vel_wall", ps.vel)
-        if sim.viscosity is not None:
+            vwall = ps.fields[self._wall_velocity]
+        if self._strain:
+            self.ran(STRAIN_RATE)
             sim.viscosity.update(vwall)
+        self.ran(FORCES)
         mu = ps.mu if sim.needs.viscous else self._mu_dummy
         nb = sim.neighbors
         self._forces(ps.pos, ps.vel, vwall, ps.rho, ps.p, ps.m, mu, ps.kind, ps.material,
                      nb.start, nb.index,
                      sim.h, nb.px, nb.py, self.eta2, self.options.artificial_viscosity, self.c0,
                      self.options.delta, sim.gravity[0], sim.gravity[1], ps.acc, ps.drho)
-        if sim.body_stage is not None:
+        if self._bodies:
+            self.ran(BODIES)
             sim.body_stage.forces(vwall, self.eta2)
         self.evaluations += 1
 
@@ -168,13 +214,16 @@ class WCSPH(Scheme):
 
     def step(self, dt: float) -> None:
         sim = self.sim
-        if sim.body_stage is not None:  # body velocity over this step, from the last force
+        if self._bodies:  # body velocity over this step, from the last force
+            self.ran(BODIES)
             sim.body_stage.advance(sim.t, dt, sim.body_stage.last_force)
+        self.ran(INTEGRATE)
         if self.options.integrator == "kdk":
             self._step_kdk(dt)
         else:
             self._step_symplectic(dt)
         if self._shift is not None:
+            self.ran(SHIFTING)
             self._apply_shifting(dt)
 
     def _apply_shifting(self, dt: float) -> None:
@@ -206,6 +255,7 @@ class WCSPH(Scheme):
         ps.vel += dt * ps.acc  # predicted v_{n+1} for the velocity-dependent terms
         ps.rho += dt * ps.drho
         sim.neighbors.wrap(ps.pos)
+        self.ran(NEIGHBOURS)
         sim.neighbors.update(ps)
         self._evaluate()
         np.multiply(ps.acc, half, out=ps.vel)
@@ -225,6 +275,7 @@ class WCSPH(Scheme):
         ps.vel += half * ps.acc
         ps.rho += half * ps.drho
         sim.neighbors.wrap(ps.pos)
+        self.ran(NEIGHBOURS)
         sim.neighbors.update(ps)
         self._evaluate()
         rho_half = ps.rho.copy()
@@ -233,6 +284,7 @@ class WCSPH(Scheme):
         ps.rho[:] = ps.rho_start * (2.0 - eps) / (2.0 + eps)
         ps.pos += half * ps.vel
         sim.neighbors.wrap(ps.pos)
+        self.ran(NEIGHBOURS)
         sim.neighbors.update(ps)
         self._evaluate()
 

@@ -3,16 +3,25 @@
 A plugin is a plain class with a ``name``, an ``Options`` pydantic model (its parameters,
 validated with ``extra="forbid"``), a one-line ``description`` and a ``citation``. The core
 never imports a concrete plugin: it finds classes through :mod:`sphkit.engine.registry`.
+
+The data contract between plugins is declared here, never inferred from names: a scheme
+lists the :class:`Requirement` s it has of the boundary and the bodies (fields such as
+``vel_wall``, capabilities such as ``wall_density:extrapolated``), the per-particle fields it
+allocates (:meth:`Scheme.fields`) and the stages its step runs (:meth:`Scheme.stages`);
+boundaries and bodies declare what they ``provides`` and their ``capabilities``. Assembly
+checks the requirements before it allocates anything, and ``sphkit plan`` prints the same
+stage list that :class:`Scheme` builds once per run and its ``step`` runs.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict
+from pydantic import BaseModel, ConfigDict, Field
 
 if TYPE_CHECKING:  # pragma: no cover
     from sphkit.api.probes import Probe
@@ -63,12 +72,45 @@ class Kernel(Plugin):
     df: ClassVar[Callable[[float], float]]
 
 
+#: 1 / sqrt(2): |D| = sqrt(D:D) = gamma_dot / sqrt(2)
+INV_SQRT2 = 1.0 / math.sqrt(2.0)
+
+
+class ShearRateOptions(Options):
+    """Base of a shear-rate-dependent rheology's options: which shear rate its formula is
+    written in. The core always passes gamma_dot = sqrt(2 D:D) (1/s); :func:`model_rate`
+    converts it to the chosen convention. Every shear-rate-dependent built-in uses it."""
+
+    shear_rate: Literal["gamma_dot", "D_norm"] = Field(
+        default="gamma_dot",
+        description=(
+            "which shear rate the formula is written in: 'gamma_dot' = sqrt(2 D:D), 1/s, the "
+            "engineering rate (simple shear u = (G y, 0) gives G); 'D_norm' = |D| = "
+            "sqrt(D:D) = gamma_dot / sqrt(2), 1/s, as in the reference Carreau-Yasuda ISPH "
+            "paper (the formula is then evaluated at gamma_dot / sqrt(2))"),
+    )
+
+
+def model_rate(shear_rate: np.ndarray | float, params: ShearRateOptions) -> np.ndarray:
+    """The rate (1/s) a model formula is evaluated at, as a float64 array.
+
+    The core always passes gamma_dot = sqrt(2 D:D); with ``shear_rate = "D_norm"`` this is
+    gamma_dot / sqrt(2). Negative input is taken by magnitude; NaN passes through.
+    """
+    g = np.abs(np.asarray(shear_rate, dtype=np.float64))
+    if params.shear_rate == "D_norm":
+        g = g * INV_SQRT2
+    return g
+
+
 class Rheology(Plugin):
     """Apparent dynamic viscosity mu (Pa s) as a function of the shear rate (1/s).
 
     ``Options`` is the parameter model; ``viscosity`` must be vectorised, finite and positive
-    at shear rate 0 and at very large rates. Set ``needs_strain_rate = False`` when mu does not
-    depend on the shear rate, so assembly skips the strain-rate stage.
+    at shear rate 0 and at very large rates. Set ``needs_strain_rate = False`` when mu never
+    depends on the shear rate; when it is constant only for some parameters (a Newtonian
+    limit such as n = 1), override :meth:`constant_viscosity`. Assembly skips the strain-rate
+    stage when every material the scene uses has a constant viscosity.
     """
 
     kind = "rheology"
@@ -80,7 +122,10 @@ class Rheology(Plugin):
 
     @classmethod
     def constant_viscosity(cls, params: Options) -> float | None:
-        """mu if it does not depend on the shear rate, else None."""
+        """mu (Pa s) if, with these parameters, it does not depend on the shear rate, else
+        None. The default: ``viscosity`` at rate 0 when ``needs_strain_rate`` is False, None
+        otherwise. A model with Newtonian limits returns its constant there, exactly the
+        value ``viscosity`` gives at every rate (the conformance kit checks it)."""
         if cls.needs_strain_rate:
             return None
         return float(np.asarray(cls.viscosity(np.zeros(1), params))[0])
@@ -88,19 +133,69 @@ class Rheology(Plugin):
 
 @dataclass(frozen=True)
 class Stage:
-    """One entry of a pipeline as ``sphkit plan`` prints it."""
+    """One entry of a scheme's pipeline: what ``sphkit plan`` prints and ``step`` runs.
+
+    ``name`` identifies the stage (a scheme's step asks :meth:`Scheme.runs` by this name and
+    reports it with :meth:`Scheme.ran`); ``terms`` are the physical terms it evaluates and
+    ``note`` a short remark for the plan.
+    """
 
     name: str
     terms: tuple[str, ...] = ()
     note: str = ""
 
 
+#: boundary capabilities of the built-ins (any plugin may declare its own strings):
+#: wall pressure extrapolated from the fluid by the boundary's ``update``
+WALL_EXTRAPOLATED = "wall_density:extrapolated"
+#: wall density integrated by the scheme with the continuity equation, pressure from its
+#: equation of state (the boundary's ``update`` sets neither)
+WALL_CONTINUITY = "wall_density:continuity"
+#: ``update`` also sets the pressure and the viscous velocity of body particles
+BODY_PARTICLES = "body_particles"
+
+
+@dataclass(frozen=True)
+class Requirement:
+    """Something a scheme (or the engine) needs from another plugin of the run.
+
+    ``provider`` is the kind that must supply it, ``"boundary"`` or ``"body"``. Either
+    ``field``: a per-particle field the provider allocates and keeps current (listed in its
+    ``provides``); or ``capability``: one of these strings must be among the provider's
+    ``capabilities``. ``purpose`` says what it is for and ``why`` explains a refusal (both
+    end up in the error). With ``optional``, the scheme works without it, reading
+    ``fallback`` (a field name) instead; assembly then only reports which one it uses.
+    """
+
+    provider: Literal["boundary", "body"]
+    field: str = ""
+    capability: tuple[str, ...] = ()
+    purpose: str = ""
+    why: str = ""
+    optional: bool = False
+    fallback: str = ""
+
+    def __post_init__(self) -> None:
+        if bool(self.field) == bool(self.capability):
+            raise ValueError("a Requirement names a field or capabilities, not both or none")
+
+    def met_by(self, plugin: type[Plugin]) -> bool:
+        """Whether a boundary or body class declares what this requirement asks."""
+        if self.field:
+            return self.field in getattr(plugin, "provides", ())
+        return any(c in getattr(plugin, "capabilities", ()) for c in self.capability)
+
+    def describe(self) -> str:
+        """``field 'vel_wall'`` or ``capability 'a' or 'b'``, for messages."""
+        if self.field:
+            return f"field {self.field!r}"
+        return "capability " + " or ".join(repr(c) for c in self.capability)
+
+
 class Scheme(Plugin):
     """A time integrator for the fluid. Instances are built per simulation by assembly."""
 
     kind = "scheme"
-    #: boundary plugin names this scheme can work with (empty: any)
-    supported_boundaries: ClassVar[tuple[str, ...]] = ()
     #: whether the scheme moves rigid bodies (calls the body stage); assembly refuses
     #: [[bodies]] for a scheme that does not
     supports_bodies: ClassVar[bool] = False
@@ -114,16 +209,44 @@ class Scheme(Plugin):
     def __init__(self, options: Options, sim: Simulation) -> None:
         self.options = options
         self.sim = sim
+        #: the stages of this run, built once from the method ``sphkit plan`` prints
+        self.pipeline: tuple[Stage, ...] = tuple(self.stages(options, sim.needs))
+        self._planned = frozenset(st.name for st in self.pipeline)
+        #: set to a list to record the stage names each step runs (tests, ``sphkit plan``
+        #: checks); None (the default) records nothing
+        self.trace: list[str] | None = None
 
     @classmethod
     def stages(cls, options: Options, needs: Needs) -> list[Stage]:
-        """The stages one step runs for a scene with these needs (for ``sphkit plan``)."""
+        """The stages one step runs for a scene with these needs. ``sphkit plan`` prints
+        this list and :meth:`__init__` stores it as ``self.pipeline``; ``step`` runs a stage
+        only if :meth:`runs` says it is in it."""
         raise NotImplementedError
 
     @classmethod
     def fields(cls, options: Options, needs: Needs) -> tuple[str, ...]:
-        """Per-particle fields the scheme allocates beyond the base set."""
+        """Per-particle fields the scheme allocates beyond the base set (exactly these:
+        tests compare them with a run's particle set)."""
         return ()
+
+    @classmethod
+    def requires(cls, options: Options, needs: Needs) -> tuple[Requirement, ...]:
+        """What the scheme needs from the boundary and the bodies of a scene with these
+        needs; assembly checks it before allocating anything. Default: nothing."""
+        return ()
+
+    def runs(self, stage: str) -> bool:
+        """Whether ``stage`` is in this run's pipeline (the stage list the plan prints)."""
+        return stage in self._planned
+
+    def ran(self, stage: str) -> None:
+        """Record that the step just ran ``stage`` (only while ``trace`` is a list); a stage
+        missing from the pipeline is an error, so the plan cannot omit what a step does."""
+        if self.trace is not None:
+            if stage not in self._planned:
+                raise RuntimeError(f"scheme {self.name!r} ran stage {stage!r}, which its "
+                                   f"plan omits (planned: {', '.join(sorted(self._planned))})")
+            self.trace.append(stage)
 
     def initialise(self) -> None:
         """Called once before the first step (initial pressure, wall state ...)."""
@@ -155,6 +278,13 @@ class Boundary(Plugin):
     """Wall treatment: how many layers of wall particles to make and how to set their state."""
 
     kind = "boundary"
+    #: per-particle fields this boundary allocates (when the scene has walls) and keeps
+    #: current on wall and body rows in ``update``, e.g. ``("vel_wall",)``
+    provides: ClassVar[tuple[str, ...]] = ()
+    #: what this boundary does, matched by schemes' :class:`Requirement` s: how the wall
+    #: pressure is obtained (:data:`WALL_EXTRAPOLATED` or :data:`WALL_CONTINUITY`) and
+    #: whether ``update`` also serves body particles (:data:`BODY_PARTICLES`)
+    capabilities: ClassVar[tuple[str, ...]] = ()
 
     def __init__(self, options: Options, sim: Simulation) -> None:
         self.options = options
@@ -164,10 +294,6 @@ class Boundary(Plugin):
     def wall_layers(cls, options: Options, support_over_dx: float) -> int:
         """Rows of wall particles a scene must lay behind each wall surface."""
         raise NotImplementedError
-
-    #: how wall density is obtained: "extrapolated" (set from fluid each step by ``update``)
-    #: or "continuity" (integrated by the scheme like fluid density)
-    wall_density: ClassVar[str] = "extrapolated"
 
     def update(self) -> None:
         """Set wall particles' p, rho and viscous velocity from the current fluid state."""
@@ -182,6 +308,11 @@ class Body(Plugin):
     """
 
     kind = "body"
+    #: what the body sets on its particles each step (the body stage gives them its
+    #: velocity)
+    provides: ClassVar[tuple[str, ...]] = ("vel",)
+    #: e.g. ``"fluid_force"``: its motion responds to the fluid force (two-way coupling)
+    capabilities: ClassVar[tuple[str, ...]] = ()
 
     def __init__(self, options: Options, sim: Simulation, mass: float,
                  centroid: np.ndarray) -> None:
@@ -265,8 +396,31 @@ class Scene(Plugin):
 
 
 @dataclass(frozen=True)
+class MaterialNeeds:
+    """One ``[[materials]]`` entry as assembly sees it: its rheology plugin, whether the scene
+    has particles of it, and its viscosity (Pa s) if that does not depend on the shear
+    rate (None: the material needs the strain rate)."""
+
+    name: str
+    rheology: str
+    used: bool
+    constant_mu: float | None
+
+    @property
+    def needs_strain_rate(self) -> bool:
+        """Only a material the scene uses, at a rate-dependent viscosity, needs it."""
+        return self.used and self.constant_mu is None
+
+
+@dataclass(frozen=True)
 class Needs:
-    """What a scene requires, derived once by assembly; schemes build their step from it."""
+    """What a scene requires, derived once by assembly; schemes build their step from it.
+
+    ``viscous``: some used material has mu > 0 or a rate-dependent mu; ``strain_rate``: some
+    used material's mu depends on the shear rate; ``bodies``: the scene has body particles
+    (their density differs from the fluid's); ``moving_bodies``: the config has
+    ``[[bodies]]`` that move them (the body stage runs); ``materials``: per material.
+    """
 
     viscous: bool
     strain_rate: bool
@@ -274,3 +428,5 @@ class Needs:
     bodies: bool
     periodic: tuple[bool, bool]
     walls: bool
+    moving_bodies: bool = False
+    materials: tuple[MaterialNeeds, ...] = ()

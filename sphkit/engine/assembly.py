@@ -1,8 +1,13 @@
 """Turn a validated config into a Simulation: only the stages, terms and fields it needs.
 
-Assembly reads each plugin's declared needs: an inviscid scene gets no viscous term and no
-``mu`` field, a Newtonian scene no strain rate, a scene without bodies no body stage.
-:func:`plan` reports the same decisions without allocating or compiling anything.
+Assembly reads each plugin's declarations: an inviscid scene gets no viscous term and no
+``mu`` field; a scene whose used materials all have a constant viscosity (Newtonian, or a
+rheology at a Newtonian limit) no strain rate; a scene without bodies no body stage. Before
+anything is allocated, :func:`check_contract` matches the scheme's (and the body stage's)
+:class:`~sphkit.api.plugins.Requirement` s against what the boundary and the bodies declare.
+:func:`plan` reports the same decisions, from the same declarations the scheme builds its
+step from (:meth:`~sphkit.api.plugins.Scheme.stages`), without allocating or compiling
+anything.
 """
 
 from __future__ import annotations
@@ -13,7 +18,16 @@ import numpy as np
 
 from sphkit.api.errors import ConfigError, did_you_mean
 from sphkit.api.particles import BODY, FLUID, KIND_NAMES, WALL, ParticleSet
-from sphkit.api.plugins import Needs, SceneContext, SceneSetup, Stage
+from sphkit.api.plugins import (
+    BODY_PARTICLES,
+    MaterialNeeds,
+    Needs,
+    Plugin,
+    Requirement,
+    SceneContext,
+    SceneSetup,
+    Stage,
+)
 from sphkit.api.state import Simulation
 from sphkit.engine.config import Config
 from sphkit.engine.registry import Registry, get_registry
@@ -21,6 +35,15 @@ from sphkit.sph.kernel_ops import kernel_ops
 from sphkit.sph.neighbors import NeighborList
 
 BASE_FIELDS = ("pos", "vel", "rho", "p", "m", "kind", "material", "id")
+#: fields of the engine's stages: the viscosity stage's and the body stage's
+VISCOUS_FIELDS = ("mu",)
+STRAIN_RATE_FIELDS = ("shear_rate", "grad_v")
+BODY_STAGE_FIELDS = ("body",)
+#: what the body stage needs of the boundary: body particles' pressure and viscous velocity
+BODY_STAGE_REQUIRES = (Requirement(
+    "boundary", capability=(BODY_PARTICLES,),
+    purpose="rigid bodies ([[bodies]]): the pressure and viscous velocity of body particles, "
+            "extrapolated from the fluid like a wall's"),)
 
 
 def scene_context(config: Config, registry: Registry | None = None) -> SceneContext:
@@ -51,31 +74,119 @@ def build_scene(config: Config) -> SceneSetup:
     return setup
 
 
-def derive_needs(config: Config, setup: SceneSetup) -> Needs:
-    """What this scene requires, from the plugins' declarations."""
+def material_needs(config: Config, setup: SceneSetup) -> tuple[MaterialNeeds, ...]:
+    """Per ``[[materials]]`` entry: its rheology, whether the scene has particles of it and
+    its constant viscosity (Pa s) or None (it needs the strain rate)."""
     used = {b.material for b in setup.blocks if b.kind == "fluid" and len(b.pos)}
-    mats = [m for m in config.materials if m.name in used]
-    viscous = False
-    strain = False
-    for m in mats:
-        const = m.rheology.cls.constant_viscosity(m.rheology.options)
-        if const is None:
-            viscous = strain = True
-        elif const > 0.0:
-            viscous = True
+    return tuple(
+        MaterialNeeds(name=m.name, rheology=m.rheology.name, used=m.name in used,
+                      constant_mu=m.rheology.cls.constant_viscosity(m.rheology.options))
+        for m in config.materials)
+
+
+def derive_needs(config: Config, setup: SceneSetup) -> Needs:
+    """What this scene requires, from the plugins' declarations: a material the scene does
+    not use, or one at a constant viscosity, asks for no strain rate."""
+    mats = material_needs(config, setup)
+    used = [m for m in mats if m.used]
     return Needs(
-        viscous=viscous,
-        strain_rate=strain,
+        viscous=any(m.constant_mu is None or m.constant_mu > 0.0 for m in used),
+        strain_rate=any(m.needs_strain_rate for m in used),
         multi_material=len(used) > 1,
         bodies=bool(config.bodies) or any(b.kind == "body" for b in setup.blocks),
         periodic=(setup.periodic[0] is not None, setup.periodic[1] is not None),
         walls=any(b.kind == "wall" and len(b.pos) for b in setup.blocks),
+        moving_bodies=bool(config.bodies),
+        materials=mats,
     )
+
+
+def requirements(config: Config, needs: Needs) -> tuple[Requirement, ...]:
+    """The scheme's requirements for this scene, and the body stage's when it runs."""
+    reqs = tuple(config.scheme.cls.requires(config.scheme.options, needs))
+    if needs.moving_bodies:
+        reqs += BODY_STAGE_REQUIRES
+    return reqs
+
+
+def _providers(req: Requirement, config: Config) -> list[tuple[str, type[Plugin]]]:
+    if req.provider == "boundary":
+        return [(f"boundary {config.boundary.name!r}", config.boundary.cls)]
+    return [(f"body {b.name!r} (bodies.{k})", b.cls) for k, b in enumerate(config.bodies)]
+
+
+def _declared(cls: type[Plugin], req: Requirement) -> str:
+    items = getattr(cls, "provides", ()) if req.field else getattr(cls, "capabilities", ())
+    what = "provides" if req.field else "declares the capabilities"
+    return f"{what}: {', '.join(repr(i) for i in items) or '(none)'}"
+
+
+def check_contract(config: Config, needs: Needs, registry: Registry | None = None) -> None:
+    """Refuse a run whose plugins do not declare what the scheme (or the body stage)
+    requires, naming what is missing, what the plugin provides and which plugins would do;
+    also a config with ``[[bodies]]`` for a scheme that does not move them. Called before
+    anything is allocated."""
+    scheme = config.scheme.cls
+    if config.bodies and not scheme.supports_bodies:
+        reg = registry or get_registry()
+        capable = [n for n in reg.names("scheme") if reg.get("scheme", n).supports_bodies]
+        raise ConfigError(
+            f"scheme.name = {config.scheme.name!r}: this scheme does not move rigid bodies "
+            f"([[bodies]]); schemes that do: {', '.join(capable) or '(none)'}")
+    for req in requirements(config, needs):
+        if req.optional:
+            continue
+        for label, cls in _providers(req, config):
+            if req.met_by(cls):
+                continue
+            reg = registry or get_registry()
+            kind = req.provider
+            would = [n for n in reg.names(kind) if req.met_by(reg.get(kind, n))]
+            who = (f"scheme {config.scheme.name!r}" if req not in BODY_STAGE_REQUIRES
+                   else "the body stage")
+            msg = (f"{kind}.name = {cls.name!r}: {who} needs {req.describe()} from the "
+                   f"{kind}")
+            if req.purpose:
+                msg += f" ({req.purpose})"
+            msg += f"; {label} {_declared(cls, req)}."
+            if req.why:
+                msg += f" {req.why}"
+            msg += f" {kind.capitalize()} plugins that do: {', '.join(would) or '(none)'}."
+            raise ConfigError(msg)
+
+
+def compatible(config: Config, kind: str, registry: Registry | None = None) -> list[str]:
+    """Registered boundary (``kind="boundary"``) or body plugins that meet every
+    non-optional requirement of this config's scheme and body stage (its scene included)."""
+    reg = registry or get_registry()
+    needs = derive_needs(config, build_scene(config))
+    reqs = [r for r in requirements(config, needs) if r.provider == kind and not r.optional]
+    return [n for n in reg.names(kind) if all(r.met_by(reg.get(kind, n)) for r in reqs)]
+
+
+def fields_of(config: Config, needs: Needs) -> tuple[str, ...]:
+    """Every per-particle field a run of this config allocates, in the plan's order: the base
+    set, the viscosity stage's, the scheme's, the boundary's (with walls), the body
+    stage's."""
+    fields = list(BASE_FIELDS)
+    if needs.viscous:
+        fields += VISCOUS_FIELDS
+    if needs.strain_rate:
+        fields += STRAIN_RATE_FIELDS
+    extra = list(config.scheme.cls.fields(config.scheme.options, needs))
+    if needs.walls:
+        extra += config.boundary.cls.provides
+    if needs.moving_bodies:
+        extra += BODY_STAGE_FIELDS
+    fields += [f for f in extra if f not in fields]
+    return tuple(dict.fromkeys(fields))
 
 
 @dataclass
 class Plan:
-    """The pipeline a config assembles to, as ``sphkit plan`` prints it."""
+    """The pipeline a config assembles to, as ``sphkit plan`` prints it: ``stages`` is the
+    list the scheme's step runs (:meth:`~sphkit.api.plugins.Scheme.stages` for these needs),
+    ``fields`` every per-particle field a run allocates."""
 
     config: Config
     needs: Needs
@@ -84,6 +195,7 @@ class Plan:
     counts: dict[str, int]
     h: float
     dx: float
+    requirements: tuple[Requirement, ...] = ()
 
     def __str__(self) -> str:
         c = self.config
@@ -92,9 +204,33 @@ class Plan:
             + ", ".join(f"{v} {k}" for k, v in self.counts.items()) + ")",
             f"scheme {c.scheme.name}, kernel {c.kernel.name} (h = {self.h:.6g} m = "
             f"{c.kernel.h_over_dx:g} dx), boundary {c.boundary.name}",
-            "needs: " + ", ".join(f"{k}={v}" for k, v in vars(self.needs).items()),
-            "stages per step:",
+            "materials:",
         ]
+        for m in self.needs.materials:
+            if not m.used:
+                what = "no particles in this scene: not computed"
+            elif m.constant_mu is None:
+                what = "shear-rate dependent (needs the strain rate)"
+            else:
+                what = f"constant viscosity mu = {m.constant_mu:.6g} Pa s"
+            lines.append(f"  {m.name}: {m.rheology}, {what}")
+        for b in c.bodies:
+            caps = ", ".join(getattr(b.cls, "capabilities", ())) or "prescribed motion"
+            lines.append(f"body {b.options.body}: {b.name} ({caps})")
+        lines.append("needs: " + ", ".join(
+            f"{k}={v}" for k, v in vars(self.needs).items() if k != "materials"))
+        if self.requirements:
+            lines.append("contract:")
+        for req in self.requirements:
+            for label, cls in _providers(req, c):
+                if req.met_by(cls):
+                    what = (f"provides {req.field!r}" if req.field else "has " + next(
+                        repr(x) for x in req.capability if x in cls.capabilities))
+                else:  # only an optional requirement is unmet after check_contract
+                    what = f"does not provide {req.field!r}: {req.fallback!r} is read instead"
+                why = f" ({req.purpose})" if req.purpose else ""
+                lines.append(f"  {label} {what}{why}")
+        lines.append("stages per step:")
         for i, st in enumerate(self.stages, 1):
             terms = f" [{', '.join(st.terms)}]" if st.terms else ""
             note = f"  ({st.note})" if st.note else ""
@@ -103,25 +239,19 @@ class Plan:
         return "\n".join(lines)
 
 
-def plan(config: Config) -> Plan:
-    """Decide stages and fields for a config; builds the scene geometry, nothing else."""
+def plan(config: Config, registry: Registry | None = None) -> Plan:
+    """Decide stages and fields for a config; builds the scene geometry, nothing else. The
+    contract is checked as :func:`assemble` checks it."""
     setup = build_scene(config)
     needs = derive_needs(config, setup)
-    scheme = config.scheme.cls
-    stages = scheme.stages(config.scheme.options, needs)
-    fields = list(BASE_FIELDS)
-    if needs.viscous:
-        fields.append("mu")
-    if needs.strain_rate:
-        fields += ["shear_rate", "grad_v"]
-    fields += [f for f in scheme.fields(config.scheme.options, needs) if f not in fields]
-    bfields = getattr(config.boundary.cls, "fields", ())
-    fields += [f for f in bfields if f not in fields] if needs.walls else []
+    check_contract(config, needs, registry)
+    stages = list(config.scheme.cls.stages(config.scheme.options, needs))
     counts = {name: 0 for name in KIND_NAMES}
     for b in setup.blocks:
         counts[b.kind] += len(b.pos)
-    return Plan(config, needs, stages, tuple(fields), counts,
-                h=config.kernel.h_over_dx * setup.dx, dx=setup.dx)
+    return Plan(config, needs, stages, fields_of(config, needs), counts,
+                h=config.kernel.h_over_dx * setup.dx, dx=setup.dx,
+                requirements=requirements(config, needs))
 
 
 def _particles_from_blocks(config: Config, setup: SceneSetup) -> tuple[ParticleSet, dict]:
@@ -161,9 +291,9 @@ def _particles_from_blocks(config: Config, setup: SceneSetup) -> tuple[ParticleS
 
 def assemble(config: Config, registry: Registry | None = None) -> Simulation:
     """Build particles, neighbour list and plugin instances for a config (no stepping)."""
-    registry = registry or get_registry()
     setup = build_scene(config)
     needs = derive_needs(config, setup)
+    check_contract(config, needs, registry)
     kernel = config.kernel.cls
     ops = kernel_ops(kernel)
     h = config.kernel.h_over_dx * setup.dx
@@ -179,27 +309,12 @@ def assemble(config: Config, registry: Registry | None = None) -> Simulation:
         rho0=np.array([m.density for m in config.materials]),
         material_names=config.material_names, initial_names=labels)
     scheme_cls = config.scheme.cls
-    supported = scheme_cls.supported_boundaries
-    if needs.walls and supported and config.boundary.name not in supported:
-        raise ConfigError(
-            f"boundary.name = {config.boundary.name!r}: scheme {scheme_cls.name!r} works with "
-            f"the boundaries {', '.join(supported)}")
     nl.build(ps)
     if needs.viscous:
         from sphkit.sph.viscosity import ViscosityStage
 
         sim.viscosity = ViscosityStage(sim)
-    if config.bodies:
-        if not scheme_cls.supports_bodies:
-            capable = [n for n in registry.names("scheme") if registry.get("scheme", n)
-                       .supports_bodies]
-            raise ConfigError(
-                f"scheme.name = {config.scheme.name!r}: this scheme does not move rigid bodies "
-                f"([[bodies]]); schemes that do: {', '.join(capable) or '(none)'}")
-        if config.boundary.cls.wall_density != "extrapolated":
-            raise ConfigError(
-                f"boundary.name = {config.boundary.name!r}: rigid bodies need a boundary whose "
-                "wall pressure is extrapolated from the fluid (e.g. dummy_particles)")
+    if needs.moving_bodies:
         from sphkit.engine.bodies import BodyStage
 
         sim.body_stage = BodyStage(sim, labels["body"])

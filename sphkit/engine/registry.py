@@ -7,8 +7,12 @@ through exactly the same path as third-party ones.
 Environment:
   ``SPHKIT_DISABLE_PLUGIN_AUTOLOAD=1``  load no entry points (add modules by hand or with
                                        ``SPHKIT_PLUGINS=mod1,mod2``)
-  ``SPHKIT_BLOCK_PLUGINS=a,b``          skip entry points by name, or single plugins as
-                                       ``kind:name`` (e.g. ``rheology:cross``)
+  ``SPHKIT_BLOCK_PLUGINS=a,b``          skip entry points by name (e.g. ``schemes``), every
+                                       plugin of a kind and name as ``kind:name`` (e.g.
+                                       ``rheology:cross``), or only the one a distribution or
+                                       entry point registers as ``source:kind:name`` (e.g.
+                                       ``my-dist:rheology:cross``): the form that settles a
+                                       duplicate name by blocking only the offending plugin
 """
 
 from __future__ import annotations
@@ -17,6 +21,7 @@ import importlib
 import inspect
 import os
 import re
+import sys
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from importlib.metadata import EntryPoint, entry_points
@@ -83,7 +88,8 @@ def find_entry_points(group: str = GROUP) -> list[EntryPoint]:
 
 
 def blocked_names(env: Mapping[str, str] = os.environ) -> set[str]:
-    """The entry-point names and ``kind:name`` plugins blocked by ``SPHKIT_BLOCK_PLUGINS``."""
+    """The entry-point names, ``kind:name`` and ``source:kind:name`` plugins blocked by
+    ``SPHKIT_BLOCK_PLUGINS``."""
     raw = env.get("SPHKIT_BLOCK_PLUGINS", "")
     return {item.strip() for item in raw.split(",") if item.strip()}
 
@@ -117,6 +123,7 @@ class Registry:
         self._entries: dict[str, dict[str, Entry]] = {k: {} for k in KINDS}
         self._failures: list[LoadFailure] = []
         self._blocked = set(blocked)
+        self._blocked_hits: dict[tuple[str, str], str] = {}
         self._current = Source("<direct>", "?", "?")
         self._pm = pluggy.PluginManager(hookspecs.PROJECT)
         self._pm.add_hookspecs(hookspecs)
@@ -125,17 +132,23 @@ class Registry:
     def add(self, cls: type[Plugin]) -> None:
         """Register a plugin class after checking its shape; duplicates are errors."""
         check_plugin_class(cls)
-        if f"{cls.kind}:{cls.name}" in self._blocked:
+        spec = self._blocking(cls.kind, cls.name, self._current)
+        if spec:
+            self._blocked_hits[(cls.kind, cls.name)] = spec
             return
         existing = self._entries[cls.kind].get(cls.name)
         if existing is not None and existing.cls is not cls:
-            raise PluginError(
-                f"duplicate {cls.kind} plugin name {cls.name!r}: registered by "
-                f"{_describe(existing.source, existing.cls)} and again by "
-                f"{_describe(self._current, cls)}; rename one of them or block one with "
-                f"SPHKIT_BLOCK_PLUGINS={cls.kind}:{cls.name}"
-            )
+            raise PluginError(_duplicate_message(cls.kind, cls.name, existing, cls,
+                                                 self._current))
         self._entries[cls.kind][cls.name] = Entry(cls.kind, cls.name, cls, self._current)
+
+    def _blocking(self, kind: str, name: str, source: Source) -> str:
+        """The block-list item that blocks this plugin from this source, or ''."""
+        for spec in (f"{kind}:{name}", f"{source.distribution}:{kind}:{name}",
+                     f"{source.entry_point}:{kind}:{name}"):
+            if spec in self._blocked:
+                return spec
+        return ""
 
     def load_module(self, module: ModuleType | str, source: Source | None = None) -> None:
         """Register the hook implementations of a module and run them against this registry."""
@@ -204,14 +217,39 @@ class Registry:
         if self._failures:
             fails = "; ".join(f"{f.entry_point}: {f.error}" for f in self._failures)
             msg += f" Entry points that failed to load: {fails}."
-        if f"{kind}:{name}" in self._blocked:
-            msg += f" It is blocked by SPHKIT_BLOCK_PLUGINS ({kind}:{name})."
+        spec = self._blocked_hits.get((kind, name))
+        if spec:
+            msg += f" It is blocked by SPHKIT_BLOCK_PLUGINS ({spec})."
         return msg
 
 
 def _describe(source: Source, cls: type) -> str:
     return f"{cls.__module__}.{cls.__qualname__} (entry point {source.entry_point!r}, " \
            f"distribution {source.distribution})"
+
+
+def _block_spec(kind: str, name: str, mine: Source, other: Source) -> str:
+    """A ``SPHKIT_BLOCK_PLUGINS`` item that blocks the plugin from ``mine`` and not the one
+    from ``other``: by distribution if they differ, else by entry point; '' if neither does."""
+    if mine.distribution not in ("?", other.distribution):
+        return f"{mine.distribution}:{kind}:{name}"
+    if mine.entry_point != other.entry_point:
+        return f"{mine.entry_point}:{kind}:{name}"
+    return ""
+
+
+def _duplicate_message(kind: str, name: str, existing: Entry, cls: type, source: Source) -> str:
+    msg = (f"duplicate {kind} plugin name {name!r}: registered by "
+           f"{_describe(existing.source, existing.cls)} and again by {_describe(source, cls)}."
+           " Rename one of them")
+    second = _block_spec(kind, name, source, existing.source)
+    first = _block_spec(kind, name, existing.source, source)
+    if second:
+        msg += (f", or block only one: SPHKIT_BLOCK_PLUGINS={second} blocks the second"
+                + (f", {first} the first" if first else ""))
+    else:
+        msg += " (both come from the same entry point, so no block list can tell them apart)"
+    return msg + "."
 
 
 def check_plugin_class(cls: type) -> None:
@@ -231,12 +269,39 @@ def check_plugin_class(cls: type) -> None:
                           "(subclass sphkit.api.plugins.Options)")
     if cls.kind == "kernel":
         for attr in ("f", "df"):
-            if not callable(getattr(cls, attr, None)):
-                raise PluginError(f"kernel plugin {cls.name!r}: {attr} must be a jitted function")
+            fn = getattr(cls, attr, None)
+            if not _is_jitted(fn):
+                raise PluginError(
+                    f"kernel plugin {cls.name!r}: {attr} = {fn!r} must be a numba-jitted "
+                    "scalar function (decorate it with sphkit.sph.jit.jit): the pair loops "
+                    "inline it into compiled code, where a plain Python function cannot run")
     if cls.kind == "rheology":
         sig = inspect.signature(cls.viscosity)
         if any(p.kind is p.VAR_KEYWORD for p in sig.parameters.values()):
             raise PluginError(f"rheology plugin {cls.name!r}: viscosity takes no **kwargs")
+
+
+def _is_jitted(fn: object) -> bool:
+    """A numba dispatcher (it has ``py_func``), or any callable while numba's JIT is off
+    (``NUMBA_DISABLE_JIT=1``, when ``jit`` returns the plain function)."""
+    if not callable(fn):
+        return False
+    if hasattr(fn, "py_func"):
+        return True
+    numba = sys.modules.get("numba")
+    disabled = numba.config.DISABLE_JIT if numba is not None else os.environ.get(
+        "NUMBA_DISABLE_JIT", "0") not in ("", "0")
+    return bool(disabled)
+
+
+def distribution_registry(distribution: str = "sphkit") -> Registry:
+    """A registry of one distribution's entry points only (sphkit's own plugins by
+    default), whatever else is installed: what generated docs and sphkit's own tests that
+    enumerate the built-ins use."""
+    reg = Registry()
+    reg.load_entry_points(ep for ep in find_entry_points()
+                          if source_of(ep).distribution == distribution)
+    return reg
 
 
 def build_registry(env: Mapping[str, str] = os.environ) -> Registry:

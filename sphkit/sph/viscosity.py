@@ -1,5 +1,6 @@
-"""The viscosity stage shared by every scheme: shear rate (only when some material's
-rheology needs it) and per-particle apparent viscosity from each material's rheology."""
+"""The viscosity stage shared by every scheme: shear rate (only when some material the scene
+uses has a shear-rate-dependent viscosity) and per-particle apparent viscosity from each
+material's rheology."""
 
 from __future__ import annotations
 
@@ -24,12 +25,14 @@ class ViscosityStage:
         ps = sim.particles
         self.mu = ps.add_field("mu")
         self._variable: list[tuple[int, object, object]] = []
-        for k, mat in enumerate(sim.config.materials):
-            const = mat.rheology.cls.constant_viscosity(mat.rheology.options)
-            if const is None:
+        # assembly's per-material decision (sim.needs.materials): a material without
+        # particles, or at a constant viscosity, needs no strain rate
+        for k, (mat, need) in enumerate(zip(sim.config.materials, sim.needs.materials,
+                                            strict=True)):
+            if need.constant_mu is not None:
+                self.mu[ps.material == k] = need.constant_mu
+            elif need.used:
                 self._variable.append((k, mat.rheology.cls, mat.rheology.options))
-            else:
-                self.mu[ps.material == k] = const
         self.mu[ps.kind != FLUID] = 0.0
         self.needs_strain_rate = bool(self._variable)
         if self.needs_strain_rate:
