@@ -10,3 +10,50 @@ def test_config_reference_is_current():
     mod = runpy.run_path(str(DOCS / "scripts" / "config_reference.py"), run_name="check")
     assert (DOCS / "config.md").read_text() == mod["render"](), (
         "docs/config.md is stale: run python docs/scripts/config_reference.py")
+
+
+def _documented_paths():
+    import re
+
+    for page in sorted(DOCS.rglob("*.md")):
+        for path in sorted(set(re.findall(r"`((?:sphkit|sphkit_plugins)(?:\.\w+)+)",
+                                          page.read_text()))):
+            yield page.name, path
+
+
+def test_documented_import_paths_exist_and_are_public():
+    """Every `sphkit...` dotted name in docs/ resolves, and none goes through a private
+    (underscore) module or attribute: a plugin author imports what the docs show."""
+    import importlib
+
+    missing, private = [], []
+    for page, path in _documented_paths():
+        parts = path.split(".")
+        if any(p.startswith("_") for p in parts):
+            private.append(f"{page}: {path}")
+            continue
+        for i in range(len(parts), 0, -1):
+            try:
+                obj = importlib.import_module(".".join(parts[:i]))
+                break
+            except ImportError:
+                continue
+        for attr in parts[i:]:
+            if not hasattr(obj, attr):
+                missing.append(f"{page}: {path}")
+                break
+            obj = getattr(obj, attr)
+    assert not missing, f"documented but not importable: {missing}"
+    assert not private, f"docs point to private paths: {private}"
+
+
+def test_plugin_guide_documents_the_contract():
+    """docs/plugins.md documents every declaration of the data contract."""
+    from sphkit.api import plugins
+
+    text = (DOCS / "plugins.md").read_text()
+    for name in ("requires", "provides", "capabilities", "Requirement", "runs(", "ran(",
+                 "trace", "pipeline", "constant_viscosity", "check_contract", "MaterialNeeds",
+                 "moving_bodies", plugins.WALL_EXTRAPOLATED, plugins.WALL_CONTINUITY,
+                 plugins.BODY_PARTICLES):
+        assert name in text, f"docs/plugins.md does not document {name!r}"

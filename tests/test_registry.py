@@ -1,5 +1,6 @@
 """Plugin discovery, registration checks and lookup errors."""
 
+import sys
 import types
 from importlib.metadata import EntryPoint
 
@@ -7,12 +8,15 @@ import pytest
 
 from sphkit import hookimpl
 from sphkit.api.errors import PluginError
-from sphkit.api.plugins import Options, Rheology
+from sphkit.api.plugins import Options, Rheology, Scheme
+from sphkit.engine import registry as registry_module
 from sphkit.engine.registry import (
     Registry,
+    Source,
     autoload_disabled,
     blocked_names,
     build_registry,
+    distribution_registry,
     drop_blocked,
     find_entry_points,
     get_registry,
@@ -80,6 +84,58 @@ def test_duplicate_name_names_both_plugins():
     assert "registered by" in str(info.value) and "and again by" in str(info.value)
 
 
+def test_duplicate_is_settled_by_blocking_only_the_offender():
+    """The message's suggested SPHKIT_BLOCK_PLUGINS item blocks the second plugin and keeps
+    the first (a plain kind:name would block both)."""
+    first, second = make_rheology("twin"), make_rheology("twin")
+    src_a = Source("models_a", "dist-a", "1.0")
+    src_b = Source("models_b", "dist-b", "2.0")
+    reg = Registry()
+    reg.load_module(plugin_module(first), src_a)
+    with pytest.raises(PluginError) as info:
+        reg.load_module(plugin_module(second), src_b)
+    msg = str(info.value)
+    assert "SPHKIT_BLOCK_PLUGINS=dist-b:rheology:twin blocks the second" in msg
+    assert "dist-a:rheology:twin the first" in msg
+    spec = msg.split("SPHKIT_BLOCK_PLUGINS=")[1].split()[0]
+    reg = build_registry({"SPHKIT_DISABLE_PLUGIN_AUTOLOAD": "1", "SPHKIT_BLOCK_PLUGINS": spec})
+    reg.load_module(plugin_module(first), src_a)
+    reg.load_module(plugin_module(second), src_b)  # blocked: no error
+    assert reg.get("rheology", "twin") is first
+    # the same distribution, two entry points: blocked by entry-point name
+    reg = Registry(blocked={"models_b:rheology:twin"})
+    reg.load_module(plugin_module(first), Source("models_a", "dist", "1"))
+    reg.load_module(plugin_module(second), Source("models_b", "dist", "1"))
+    assert reg.get("rheology", "twin") is first
+    # blocked everywhere: the lookup says by which item
+    reg = Registry(blocked={"dist-a:rheology:twin"})
+    reg.load_module(plugin_module(first), src_a)
+    with pytest.raises(PluginError, match=r"blocked by SPHKIT_BLOCK_PLUGINS \(dist-a:rheology"):
+        reg.get("rheology", "twin")
+
+
+def test_kernel_functions_must_be_jitted():
+    from sphkit.api.plugins import Kernel
+    from sphkit_plugins.kernels.cubic_spline import CubicSpline
+
+    class PlainPython(Kernel):
+        name = "plain_python"
+        description = "kernel with plain Python functions"
+        support = 2.0
+        sigma2d = CubicSpline.sigma2d
+
+        @staticmethod
+        def f(q):
+            return max(2.0 - q, 0.0) ** 3
+
+        df = CubicSpline.df
+
+    with pytest.raises(PluginError, match="f = .* must be a numba-jitted scalar function"):
+        Registry().add(PlainPython)
+    PlainPython.f = CubicSpline.f
+    Registry().add(PlainPython)
+
+
 def test_unknown_name_lists_registered_and_suggests():
     reg = Registry()
     reg.load_module(plugin_module(make_rheology("carreau")))
@@ -141,9 +197,62 @@ def test_autoload_disabled_then_modules_by_env():
     assert "cubic_spline" in reg.names("kernel") and reg.names("scheme") == []
 
 
+def _from_sphkit(reg, kind):
+    return [e.name for e in reg.entries() if e.kind == kind and e.source.distribution == "sphkit"]
+
+
 def test_block_single_plugin_and_whole_entry_point():
     reg = build_registry({"SPHKIT_BLOCK_PLUGINS": "kernel:wendland_c2,schemes"})
     assert "wendland_c2" not in reg.names("kernel") and "cubic_spline" in reg.names("kernel")
-    assert reg.names("scheme") == []
+    assert _from_sphkit(reg, "scheme") == []  # other distributions may add schemes
     with pytest.raises(PluginError, match="blocked by SPHKIT_BLOCK_PLUGINS"):
         reg.get("kernel", "wendland_c2")
+
+
+# a third-party plugin package, as an installed entry point would bring it
+class ThirdPartyScheme(Scheme):
+    name = "third_party_scheme"
+    description = "a scheme from another distribution"
+
+
+def _third_party_module():
+    mod = types.ModuleType("sphkit_test_third_party")
+
+    @hookimpl
+    def sphkit_register(registry):
+        registry.add(ThirdPartyScheme)
+        registry.add(make_rheology("third_party_model"))
+
+    mod.sphkit_register = sphkit_register
+    return mod
+
+
+@pytest.fixture
+def third_party_installed(monkeypatch):
+    """sphkit's entry points plus one of another distribution."""
+    monkeypatch.setitem(sys.modules, "sphkit_test_third_party", _third_party_module())
+    real = registry_module.find_entry_points
+    extra = EntryPoint(name="third_party", value="sphkit_test_third_party", group="sphkit")
+    monkeypatch.setattr(registry_module, "find_entry_points", lambda group="sphkit": [
+        *real(group), extra])
+
+
+def test_own_tests_hold_with_third_party_plugins(third_party_installed):
+    reg = build_registry({})
+    assert "third_party_scheme" in reg.names("scheme")
+    blocked = build_registry({"SPHKIT_BLOCK_PLUGINS": "schemes"})
+    assert _from_sphkit(blocked, "scheme") == [] and blocked.names("scheme") == [
+        "third_party_scheme"]
+    own = distribution_registry("sphkit")
+    assert "third_party_scheme" not in own.names("scheme")
+    assert "third_party_model" not in own.names("rheology")
+    assert {"wcsph", "isph_three_step"} <= set(own.names("scheme"))
+    # the generated config reference lists sphkit's own plugins only
+    import runpy
+    from pathlib import Path
+
+    docs = Path(__file__).resolve().parents[1] / "docs"
+    mod = runpy.run_path(str(docs / "scripts" / "config_reference.py"), run_name="check")
+    text = mod["render"]()
+    assert "third_party" not in text
+    assert text == (docs / "config.md").read_text()
