@@ -18,28 +18,37 @@ from sphkit.api.errors import (
 from sphkit.api.hooks import hookimpl
 from sphkit.api.particles import BODY, FLUID, WALL, ParticleSet
 from sphkit.api.plugins import (
+    BODY_PARTICLES,
     KINDS,
+    WALL_CONTINUITY,
+    WALL_EXTRAPOLATED,
     Block,
     Body,
     Boundary,
     Kernel,
+    MaterialNeeds,
     Needs,
     NoOptions,
     Options,
     Plugin,
+    Requirement,
     Rheology,
     Scene,
     SceneContext,
     SceneSetup,
     Scheme,
+    ShearRateOptions,
     Stage,
+    model_rate,
 )
 from sphkit.api.probes import Probe
 from sphkit.api.state import Simulation
 
 __all__ = [
-    "BODY", "FLUID", "KINDS", "WALL", "Block", "Body", "Boundary", "ConfigError",
-    "InstabilityError", "Kernel", "Needs", "NoOptions", "Options", "ParticleSet", "Plugin",
-    "PluginError", "Probe", "Rheology", "Scene", "SceneContext", "SceneSetup", "Scheme",
-    "Simulation", "SolverError", "SphkitError", "Stage", "hookimpl",
+    "BODY", "BODY_PARTICLES", "FLUID", "KINDS", "WALL", "WALL_CONTINUITY", "WALL_EXTRAPOLATED",
+    "Block", "Body", "Boundary", "ConfigError", "InstabilityError", "Kernel", "MaterialNeeds",
+    "Needs", "NoOptions", "Options", "ParticleSet", "Plugin", "PluginError", "Probe",
+    "Requirement", "Rheology", "Scene", "SceneContext", "SceneSetup", "Scheme",
+    "ShearRateOptions", "Simulation", "SolverError", "SphkitError", "Stage", "hookimpl",
+    "model_rate",
 ]
