@@ -20,7 +20,8 @@ import math
 import numpy as np
 from pydantic import Field
 
-from sphkit.api import FLUID, Needs, Options, Scheme, Stage
+from sphkit.api import FLUID, Needs, Options, Requirement, Scheme, Stage
+from sphkit.api.plugins import WALL_EXTRAPOLATED
 from sphkit.sph import terms
 from sphkit.sph.jit import jit, prange
 from sphkit.sph.kernel_ops import kernel_ops
@@ -92,6 +93,15 @@ class EDAC(Scheme):
                   if needs.strain_rate else []),
                 Stage("forces", forces + (("viscous_shao_lo",) if needs.viscous else ())),
                 Stage("integrate", ("kdk",))]
+
+    @classmethod
+    def requires(cls, options: EDACOptions, needs: Needs) -> tuple[Requirement, ...]:
+        """Walls need their pressure from the boundary; their viscous velocity if it has one."""
+        return (Requirement("boundary", capability=(WALL_EXTRAPOLATED,),
+                            purpose="wall pressure extrapolated from the fluid"),
+                Requirement("boundary", field="vel_wall", optional=True, fallback="vel",
+                            purpose="the velocity walls show the viscous term"),
+                ) if needs.walls else ()
 
     @classmethod
     def fields(cls, options: EDACOptions, needs: Needs) -> tuple[str, ...]:
