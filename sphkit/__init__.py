@@ -28,7 +28,7 @@ _LAZY = {
     "load_config": "sphkit.engine.config",
     "run": "sphkit.engine.runner",
     "open_run": "sphkit.engine.runner",
-    "compare": "sphkit.study.compare",
+    "compare": "sphkit.study.execution",
 }
 
 __all__ = ["Config", "ConfigError", "compare", "InstabilityError", "PluginError", "SolverError",

@@ -47,8 +47,9 @@ def _cmd_plugins(args: argparse.Namespace) -> int:
 
 
 def _cmd_compare(args: argparse.Namespace) -> int:
+    from sphkit.study.execution import compare
+    from sphkit.study.scoring import completed_mask
     from sphkit.study.spec import load_study
-    from sphkit.study.compare import compare, completed_mask
 
     study = load_study(args.study, overrides=args.set or None, output=args.output,
                        processes=args.processes, scheduler=args.scheduler)
@@ -63,7 +64,9 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from sphkit.api.errors import ConfigError
-    from sphkit.study.compare import format_metrics, open_metrics, open_study
+    from sphkit.study.merge import open_metrics, open_study, open_trade
+    from sphkit.study.scoring import format_costs, format_metrics
+    from sphkit.study.trade import format_trade
 
     path = Path(args.dataset)
     if not path.is_file():
@@ -77,12 +80,16 @@ def _cmd_plot(args: argparse.Namespace) -> int:
         raise ConfigError(f"{str(path)!r} is not a study dataset (no case dimension); "
                           "sphkit plot redraws the output of sphkit compare")
     met = open_metrics(path)
+    trade = open_trade(path)
     out_dir = Path(args.output_dir) if args.output_dir else path.parent
     files = plot_study(ds, met, directory=out_dir, stem=path.stem, times=args.times,
-                       probes=args.probe)
+                       probes=args.probe, trade=trade)
     print(ds.attrs.get("summary", ""))
     if met is not None:
         print(format_metrics(met))
+    print(format_costs(ds))
+    if trade is not None:
+        print(format_trade(trade))
     print(f"wrote {len(files)} plots: " + ", ".join(str(f) for f in files))
     return 0
 
@@ -117,7 +124,8 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("-q", "--quiet", action="store_true",
                    help="print only the summary line (no per-case lines or tables)")
     c.set_defaults(func=_cmd_compare)
-    pt = sub.add_parser("plot", help="redraw the plots of a saved study dataset")
+    pt = sub.add_parser("plot", help="redraw the plots of a saved study dataset, reprint its "
+                                     "tables and the trade's answer line")
     pt.add_argument("dataset", help="the study's netCDF file (written by sphkit compare)")
     pt.add_argument("--times", type=float, nargs="+", metavar="T",
                     help="probe times (s) at which vector probes are drawn")

@@ -17,16 +17,10 @@ import xarray as xr
 from sphkit.cli import main
 from sphkit.engine.runner import open_run
 from sphkit.reference import metrics, validation
+from sphkit.study.execution import CaseResult, compare
+from sphkit.study.merge import merge_cases, open_metrics, open_study
+from sphkit.study.scoring import score_case, study_metrics
 from sphkit.study.spec import Reference, study_from_dict
-from sphkit.study.compare import (
-    CaseResult,
-    compare,
-    merge_cases,
-    open_metrics,
-    open_study,
-    score_case,
-    study_metrics,
-)
 
 KO = "dambreak_front_KO1996_experiment_pysph"
 
@@ -59,7 +53,8 @@ label = "self"
 """
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
-DROP = ["case_file", "config", "wall_time", "particle_steps_per_second"]
+DROP = ["case_file", "config", "wall_time", "particle_steps_per_second", "step_time",
+        "compile_time", "peak_memory"]  # measured, so they differ between executors
 
 
 @pytest.fixture(scope="module")
@@ -190,7 +185,7 @@ def _crash_or_complete(name, raw, source, output, threads):
 
 
 def test_a_worker_process_that_dies_fails_only_its_own_case(tmp_path):
-    from sphkit.study.compare import _Job, _run_local
+    from sphkit.study.execution import _Job, _run_local
 
     names = ["a", "crash", "b", "c"]
     jobs = [_Job(i, n, (n, {}, "", str(tmp_path / f"{n}.nc"), 1)) for i, n in enumerate(names)]

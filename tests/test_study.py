@@ -191,7 +191,7 @@ def test_references_resolve_and_check_probes_and_cases(study):
      r"transform = 'dambreak': unknown transform\. Did you mean 'dam_break_front'\?"),
     (f'{{ data = "{KO}", probe = "front", time = 0.01 }}',
      r"reference.time = 0.01: probe 'front' is a scalar series"),
-    ('{ probe = "front" }', r"must be a table with either data = "),
+    ('{ probe = "front" }', r"must be a table with one of data = "),
     (f'{{ data = "{KO}", probe = "front", tolerance = 1 }}',
      r"unknown key 'reference.tolerance'"),
 ])

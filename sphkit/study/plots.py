@@ -5,7 +5,9 @@ scene provides.
   markers (in the reference's variables when it names a transform);
 - every vector probe (on ``<name>_point``): one panel per chosen time, a line per case over
   the point coordinate ``<name>_x`` (or the point index when points are (x, y) pairs);
-- the metrics: one panel per statistic, a bar per case and reference.
+- the metrics: one panel per statistic, a bar per case and reference;
+- the trade (a study with ``[trade]``): the Pareto plot of error against cost
+  (:func:`sphkit.study.trade.plot_trade`).
 
 Figures are built with :class:`matplotlib.figure.Figure` (no pyplot state, no GUI backend)
 and saved as PNG.
@@ -25,8 +27,9 @@ import numpy as np
 import xarray as xr
 
 from sphkit.api.errors import SphkitError
+from sphkit.study.scoring import STATS, completed_mask, point_coordinate, time_index
 from sphkit.study.spec import CaseInfo, Reference, references_from_specs
-from sphkit.study.compare import STATS, completed_mask, point_coordinate, time_index
+from sphkit.study.trade import plot_trade
 
 
 def _figure(**kw: Any) -> Any:
@@ -225,10 +228,12 @@ def plot_metrics(metrics: xr.Dataset, path: Path) -> Path | None:
 def plot_study(ds: xr.Dataset, metrics: xr.Dataset | None = None, *,
                directory: str | Path = ".", stem: str = "study",
                times: Sequence[float] | None = None,
-               probes: Sequence[str] | None = None) -> list[Path]:
+               probes: Sequence[str] | None = None,
+               trade: xr.Dataset | None = None) -> list[Path]:
     """Draw every comparison plot of a study dataset as ``<directory>/<stem>_<probe>.png``
-    (and ``<stem>_metrics.png``); returns the files written. ``times`` and ``probes``
-    default to the study's ``[plot]`` table, then to every probe at three times."""
+    (and ``<stem>_metrics.png``, and ``<stem>_pareto.png`` from the ``trade`` group);
+    returns the files written. ``times`` and ``probes`` default to the study's ``[plot]``
+    table, then to every probe at three times."""
     _figure()  # fail early, with the install hint, if matplotlib is missing
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
@@ -255,6 +260,8 @@ def plot_study(ds: xr.Dataset, metrics: xr.Dataset | None = None, *,
         p = plot_metrics(metrics, directory / f"{stem}_metrics.png")
         if p is not None:
             out.append(p)
+    if trade is not None:
+        out.append(plot_trade(trade, directory / f"{stem}_pareto.png"))
     return out
 
 

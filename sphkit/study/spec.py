@@ -7,11 +7,14 @@ A study file (TOML, YAML or JSON) reads::
     mode = "product"                     # or "zip"
     reference = { data = "dambreak_front_KO1996_experiment_pysph", probe = "front",
                   transform = "dam_break_front" }    # or { case = "<case name>" }
+                                                     # or { exact = "<solution name>" }
     [overrides]                          # applied to every case
     "run.end_time" = 0.3
     [vary]                               # dotted key -> list of values
     "scene.dx" = [0.012, 0.006]
     "scheme.artificial_viscosity" = [0.05, 0.1]
+    [trade]                              # optional: the speed/accuracy trade
+    bounds = "front vs KO1996 eL2 < 0.1 and density_error < 0.02"
 
 :func:`load_study` validates the study and every case config (and builds each case's scene
 geometry, which is cheap, to learn its probes) before anything runs, so a typo in the tenth
@@ -128,6 +131,45 @@ class CaseReference(_Strict):
     label: str | None = Field(None, description="name of this reference in tables and plots")
 
 
+class ExactReference(_Strict):
+    """A named exact solution (:data:`sphkit.study.exact.SOLUTIONS`), evaluated per case."""
+
+    exact: str = Field(description="name of the exact solution, e.g. "
+                                   "'taylor_green_kinetic_energy'")
+    probe: str | None = Field(None, description="the probe variable (default: the "
+                                                "solution's own)")
+    time: float | None = Field(None, ge=0, description="profile solutions: the probe_time "
+                                                       "(s) of the profile (default: last)")
+    label: str | None = Field(None, description="name of this reference in tables and plots")
+
+
+class ConvergenceSpec(_Strict):
+    """Self-convergence: Richardson extrapolation of one scalar over the resolutions."""
+
+    probe: str = Field(description="a scalar probe of the cases, e.g. 'kinetic_energy'")
+    time: float | None = Field(None, ge=0, description="the probe_time (s) at which it is "
+                                                       "taken (default: the last sample)")
+    by: str = Field("scene.dx", description="the varied key that is the resolution h (m)")
+    tolerance: float = Field(0.1, gt=0, description="relative spread of the triples' orders "
+                                                    "beyond which a warning says the "
+                                                    "sequence is outside the asymptotic range")
+
+
+class TradeSpec(_Strict):
+    """The speed/accuracy trade of the study (see :mod:`sphkit.study.trade`)."""
+
+    error: str | None = Field(None, description="the error quantity of the Pareto front "
+                                                "(default: eL2 of the first reference, else "
+                                                "richardson_error)")
+    cost: Literal["wall_time", "step_time", "compile_time", "steps", "peak_memory"] = Field(
+        "step_time", description="the cost axis: stepping wall time without compilation "
+                                 "(default), or another cost column")
+    bounds: str | list[str] | None = Field(
+        None, description="'<quantity> < <number> and ...' (or a list of clauses): the "
+                          "answer is the cheapest case meeting them all")
+    convergence: ConvergenceSpec | None = Field(None, description="self-convergence table")
+
+
 class PlotSpec(_Strict):
     """What the comparison plots show."""
 
@@ -150,7 +192,8 @@ class StudySpec(_Strict):
                                       description="dotted config key -> value, every case")
     names: list[str] | None = Field(None, description="case names in case order")
     reference: dict[str, Any] | list[dict[str, Any]] | None = Field(
-        None, description="{ data = ..., probe = ... } or { case = ... }, or a list of them")
+        None, description="{ data = ..., probe = ... }, { case = ... } or { exact = ... }, "
+                          "or a list of them")
     output: str | None = Field(None, description="study netCDF path (default: <study stem>.nc)")
     processes: int | None = Field(
         None, ge=0, description="local worker processes (default: the number of cores; 0 runs "
@@ -159,6 +202,7 @@ class StudySpec(_Strict):
     particle_fields: bool = Field(
         True, description="keep per-particle fields when every case has the same particles")
     plot: PlotSpec = Field(default_factory=PlotSpec, description="plot options")
+    trade: TradeSpec | None = Field(None, description="the speed/accuracy trade")
 
 
 # -- resolved objects ----------------------------------------------------------------------
@@ -178,13 +222,14 @@ class ProbeInfo:
 class Reference:
     """A resolved reference: the data arrays are loaded, paths are absolute."""
 
-    kind: Literal["data", "case"]
+    kind: Literal["data", "case", "exact"]
     label: str
     probe: str
     time: float | None = None
     transform: str | None = None
     case: str | None = None
     data: str | None = None  # shipped name or absolute path
+    exact: str | None = None  # name of an exact solution
     x_name: str | None = None
     y_name: str | None = None
     x_range: tuple[float, float] | None = None
@@ -198,6 +243,8 @@ class Reference:
             out.update(data=self.data, x=self.x_name, y=self.y_name)
             if self.x_range is not None:
                 out["x_range"] = list(self.x_range)
+        elif self.kind == "exact":
+            out["exact"] = self.exact
         else:
             out["case"] = self.case
         if self.time is not None:
@@ -221,6 +268,7 @@ class Case:
     output: Path
     end_time: float
     probes: dict[str, ProbeInfo]
+    config: Config | None = None
 
 
 @dataclass
@@ -236,6 +284,7 @@ class Study:
     output: Path
     processes: int
     scheduler: str | None
+    trade: TradeSpec | None = None
 
     @property
     def cases_dir(self) -> Path:
@@ -272,6 +321,7 @@ class Study:
             "names": [c.name for c in self.cases],
             "reference": [r.spec() for r in self.references],
             "plot": self.spec.plot.model_dump(mode="json"),
+            "trade": self.trade.model_dump(mode="json") if self.trade else None,
         }, default=str)
 
 
@@ -342,12 +392,13 @@ def study_from_dict(raw: dict[str, Any], directory: str | Path = ".", *,
             continue
         cases.append(Case(index=i, name=name, values=values, raw=case_raw,
                           output=Path(cfg.run.output), end_time=cfg.run.end_time,
-                          probes=probes))
+                          probes=probes, config=cfg))
     if errors:
         raise ConfigError(where + _case_errors(errors, len(combos)))
 
     refs = _references(spec.reference, directory, cases, where)
     _check_plot(spec.plot, cases, where)
+    trade = _check_trade(spec.trade, cases, refs, vary, where) if spec.trade else None
     sched = scheduler if scheduler is not None else spec.scheduler
     if sched:
         try:
@@ -361,7 +412,8 @@ def study_from_dict(raw: dict[str, Any], directory: str | Path = ".", *,
     elif procs < 0:
         raise ConfigError(f"{where}processes = {procs}: must be an integer >= 0")
     return Study(spec=spec, path=path, base=base, varied=list(vary), cases=cases,
-                 references=refs, output=out, processes=int(procs), scheduler=sched or None)
+                 references=refs, output=out, processes=int(procs), scheduler=sched or None,
+                 trade=trade)
 
 
 def available_cores() -> int:
@@ -601,9 +653,12 @@ def references_from_specs(specs: list[dict[str, Any]], directory: str | Path = "
 
 
 def _one_reference(raw: Any, directory: str | Path, where: str) -> Reference:
-    if not isinstance(raw, dict) or ("data" in raw) == ("case" in raw):
-        raise ConfigError(f"{where} = {raw!r}: must be a table with either data = <shipped "
-                          "name or CSV path> and probe = <probe>, or case = <case name>")
+    if not isinstance(raw, dict) or sum(k in raw for k in ("data", "case", "exact")) != 1:
+        raise ConfigError(f"{where} = {raw!r}: must be a table with one of data = <shipped "
+                          "name or CSV path> and probe = <probe>, case = <case name>, or "
+                          "exact = <exact solution>")
+    if "exact" in raw:
+        return _exact_reference(raw, where)
     model: type[BaseModel] = DataReference if "data" in raw else CaseReference
     try:
         r = model.model_validate(raw)
@@ -648,6 +703,47 @@ def _one_reference(raw: Any, directory: str | Path, where: str) -> Reference:
                      transform=r.transform, case=r.case)
 
 
+def _exact_reference(raw: dict[str, Any], where: str) -> Reference:
+    from sphkit.study.exact import SOLUTIONS
+
+    try:
+        r = ExactReference.model_validate(raw)
+    except ValidationError as exc:
+        raise ConfigError(format_validation_error(exc, where, ExactReference, None)) from None
+    if r.exact not in SOLUTIONS:
+        raise ConfigError(f"{where}.exact = {r.exact!r}: unknown exact solution."
+                          f"{did_you_mean(r.exact, SOLUTIONS)} Known: {', '.join(SOLUTIONS)}")
+    sol = SOLUTIONS[r.exact]
+    if r.time is not None and sol.form == "series":
+        raise ConfigError(f"{where}.time = {r.time}: {r.exact!r} compares a whole time "
+                          "series; drop time")
+    probe = r.probe or sol.probe
+    label = r.label or (f"{probe} vs {r.exact}" + (f" at t={r.time:g} s" if r.time is not None
+                                                   else ""))
+    return Reference(kind="exact", label=label, probe=probe, time=r.time, exact=r.exact)
+
+
+def _check_exact(ref: Reference, cases: list[Case], where: str) -> None:
+    """Every case must be one the exact solution applies to (scene, rheology, forcing)."""
+    from sphkit.study.exact import SOLUTIONS, NoExactSolutionError
+
+    sol = SOLUTIONS[str(ref.exact)]
+    bad: dict[str, list[str]] = {}
+    for c in cases:
+        if c.config is None:
+            continue
+        try:
+            sol.check(c.config)
+        except NoExactSolutionError as exc:
+            bad.setdefault(str(exc), []).append(c.name)
+    if bad:
+        msg, who = next(iter(bad.items()))
+        whom = "every case" if len(who) == len(cases) else "cases " + ", ".join(map(repr, who))
+        raise ConfigError(f"{where}exact = {ref.exact!r} ({whom}): {msg}. Exact solutions: "
+                          + "; ".join(f"{s.name} ({', '.join(s.scenes)})"
+                                      for s in SOLUTIONS.values()))
+
+
 def _references(raw: dict[str, Any] | list[dict[str, Any]] | None, directory: Path,
                 cases: list[Case], where: str) -> list[Reference]:
     if raw is None:
@@ -662,6 +758,8 @@ def _references(raw: dict[str, Any] | list[dict[str, Any]] | None, directory: Pa
     out: list[Reference] = []
     for i, ref in enumerate(refs):
         at = "reference" if len(refs) == 1 else f"reference.{i}"
+        if ref.kind == "exact":
+            _check_exact(ref, cases, f"{where}{at}.")
         if ref.kind == "case" and ref.case not in names:
             raise ConfigError(f"{where}{at}.case = {ref.case!r}: no case of that name."
                               f"{did_you_mean(str(ref.case), names)} Cases: "
@@ -686,6 +784,11 @@ def _references(raw: dict[str, Any] | list[dict[str, Any]] | None, directory: Pa
                 if late:
                     raise ConfigError(f"{where}{at}.time = {ref.time} s is after "
                                       f"run.end_time of cases {', '.join(map(repr, late))}")
+            if ref.kind == "exact" and info.vector != _exact_vector(ref):
+                raise ConfigError(f"{where}{at}.probe = {probe!r}: exact = {ref.exact!r} "
+                                  f"compares a {'vector' if not info.vector else 'scalar'} "
+                                  f"probe, and {probe!r} is a "
+                                  f"{'vector' if info.vector else 'scalar'} probe")
             if ref.kind == "data" and info.vector:
                 if ref.time is None:
                     raise ConfigError(f"{where}{at}: probe {probe!r} is a vector probe; "
@@ -707,6 +810,110 @@ def _references(raw: dict[str, Any] | list[dict[str, Any]] | None, directory: Pa
     return out
 
 
+def _exact_vector(ref: Reference) -> bool:
+    from sphkit.study.exact import SOLUTIONS
+
+    return SOLUTIONS[str(ref.exact)].vector
+
+
+def _check_trade(trade: TradeSpec, cases: list[Case], refs: list[Reference],
+                 vary: dict[str, list[Any]], where: str) -> TradeSpec:
+    """Check the [trade] table against the study before anything runs; returns it with the
+    error quantity filled in."""
+    from sphkit.study.trade import (
+        LARGER_IS_BETTER,
+        RICHARDSON,
+        known_quantities,
+        parse_bounds,
+        resolve_quantity,
+    )
+
+    conv = trade.convergence
+    if conv is not None:
+        if conv.by not in vary:
+            raise ConfigError(f"{where}trade.convergence.by = {conv.by!r}: not a varied key."
+                              f"{did_you_mean(conv.by, list(vary))} Varied: {', '.join(vary)}")
+        bad = [v for v in vary[conv.by] if isinstance(v, bool)
+               or not isinstance(v, int | float) or not v > 0]
+        if bad:
+            raise ConfigError(f"{where}trade.convergence.by = {conv.by!r}: its values must be "
+                              f"positive numbers (a resolution h); got {bad}")
+        common = set.intersection(*(set(c.probes) for c in cases))
+        if conv.probe not in common:
+            raise ConfigError(f"{where}trade.convergence.probe = {conv.probe!r}: not a probe "
+                              f"of every case.{did_you_mean(conv.probe, common)} Probes: "
+                              f"{', '.join(sorted(common))}")
+        if cases[0].probes[conv.probe].vector:
+            raise ConfigError(f"{where}trade.convergence.probe = {conv.probe!r}: a vector "
+                              "probe; Richardson extrapolation takes a scalar probe")
+        late = [c.name for c in cases if conv.time is not None
+                and conv.time > c.end_time * (1 + 1e-9)]
+        if late:
+            raise ConfigError(f"{where}trade.convergence.time = {conv.time} s is after "
+                              f"run.end_time of cases {', '.join(map(repr, late))}")
+        others = [k for k in vary if k != conv.by]
+        groups: dict[str, set[str]] = {}
+        for c in cases:
+            key = ", ".join(f"{k} = {_label(c.values[k])}" for k in others) or "all cases"
+            groups.setdefault(key, set()).add(_label(c.values[conv.by]))
+        few = {k: sorted(v) for k, v in groups.items() if len(v) < 3}
+        if few:
+            k, v = next(iter(few.items()))
+            raise ConfigError(f"{where}trade.convergence: an observed order needs at least "
+                              f"three resolutions ({conv.by}) per group; {k} has {len(v)}: "
+                              f"{', '.join(v)}")
+    diags = _diagnostics_of(cases[0]) if _needs_diagnostics(trade, refs, conv) else []
+    known = known_quantities([r.label for r in refs], diags, conv is not None)
+    error = trade.error
+    if error is None:
+        if refs:
+            error = f"{refs[0].label} eL2"
+        elif conv is not None:
+            error = RICHARDSON
+        else:
+            raise ConfigError(f"{where}trade: no error to trade against cost: give a "
+                              "reference, trade.convergence, or trade.error = <quantity>")
+    error = resolve_quantity(error, known, f"{where}trade.error")
+    if error.rsplit(" ", 1)[-1] in LARGER_IS_BETTER:
+        raise ConfigError(f"{where}trade.error = {error!r}: larger is better for that "
+                          "quantity; the error axis needs smaller-is-better (eL2, RMSE, MAE, "
+                          "NRMSE, a diagnostic, or richardson_error)")
+    parse_bounds(trade.bounds, known, f"{where}trade.bounds")
+    return trade.model_copy(update={"error": error})
+
+
+def _needs_diagnostics(trade: TradeSpec, refs: list[Reference],
+                       conv: ConvergenceSpec | None) -> bool:
+    """Whether the bounds or the error name something that is not a reference statistic,
+    a cost or the convergence error (then the scheme's diagnostics are looked up)."""
+    from sphkit.study.trade import known_quantities, parse_bounds
+
+    known = known_quantities([r.label for r in refs], (), conv is not None)
+    try:
+        parse_bounds(trade.bounds, known)
+        if trade.error is not None:
+            from sphkit.study.trade import resolve_quantity
+
+            resolve_quantity(trade.error, known, "trade.error")
+    except ConfigError:
+        return True
+    return False
+
+
+def _diagnostics_of(case: Case) -> list[str]:
+    """The per-frame diagnostics the case's scheme records: its scheme is assembled and
+    initialised for the case (no step is taken) and asked for them."""
+    from sphkit.engine.assembly import assemble
+
+    assert case.config is not None
+    try:
+        sim = assemble(case.config)
+        sim.scheme.initialise()
+        return sorted(sim.scheme.diagnostics())
+    except SphkitError:
+        return []
+
+
 def _check_plot(plot: PlotSpec, cases: list[Case], where: str) -> None:
     common = set.intersection(*(set(c.probes) for c in cases))
     for p in plot.probes or []:
@@ -715,7 +922,8 @@ def _check_plot(plot: PlotSpec, cases: list[Case], where: str) -> None:
                               f"{did_you_mean(p, common)} Probes: {', '.join(sorted(common))}")
 
 
-__all__ = ["CaseInfo", "CaseReference", "DataReference", "PlotSpec", "ProbeInfo", "Reference",
+__all__ = ["CaseInfo", "CaseReference", "ConvergenceSpec", "DataReference", "ExactReference",
+           "PlotSpec", "TradeSpec", "ProbeInfo", "Reference",
            "Study", "StudySpec", "TRANSFORMS", "Case", "case_dir", "dam_break_front", "expand",
            "load_reference_data", "load_study", "read_csv_table", "references_from_specs",
            "resolve_transform", "study_from_dict", "value_label"]
