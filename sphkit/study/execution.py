@@ -279,7 +279,7 @@ def compare(study: str | Path | Study, *, overrides: dict[str, Any] | list[str] 
     results = run_cases(study, report, scheduler=sched)
     ds = merge_cases(study, results)
     met = study_metrics(ds, study.references)
-    trade = study_trade(ds, met, study.spec.trade) if study.spec.trade is not None else None
+    trade = study_trade(ds, met, study.trade) if study.trade is not None else None
     write_study(ds, study.output, met, trade)
     report(ds.attrs["summary"])
     report(f"wrote {study.output}")

@@ -27,6 +27,7 @@ import numpy as np
 import xarray as xr
 
 from sphkit.api.errors import SphkitError
+from sphkit.study.exact import compare_exact
 from sphkit.study.scoring import STATS, completed_mask, point_coordinate, time_index
 from sphkit.study.spec import CaseInfo, Reference, references_from_specs
 from sphkit.study.trade import plot_trade
@@ -124,6 +125,13 @@ def plot_scalar_probe(ds: xr.Dataset, probe: str, refs: Sequence[Reference], pat
         bold = name in ref_cases
         ax.plot(x, y, color="black" if bold else color, lw=2.2 if bold else 1.4,
                 label=name + (" (reference)" if bold else ""))
+    exact = [r for r in mine if r.kind == "exact"] if fn is None else []
+    for r in exact:  # each case's own exact solution, dashed in the case's colour
+        for i, color in zip(range(ds.sizes["case"]), _colors(ds.sizes["case"]), strict=True):
+            pair = compare_exact(ds, i, str(r.exact), probe, None, time_index) if ok[i] else None
+            if pair is not None and pair[0].shape == t.shape:
+                ax.plot(t, pair[0], "--", color=color, lw=1.0,
+                        label=f"{r.label} (dashed)" if i == int(np.argmax(ok)) else None)
     for r in mine:
         same_axes = r.transform == (scaled.transform if scaled else None)
         if r.kind == "data" and r.x is not None and same_axes:

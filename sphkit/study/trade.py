@@ -368,11 +368,15 @@ def study_trade(ds: xr.Dataset, metrics: xr.Dataset | None, spec: Any) -> xr.Dat
     extra: dict[str, np.ndarray] = {}
     if spec.convergence is not None:
         values[RICHARDSON], summaries, extra = _convergence(ds, spec.convergence)
+    n = ds.sizes["case"]
+    for q in _named(spec):  # e.g. a diagnostic no completed case recorded: NaN, not an error
+        if q not in values and q.replace(" ", "_") not in values:
+            values[q] = np.full(n, np.nan)
     names = list(values)
     cases = [str(c) for c in ds["case"].values]
-    error_q = resolve_quantity(spec.error, names, "trade.error") if spec.error else None
-    if error_q is None:
+    if not spec.error:
         raise ConfigError("trade.error: no error quantity (load_study chooses one)")
+    error_q = resolve_quantity(spec.error, names, "trade.error")
     table = np.column_stack([values[q] for q in names])
     tr = xr.Dataset(
         {"value": (("case", "quantity"), table,
@@ -394,6 +398,17 @@ def study_trade(ds: xr.Dataset, metrics: xr.Dataset | None, spec: Any) -> xr.Dat
     tr.attrs["answer"] = ev["answer"]
     tr.attrs["warnings"] = json.dumps(ev["warnings"])
     return tr
+
+
+def _named(spec: Any) -> list[str]:
+    """The quantity names the error and the bounds of a trade spec use, as written."""
+    out = [_normal(spec.error)] if spec.error else []
+    for part in _bounds_list(spec.bounds):
+        for clause in re.split(r"\s+and\s+", part.strip(), flags=re.I):
+            m = _CLAUSE.match(clause)
+            if m is not None:
+                out.append(_normal(m["q"]))
+    return out
 
 
 def _plain(x: Any) -> Any:
