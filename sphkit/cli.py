@@ -87,7 +87,9 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     print(ds.attrs.get("summary", ""))
     if met is not None:
         print(format_metrics(met))
-    print(format_costs(ds))
+    costs = format_costs(ds)
+    if costs:
+        print(costs)
     if trade is not None:
         print(format_trade(trade))
     print(f"wrote {len(files)} plots: " + ", ".join(str(f) for f in files))

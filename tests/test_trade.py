@@ -21,15 +21,14 @@ from sphkit.engine.config import load_config
 from sphkit.reference import analytic
 from sphkit.study.exact import SOLUTIONS
 from sphkit.study.merge import open_study, open_trade
+from sphkit.study.quantities import Bound, parse_bounds
 from sphkit.study.scoring import score_case
 from sphkit.study.spec import Reference, study_from_dict
 from sphkit.study.trade import (
-    Bound,
     answer_line,
     evaluate_saved,
     observed_order,
     pareto_front,
-    parse_bounds,
     richardson,
 )
 
@@ -55,6 +54,9 @@ def test_observed_order_with_unequal_refinement_ratios():
     q = 2.0 - 5.0 * h**2
     assert observed_order(h, q) == pytest.approx(2.0, rel=1e-12)
     assert richardson(h, q).extrapolated == pytest.approx(2.0, rel=1e-12)
+    # ratios 1.25 and 2 with p = 1.7: a fixed-point iteration of the same equation diverges
+    h = np.array([1e-4, 1.25e-4, 2.5e-4])
+    assert observed_order(h, 1e-3 + 2.0 * h**1.7) == pytest.approx(1.7, rel=1e-10)
 
 
 def test_noise_puts_the_sequence_outside_the_asymptotic_range():

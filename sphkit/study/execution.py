@@ -287,7 +287,9 @@ def compare(study: str | Path | Study, *, overrides: dict[str, Any] | list[str] 
         metrics_frame(met).to_csv(study.metrics_csv, index=False)
         report(format_metrics(met))
         report(f"wrote {study.metrics_csv}")
-    report(format_costs(ds))
+    costs = format_costs(ds)
+    if costs:
+        report(costs)
     if trade is not None:
         report(format_trade(trade))
     draw = study.spec.plot.enabled if plots is None else plots

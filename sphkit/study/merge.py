@@ -19,6 +19,7 @@ import numpy as np
 import xarray as xr
 
 from sphkit.api.errors import SphkitError
+from sphkit.study.quantities import COSTS
 from sphkit.study.result import CaseResult, summary
 from sphkit.study.spec import Study, value_label
 
@@ -26,9 +27,6 @@ RUN_STATS = {"wall_time": ("s", "wall-clock time of the run's time loop (as its 
                                 "records it)"),
              "steps": ("1", "time steps taken"),
              "mean_dt": ("s", "mean time step")}
-COSTS = ("wall_time", "step_time", "compile_time", "steps", "particle_steps_per_second",
-         "peak_memory")
-"""The cost columns of the metrics table and CSV, in order."""
 
 
 def _common_grid(grids: Sequence[np.ndarray]) -> tuple[np.ndarray, bool]:

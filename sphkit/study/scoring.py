@@ -13,10 +13,8 @@ import xarray as xr
 
 from sphkit.reference import metrics as _metrics
 from sphkit.study.exact import compare_exact
-from sphkit.study.merge import COSTS
+from sphkit.study.quantities import COSTS, STATS
 from sphkit.study.spec import CaseInfo, Reference, references_from_specs
-
-STATS = ("r", "MAE", "RMSE", "NSE", "NRMSE", "eL2")
 
 
 def _case_info(ds: xr.Dataset, i: int) -> CaseInfo:

@@ -47,6 +47,13 @@ from sphkit.engine.config import (
     set_dotted,
     validate_config,
 )
+from sphkit.study.quantities import (
+    LARGER_IS_BETTER,
+    RICHARDSON,
+    known_quantities,
+    parse_bounds,
+    resolve_quantity,
+)
 
 # -- transforms of a probe series into a reference's variables ---------------------------
 
@@ -820,14 +827,6 @@ def _check_trade(trade: TradeSpec, cases: list[Case], refs: list[Reference],
                  vary: dict[str, list[Any]], where: str) -> TradeSpec:
     """Check the [trade] table against the study before anything runs; returns it with the
     error quantity filled in."""
-    from sphkit.study.trade import (
-        LARGER_IS_BETTER,
-        RICHARDSON,
-        known_quantities,
-        parse_bounds,
-        resolve_quantity,
-    )
-
     conv = trade.convergence
     if conv is not None:
         if conv.by not in vary:
@@ -886,14 +885,10 @@ def _needs_diagnostics(trade: TradeSpec, refs: list[Reference],
                        conv: ConvergenceSpec | None) -> bool:
     """Whether the bounds or the error name something that is not a reference statistic,
     a cost or the convergence error (then the scheme's diagnostics are looked up)."""
-    from sphkit.study.trade import known_quantities, parse_bounds
-
     known = known_quantities([r.label for r in refs], (), conv is not None)
     try:
         parse_bounds(trade.bounds, known)
         if trade.error is not None:
-            from sphkit.study.trade import resolve_quantity
-
             resolve_quantity(trade.error, known, "trade.error")
     except ConfigError:
         return True

@@ -34,88 +34,18 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
-from sphkit.api.errors import ConfigError, did_you_mean
-from sphkit.study.merge import COSTS
-from sphkit.study.scoring import STATS, completed_mask, time_index
-
-LARGER_IS_BETTER = ("r", "NSE", "particle_steps_per_second")
-CASE_QUANTITIES = (*COSTS, "n_particles")
-#: cost quantities the Pareto front may use (smaller is cheaper)
-COST_AXES = ("wall_time", "step_time", "compile_time", "steps", "peak_memory")
-RICHARDSON = "richardson_error"
-
-
-# -- bounds ----------------------------------------------------------------------------------
-@dataclass(frozen=True)
-class Bound:
-    """One clause ``<quantity> <op> <value>``; ``text`` as written."""
-
-    quantity: str
-    op: str
-    value: float
-    text: str
-
-    def holds(self, x: float) -> bool:
-        """Whether x meets the bound (NaN never does)."""
-        if not math.isfinite(x):
-            return False
-        return {"<": x < self.value, "<=": x <= self.value, ">": x > self.value,
-                ">=": x >= self.value}[self.op]
-
-    def excess(self, x: float) -> float:
-        """How far x is outside the bound, relative to |value| (0 inside; inf for NaN)."""
-        if not math.isfinite(x):
-            return math.inf
-        if self.holds(x):
-            return 0.0
-        gap = x - self.value if self.op in ("<", "<=") else self.value - x
-        return gap / abs(self.value) if self.value != 0 else gap
-
-
-_CLAUSE = re.compile(r"^\s*(?P<q>.+?)\s*(?P<op><=|>=|<|>)\s*"
-                     r"(?P<v>[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*(?P<pct>%)?\s*$")
-
-
-def _normal(name: str) -> str:
-    return " ".join(name.split())
-
-
-def resolve_quantity(name: str, known: Sequence[str], where: str) -> str:
-    """``name`` as one of ``known`` (spaces collapsed; ``density error`` also matches
-    ``density_error``), else a ConfigError naming the known quantities."""
-    q = _normal(name)
-    if q in known:
-        return q
-    under = q.replace(" ", "_")
-    if under in known:
-        return under
-    raise ConfigError(f"{where}: unknown quantity {q!r}.{did_you_mean(q, list(known))} "
-                      f"Known: {', '.join(known)}")
-
-
-def parse_bounds(text: str | Sequence[str] | None, known: Sequence[str],
-                 where: str = "trade.bounds") -> list[Bound]:
-    """Bounds from ``"front eL2 < 0.03 and density_error < 2 %"`` (or a list of clauses).
-
-    Each clause is ``<quantity> <op> <number>`` with op one of <, <=, >, >=; a trailing ``%``
-    divides the number by 100. Quantities must be in ``known``."""
-    if text is None:
-        return []
-    parts = [text] if isinstance(text, str) else list(text)
-    clauses = [c for part in parts for c in re.split(r"\s+and\s+", part.strip(), flags=re.I)]
-    out = []
-    for clause in clauses:
-        m = _CLAUSE.match(clause)
-        if m is None:
-            raise ConfigError(f"{where} = {text!r}: cannot read {clause.strip()!r}: write "
-                              "'<quantity> < <number>' (or <=, >, >=; a trailing % divides "
-                              "by 100), clauses joined by 'and'")
-        value = float(m["v"]) / (100.0 if m["pct"] else 1.0)
-        q = resolve_quantity(m["q"], known, f"{where} ({clause.strip()!r})")
-        out.append(Bound(q, m["op"], value, f"{q} {m['op']} {value:g}"))
-    if not out:
-        raise ConfigError(f"{where} = {text!r}: no clause; write e.g. 'front eL2 < 0.03'")
-    return out
+from sphkit.api.errors import ConfigError
+from sphkit.study.quantities import (
+    CASE_QUANTITIES,
+    RICHARDSON,
+    STATS,
+    Bound,
+    parse_bounds,
+    resolve_quantity,
+)
+from sphkit.study.quantities import CLAUSE as _CLAUSE
+from sphkit.study.quantities import normal as _normal
+from sphkit.study.scoring import completed_mask, time_index
 
 
 # -- Pareto front ------------------------------------------------------------------------------
@@ -166,27 +96,44 @@ class Convergence:
 
 def observed_order(h: Sequence[float], q: Sequence[float]) -> float:
     """The order p of q(h) = q* + C h^p from three resolutions h1 < h2 < h3 (any ratios):
-    the root of |e32 / e21| (r21^p - s) / (r32^p - s) = r21^p with e21 = q2 - q1,
-    e32 = q3 - q2, r21 = h2 / h1, r32 = h3 / h2, s = sign(e32 / e21) (Celik et al. 2008,
-    J. Fluids Eng. 130:078001, by fixed-point iteration). NaN if a difference is zero."""
-    (h1, h2, h3), (q1, q2, q3) = h, q
+    the root of g(p) = ln|e32 / e21| + ln((r21^p - s) / (r32^p - s)) - p ln r21 with
+    e21 = q2 - q1, e32 = q3 - q2, r21 = h2 / h1, r32 = h3 / h2, s = sign(e32 / e21) (Celik
+    et al. 2008, J. Fluids Eng. 130:078001), bracketed on (0, 50] and bisected to round-off
+    (with equal ratios the root is ln|e32 / e21| / ln r). NaN if a difference is zero or
+    g has no root there."""
+    h1, h2, h3 = (float(v) for v in h)
+    q1, q2, q3 = (float(v) for v in q)
     e21, e32 = q2 - q1, q3 - q2
     if e21 == 0.0 or e32 == 0.0 or not all(map(math.isfinite, (e21, e32))):
         return math.nan
     r21, r32 = h2 / h1, h3 / h2
     s = math.copysign(1.0, e32 / e21)
     lr = math.log(abs(e32 / e21))
-    p = abs(lr) / math.log(r21)
-    for _ in range(500):
-        try:
-            qp = math.log((r21**p - s) / (r32**p - s))
-        except (ValueError, ZeroDivisionError, OverflowError):
-            return math.nan
-        new = abs(lr + qp) / math.log(r21)
-        if abs(new - p) <= 1e-15 * max(1.0, abs(p)):
-            return new
-        p = new
-    return p
+
+    def g(p: float) -> float:
+        a, b = r21**p - s, r32**p - s
+        if a <= 0.0 or b <= 0.0:  # s = 1 and p -> 0: the ratio tends to ln r21 / ln r32
+            return lr + math.log(math.log(r21) / math.log(r32)) - p * math.log(r21)
+        return lr + math.log(a / b) - p * math.log(r21)
+
+    grid = np.linspace(1e-6, 50.0, 2001)
+    vals = [g(float(p)) for p in grid]
+    for k in range(len(grid) - 1):
+        if vals[k] == 0.0:
+            return float(grid[k])
+        if (vals[k] > 0) != (vals[k + 1] > 0):
+            lo, hi, glo = float(grid[k]), float(grid[k + 1]), vals[k]
+            for _ in range(200):
+                mid = 0.5 * (lo + hi)
+                gm = g(mid)
+                if (gm > 0) == (glo > 0):
+                    lo, glo = mid, gm
+                else:
+                    hi = mid
+                if hi - lo <= 4e-16 * hi:
+                    break
+            return 0.5 * (lo + hi)
+    return math.nan
 
 
 def richardson(h: Sequence[float], q: Sequence[float], tolerance: float = 0.1
@@ -236,16 +183,6 @@ def richardson(h: Sequence[float], q: Sequence[float], tolerance: float = 0.1
 def diagnostic_names(ds: xr.Dataset) -> list[str]:
     """The per-frame scheme diagnostics of a study dataset (variables on (case, time))."""
     return [str(v) for v in ds.data_vars if ds[v].dims == ("case", "time")]
-
-
-def known_quantities(reference_labels: Sequence[str], diagnostics: Sequence[str] = (),
-                     convergence: bool = False) -> list[str]:
-    """Every quantity name a bound or an axis may use, in a fixed order."""
-    out = [f"{label} {s}" for label in reference_labels for s in STATS]
-    out += [*CASE_QUANTITIES, *[d for d in diagnostics if d not in CASE_QUANTITIES]]
-    if convergence:
-        out.append(RICHARDSON)
-    return out
 
 
 def case_quantities(ds: xr.Dataset, metrics: xr.Dataset | None) -> dict[str, np.ndarray]:
@@ -516,7 +453,6 @@ def plot_trade(tr: xr.Dataset, path: Any) -> Any:
     return path
 
 
-__all__ = ["Bound", "Convergence", "answer_line", "case_quantities", "diagnostic_names",
-           "evaluate_saved", "format_trade", "known_quantities", "observed_order",
-           "parse_bounds", "pareto_front", "plot_trade", "resolve_quantity", "richardson",
-           "study_trade"]
+__all__ = ["Convergence", "answer_line", "case_quantities", "diagnostic_names",
+           "evaluate_saved", "format_trade", "observed_order", "pareto_front", "plot_trade",
+           "richardson", "study_trade"]
