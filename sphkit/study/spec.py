@@ -861,7 +861,7 @@ def _check_trade(trade: TradeSpec, cases: list[Case], refs: list[Reference],
             raise ConfigError(f"{where}trade.convergence: an observed order needs at least "
                               f"three resolutions ({conv.by}) per group; {k} has {len(v)}: "
                               f"{', '.join(v)}")
-    diags = _diagnostics_of(cases[0]) if _needs_diagnostics(trade, refs, conv) else []
+    diags = _diagnostics_of(cases) if _needs_diagnostics(trade, refs, conv) else []
     known = known_quantities([r.label for r in refs], diags, conv is not None)
     error = trade.error
     if error is None:
@@ -895,18 +895,24 @@ def _needs_diagnostics(trade: TradeSpec, refs: list[Reference],
     return False
 
 
-def _diagnostics_of(case: Case) -> list[str]:
-    """The per-frame diagnostics the case's scheme records: its scheme is assembled and
-    initialised for the case (no step is taken) and asked for them."""
+def _diagnostics_of(cases: list[Case]) -> list[str]:
+    """The per-frame diagnostics the cases' schemes record: for the first case of each
+    scheme, the scheme is assembled and initialised (no step is taken) and asked for them."""
     from sphkit.engine.assembly import assemble
 
-    assert case.config is not None
-    try:
-        sim = assemble(case.config)
-        sim.scheme.initialise()
-        return sorted(sim.scheme.diagnostics())
-    except SphkitError:
-        return []
+    names: set[str] = set()
+    seen: set[str] = set()
+    for case in cases:
+        if case.config is None or case.config.scheme.name in seen:
+            continue
+        seen.add(case.config.scheme.name)
+        try:
+            sim = assemble(case.config)
+            sim.scheme.initialise()
+            names.update(sim.scheme.diagnostics())
+        except SphkitError:
+            continue
+    return sorted(names)
 
 
 def _check_plot(plot: PlotSpec, cases: list[Case], where: str) -> None:

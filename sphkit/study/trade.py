@@ -166,7 +166,7 @@ def richardson(h: Sequence[float], q: Sequence[float], tolerance: float = 0.1
     if bad:
         warn.append("not monotone convergence: " + "; ".join(bad))
     if not (math.isfinite(p) and p > 0):
-        warn.append(f"observed order {p:.3g} is not positive")
+        warn.append("no positive order p fits q = q* + C h^p on the finest three")
         q_inf = math.nan
     else:
         q_inf = float(q[0] + (q[0] - q[1]) / ((h[1] / h[0]) ** p - 1.0))
