@@ -241,8 +241,9 @@ def test_own_tests_hold_with_third_party_plugins(third_party_installed):
     reg = build_registry({})
     assert "third_party_scheme" in reg.names("scheme")
     blocked = build_registry({"SPHKIT_BLOCK_PLUGINS": "schemes"})
-    assert _from_sphkit(blocked, "scheme") == [] and blocked.names("scheme") == [
-        "third_party_scheme"]
+    # blocking sphkit's 'schemes' entry point leaves every other distribution's schemes
+    assert _from_sphkit(blocked, "scheme") == [] and "third_party_scheme" in blocked.names(
+        "scheme")
     own = distribution_registry("sphkit")
     assert "third_party_scheme" not in own.names("scheme")
     assert "third_party_model" not in own.names("rheology")

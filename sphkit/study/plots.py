@@ -5,7 +5,9 @@ scene provides.
   markers (in the reference's variables when it names a transform);
 - every vector probe (on ``<name>_point``): one panel per chosen time, a line per case over
   the point coordinate ``<name>_x`` (or the point index when points are (x, y) pairs);
-- the metrics: one panel per statistic, a bar per case and reference.
+- the metrics: one panel per statistic, a bar per case and reference;
+- the trade (a study with ``[trade]``): the Pareto plot of error against cost
+  (:func:`sphkit.study.trade.plot_trade`).
 
 Figures are built with :class:`matplotlib.figure.Figure` (no pyplot state, no GUI backend)
 and saved as PNG.
@@ -25,8 +27,10 @@ import numpy as np
 import xarray as xr
 
 from sphkit.api.errors import SphkitError
-from sphkit.study.compare import STATS, completed_mask, point_coordinate, time_index
+from sphkit.study.exact import compare_exact
+from sphkit.study.scoring import STATS, completed_mask, point_coordinate, time_index
 from sphkit.study.spec import CaseInfo, Reference, references_from_specs
+from sphkit.study.trade import plot_trade
 
 
 def _figure(**kw: Any) -> Any:
@@ -121,6 +125,13 @@ def plot_scalar_probe(ds: xr.Dataset, probe: str, refs: Sequence[Reference], pat
         bold = name in ref_cases
         ax.plot(x, y, color="black" if bold else color, lw=2.2 if bold else 1.4,
                 label=name + (" (reference)" if bold else ""))
+    exact = [r for r in mine if r.kind == "exact"] if fn is None else []
+    for r in exact:  # each case's own exact solution, dashed in the case's colour
+        for i, color in zip(range(ds.sizes["case"]), _colors(ds.sizes["case"]), strict=True):
+            pair = compare_exact(ds, i, str(r.exact), probe, None, time_index) if ok[i] else None
+            if pair is not None and pair[0].shape == t.shape:
+                ax.plot(t, pair[0], "--", color=color, lw=1.0,
+                        label=f"{r.label} (dashed)" if i == int(np.argmax(ok)) else None)
     for r in mine:
         same_axes = r.transform == (scaled.transform if scaled else None)
         if r.kind == "data" and r.x is not None and same_axes:
@@ -225,10 +236,12 @@ def plot_metrics(metrics: xr.Dataset, path: Path) -> Path | None:
 def plot_study(ds: xr.Dataset, metrics: xr.Dataset | None = None, *,
                directory: str | Path = ".", stem: str = "study",
                times: Sequence[float] | None = None,
-               probes: Sequence[str] | None = None) -> list[Path]:
+               probes: Sequence[str] | None = None,
+               trade: xr.Dataset | None = None) -> list[Path]:
     """Draw every comparison plot of a study dataset as ``<directory>/<stem>_<probe>.png``
-    (and ``<stem>_metrics.png``); returns the files written. ``times`` and ``probes``
-    default to the study's ``[plot]`` table, then to every probe at three times."""
+    (and ``<stem>_metrics.png``, and ``<stem>_pareto.png`` from the ``trade`` group);
+    returns the files written. ``times`` and ``probes`` default to the study's ``[plot]``
+    table, then to every probe at three times."""
     _figure()  # fail early, with the install hint, if matplotlib is missing
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
@@ -255,6 +268,8 @@ def plot_study(ds: xr.Dataset, metrics: xr.Dataset | None = None, *,
         p = plot_metrics(metrics, directory / f"{stem}_metrics.png")
         if p is not None:
             out.append(p)
+    if trade is not None:
+        out.append(plot_trade(trade, directory / f"{stem}_pareto.png"))
     return out
 
 
