@@ -1,21 +1,4 @@
-"""The conformance kit for plugin authors: named, pytest-parametrizable checks per plugin kind.
-
-One entry point per kind, in the style of scikit-learn's ``parametrize_with_checks``::
-
-    import pytest
-    from sphkit.testing import kernel_checks, rheology_checks
-
-    @pytest.mark.parametrize("check", rheology_checks(MyRheology))
-    def test_my_rheology(check):
-        check()
-
-    @pytest.mark.parametrize("check", kernel_checks(MyKernel))
-    def test_my_kernel(check):
-        check()
-
-Each item is a ``pytest.param`` wrapping a zero-argument callable that raises
-``AssertionError`` with a readable message when the plugin breaks a rule; its id is
-``"<plugin name>-<check name>"`` (e.g. ``carreau_yasuda-finite_at_zero``).
+"""The rheology kit: named checks of a rheology plugin.
 
 What a rheology plugin class provides to the kit (besides the :class:`~sphkit.api.plugins.Rheology`
 interface):
@@ -33,28 +16,32 @@ interface):
     Documented limits as declarative :class:`Limit` records (parameter overrides, rates,
     expected mu); each becomes a check ``<name>-limit_<limit name>``.
 
-This module imports pytest only inside the two entry points, so plugins may import
-:class:`Limit` from it at no cost.
+Viscosities are in Pa s, shear rates in 1/s.
 """
 
 from __future__ import annotations
 
 import math
-import warnings
-from collections.abc import Callable, Iterable, Mapping
+from collections.abc import Callable, Mapping
 from typing import Any, NamedTuple
 
 import numpy as np
-from pydantic import BaseModel, ValidationError
+from pydantic import ValidationError
 
-from sphkit.api.plugins import Kernel, Options, Rheology
+from sphkit.api.plugins import Options, Rheology
+
+from ._common import _ROUND, strict_call
+from ._common import accepts_float as _accepts_float
+from ._common import bounds as _bounds
+from ._common import field_keys as _field_keys
+from ._common import loc_names as _loc_names
+from ._common import violations as _violations
+from ._common import without as _without
 
 #: shear rates (1/s) at which the rheology checks sample a model: 0 and 1e-12 ... 1e12
 RATES = np.concatenate([[0.0], np.logspace(-12.0, 12.0, 241)])
 #: the "very large rate" every model must survive (1/s)
 LARGE_RATE = 1e12
-#: relative slack allowed for rounding in ordering and bound checks
-_ROUND = 1e-12
 #: vectorised and scalar evaluation may differ by a few ulps (SIMD vs scalar libm paths)
 _SAME = 1e-14
 
@@ -79,14 +66,6 @@ class Limit(NamedTuple):
 
 
 # -- helpers ---------------------------------------------------------------------------------
-def strict_call(fn: Callable[..., Any], *args: Any) -> Any:
-    """Call ``fn`` with every Python warning and every numpy floating-point issue an error."""
-    with warnings.catch_warnings():
-        warnings.simplefilter("error")
-        with np.errstate(all="raise"):
-            return fn(*args)
-
-
 def _viscosity(cls: type[Rheology], rates: np.ndarray | float, params: Options) -> np.ndarray:
     try:
         out = strict_call(cls.viscosity, np.asarray(rates, dtype=np.float64), params)
@@ -104,47 +83,6 @@ def _assert_finite_positive(cls: type[Rheology], rates: np.ndarray, mu: np.ndarr
         i = int(np.argmax(bad))
         raise AssertionError(f"{cls.name}: viscosity must be finite and > 0, got mu = "
                              f"{mu_flat[i]!r} Pa s at shear rate {rates[i]!r} 1/s")
-
-
-def _field_keys(model: type[BaseModel], name: str) -> set[str]:
-    info = model.model_fields[name]
-    return {name} | ({info.alias} if info.alias else set())
-
-
-def _loc_names(exc: ValidationError) -> set[str]:
-    return {str(p) for err in exc.errors() for p in err["loc"]}
-
-
-def _bounds(info: Any) -> dict[str, float]:
-    """Numeric constraints (gt, ge, lt, le) of a pydantic field."""
-    found: dict[str, float] = {}
-    for meta in info.metadata:
-        for key in ("gt", "ge", "lt", "le"):
-            value = getattr(meta, key, None)
-            if isinstance(value, int | float) and not isinstance(value, bool):
-                found[key] = float(value)
-    return found
-
-
-def _violations(bounds: dict[str, float]) -> list[float]:
-    """Values that break each bound."""
-    out = []
-    for key, v in bounds.items():
-        step = max(1.0, abs(v))
-        if key == "gt":
-            out += [v, v - step]
-        elif key == "ge":
-            out.append(v - step)
-        elif key == "lt":
-            out += [v, v + step]
-        else:
-            out.append(v + step)
-    return out
-
-
-def _accepts_float(info: Any) -> bool:
-    ann = info.annotation
-    return ann is float or "float" in str(ann)
 
 
 def _monotone_of(cls: type[Rheology], params: Options) -> str | None:
@@ -349,12 +287,6 @@ def _rheology_check_functions(cls: type[Rheology], example: Mapping[str, Any] | 
     return checks
 
 
-def _without(example: Mapping[str, Any], model: type[BaseModel], name: str) -> dict[str, Any]:
-    """The example without the field ``name`` under any of its keys (name or alias)."""
-    keys = _field_keys(model, name)
-    return {k: v for k, v in example.items() if k not in keys}
-
-
 def _report_order(cls: type[Rheology], kind: str, bad: np.ndarray, mu: np.ndarray) -> None:
     if bad.any():
         i = int(np.argmax(bad))
@@ -393,107 +325,3 @@ def rheology_checks(rheology_cls: type[Rheology], example: Mapping[str, Any] | N
             for name, fn in _rheology_check_functions(rheology_cls, example)]
 
 
-# -- kernel checks ---------------------------------------------------------------------------
-#: smoothing lengths (m) the kernel checks use: a unit one and a small, non-round one
-KERNEL_H = (1.0, 0.013)
-
-
-def _kernel_check_functions(cls: type[Kernel]) -> list[tuple[str, Callable[[], None]]]:
-    from scipy.integrate import quad
-
-    from sphkit.sph.kernel_ops import kernel_ops
-
-    def ops() -> Any:
-        return kernel_ops(cls)
-
-    def grid(h: float, support: float, n: int = 401) -> np.ndarray:
-        return np.linspace(0.0, support * h, n)
-
-    def normalisation() -> None:
-        k = ops()
-        for h in KERNEL_H:
-            # integrate piecewise between multiples of h / 2 (where piecewise kernels switch)
-            edges = np.linspace(0.0, k.support * h, int(round(2 * k.support)) + 1)
-            total = 0.0
-            for a, b in zip(edges[:-1], edges[1:], strict=True):
-                part, _ = quad(lambda r, h=h: 2.0 * math.pi * r * k.w(r, h), a, b,
-                               epsabs=1e-14, epsrel=1e-13, limit=200)
-                total += part
-            assert abs(total - 1.0) <= 1e-8, (
-                f"{cls.name}: the 2-D integral of W over the plane is {total!r} at h = {h} m, "
-                f"not 1 (|error| {abs(total - 1.0):.3e}); check sigma2d = {cls.sigma2d!r}")
-
-    def compact_support() -> None:
-        k = ops()
-        for h in KERNEL_H:
-            for r in k.support * h * np.array([1.0, 1.0 + 1e-12, 1.5, 3.0, 100.0]):
-                w, dw = k.w(float(r), h), k.dwdr(float(r), h)
-                assert w == 0.0 and dw == 0.0, (
-                    f"{cls.name}: W = {w!r}, dW/dr = {dw!r} at r = {r!r} m >= support * h "
-                    f"= {k.support * h!r} m (must be exactly 0)")
-
-    def gradient_matches_finite_difference() -> None:
-        k = ops()
-        for h in KERNEL_H:
-            r = np.linspace(0.02, k.support - 0.02, 197) * h
-            eps = 1e-5 * h
-            fd = np.array([(k.w(x + eps, h) - k.w(x - eps, h)) / (2.0 * eps) for x in r])
-            dw = np.array([k.dwdr(x, h) for x in r])
-            scale = float(np.max(np.abs(dw)))
-            assert scale > 0.0, f"{cls.name}: dW/dr is zero everywhere"
-            np.testing.assert_allclose(
-                dw, fd, rtol=1e-5, atol=1e-5 * scale,
-                err_msg=f"{cls.name}: dwdr disagrees with central differences of w "
-                        f"(h = {h} m); is df the derivative of f in q = r / h?")
-
-    def non_negative_non_increasing() -> None:
-        k = ops()
-        for h in KERNEL_H:
-            r = grid(h, k.support, 2001)
-            w = np.array([k.w(x, h) for x in r])
-            assert np.all(w >= 0.0), (f"{cls.name}: W < 0 at r = "
-                                      f"{r[np.argmax(w < 0.0)]!r} m (h = {h} m)")
-            rise = np.diff(w) > _ROUND * w[0]
-            assert not rise.any(), (f"{cls.name}: W increases with r near r = "
-                                    f"{r[np.argmax(rise)]!r} m (h = {h} m)")
-            assert w[0] > 0.0, f"{cls.name}: W(0) must be > 0"
-
-    def symmetric_at_origin() -> None:
-        k = ops()
-        for h in KERNEL_H:
-            r = grid(h, k.support)
-            scale = max(abs(k.dwdr(x, h)) for x in r)
-            d0 = k.dwdr(0.0, h)
-            assert abs(d0) <= 1e-8 * scale, (
-                f"{cls.name}: dW/dr(0) = {d0!r} (h = {h} m); a smooth radial kernel has zero "
-                "slope at the origin")
-
-    return [("normalisation", normalisation),
-            ("compact_support", compact_support),
-            ("gradient_matches_finite_difference", gradient_matches_finite_difference),
-            ("non_negative_non_increasing", non_negative_non_increasing),
-            ("symmetric_at_origin", symmetric_at_origin)]
-
-
-def kernel_checks(kernel_cls: type[Kernel], label: str | None = None) -> list[Any]:
-    """The conformance checks of a kernel plugin, as ``pytest.param`` objects.
-
-    Ids are ``"<kernel name>-<check>"``. Kernels are compiled through
-    :func:`sphkit.sph.kernel_ops.kernel_ops`, exactly as the core uses them.
-    """
-    import pytest
-
-    label = label or kernel_cls.name or kernel_cls.__qualname__
-    return [pytest.param(fn, id=f"{label}-{name}")
-            for name, fn in _kernel_check_functions(kernel_cls)]
-
-
-def check_all(params: Iterable[Any]) -> None:
-    """Run every check of a list returned by :func:`rheology_checks` or :func:`kernel_checks`
-    outside pytest (e.g. in a notebook); raises the first failure."""
-    for p in params:
-        p.values[0]()
-
-
-__all__ = ["KERNEL_H", "LARGE_RATE", "Limit", "RATES", "check_all", "kernel_checks",
-           "rheology_checks", "strict_call"]
