@@ -224,3 +224,85 @@ def test_scene_kit_catches_scene_bugs(bug, check, cfg):
         _check(params, check)()
     parent = scene_checks(bug.__mro__[1], opts, cfg)
     _check(parent, check)()  # the same check passes on the scene without the bug
+
+
+DUMMY = REG.get("boundary", "dummy_particles")
+
+
+class TooFewLayers(DUMMY):
+    """One row of wall particles whatever the kernel support (it keeps the name
+    dummy_particles: the kit's registry puts the class under test in its place, and the
+    built-in schemes accept boundaries by name)."""
+
+    @classmethod
+    def wall_layers(cls, options, support_over_dx):
+        return 1
+
+
+class NoWallPressure(DUMMY):
+    """Wall pressure left at zero: update() does nothing."""
+
+    def update(self) -> None:
+        pass
+
+
+@pytest.mark.parametrize(("bug", "check"), [(TooFewLayers, "wall_layers_cover_support"),
+                                            (NoWallPressure, "wall_pressure_hydrostatic")],
+                         ids=lambda v: v.__name__ if isinstance(v, type) else v)
+def test_boundary_kit_catches_boundary_bugs(bug, check):
+    with pytest.raises(AssertionError):
+        _check(boundary_checks(bug), check)()
+
+
+PRESCRIBED = REG.get("body", "prescribed")
+INCLINE = REG.get("body", "incline_slide")
+
+
+class HalfSpeedPrescribed(PRESCRIBED):
+    """Reports the prescribed displacement but moves its particles at half the speed."""
+
+    name = "bug_half_speed"
+
+    def advance(self, t, dt, force):
+        return super().advance(t, dt, force) * 0.5
+
+
+class UphillSlide(INCLINE):
+    """Slides up the incline: the tangent's sign flipped."""
+
+    name = "bug_uphill"
+
+    def __init__(self, options, sim, mass, centroid):
+        super().__init__(options, sim, mass, centroid)
+        self.tangent = -self.tangent
+
+
+def test_body_kit_catches_body_bugs():
+    opts, prescription = BODY_CASES["prescribed"]
+    with pytest.raises(AssertionError):
+        _check(body_checks(HalfSpeedPrescribed, opts, prescription), "advance_finite")()
+    with pytest.raises(AssertionError):
+        _check(body_checks(HalfSpeedPrescribed, opts, prescription),
+               "displacement_integrates")()
+    with pytest.raises(AssertionError):
+        _check(body_checks(UphillSlide, BODY_CASES["incline_slide"][0]),
+               "no_climb_against_gravity")()
+
+
+def test_kit_ids_are_unique_and_name_the_plugin():
+    cls = REG.get("scheme", "wcsph")
+    ids = [p.id for p in scheme_checks(cls)]
+    assert len(set(ids)) == len(ids) and all(i.startswith("wcsph-") for i in ids)
+    ids = [p.id for p in scene_checks(REG.get("scene", "dam_break"), label="db")]
+    assert len(set(ids)) == len(ids) and all(i.startswith("db-") for i in ids)
+
+
+def test_kit_import_is_light():
+    import subprocess
+    import sys
+
+    code = ("import sys, sphkit.testing; heavy = [m for m in ('xarray', 'netCDF4', 'scipy', "
+            "'numba', 'pytest', 'sphkit.engine') if m in sys.modules]; print(','.join(heavy))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout.strip()
+    assert out == "", f"import sphkit.testing loaded {out}"

@@ -131,6 +131,8 @@ def _boundary_check_functions(cls: type[Boundary], options: Mapping[str, Any],
         exact = rho * GRAVITY * (H - y[sel])
         err = np.abs(ps.p[w][sel] - exact) / (rho * GRAVITY * H)
         k = int(np.argmax(err))
+        print(f"{cls.name} wall_pressure_hydrostatic: largest error {100 * err[k]:.3g} % of "
+              f"rho g H over {int(sel.sum())} wall particles")
         assert err[k] <= PRESSURE_TOL, (
             f"{cls.name}: wall pressure at y = {y[sel][k]:.4g} m below a hydrostatic tank "
             f"(H = {H} m) is {ps.p[w][sel][k]:.6g} Pa, rho g (H - y) = {exact[k]:.6g} Pa: an "

@@ -156,6 +156,8 @@ def _scheme_check_functions(cls: type[Scheme], options: Mapping[str, Any],
         speed = np.sqrt(np.einsum("ij,ij->i", ps.vel[f], ps.vel[f]))
         free_fall = GRAVITY * T
         vmax, rms = float(speed.max()), float(np.sqrt(np.mean(speed**2)))
+        print(f"{cls.name} fluid_at_rest: T = {T:.4g} s, max speed {vmax:.3g} m/s = "
+              f"{vmax / free_fall:.3g} g T, rms {rms:.3g} m/s = {rms / free_fall:.3g} g T")
         assert vmax < REST_MAX * free_fall and rms < REST_RMS * free_fall, (
             f"{cls.name}: a hydrostatic tank (H = {TANK_DEPTH} m, dx = H/{TANK_ROWS}) does not "
             f"stay at rest: after T = {T:.4g} s the max fluid speed is {vmax:.3g} m/s and the "
@@ -168,6 +170,8 @@ def _scheme_check_functions(cls: type[Scheme], options: Mapping[str, Any],
         f = ps.indices(FLUID)
         mean_v = float(np.mean(ps.vel[f, 1]))
         free_fall = GRAVITY * T
+        print(f"{cls.name} pressure_holds_column: mean v_y {mean_v:.3g} m/s = "
+              f"{mean_v / free_fall:.3g} g T")
         assert abs(mean_v) < REST_MEAN * free_fall, (
             f"{cls.name}: the pressure gradient does not hold a hydrostatic column up: its "
             f"mean vertical velocity after T = {T:.4g} s is {mean_v:.3g} m/s (free fall: "
@@ -193,6 +197,8 @@ def _scheme_check_functions(cls: type[Scheme], options: Mapping[str, Any],
         dp = ps.m @ ps.vel - p0
         scale = float(np.sum(ps.m * np.sqrt(np.einsum("ij,ij->i", ps.vel, ps.vel))))
         bound = BOX_STEPS * n0 * np.finfo(float).eps * scale
+        print(f"{cls.name} conserves_mass_momentum: |dP| = {np.abs(dp).max():.3g}, "
+              f"bound {bound:.3g}, sum m|v| = {scale:.3g} (kg m/s per m)")
         assert np.all(np.abs(dp) <= bound), (
             f"{cls.name}: total momentum of a periodic box without walls changed by "
             f"{dp.tolist()} kg m/s per m in {BOX_STEPS} steps; round-off allows {bound:.3g} "
@@ -221,6 +227,9 @@ def _scheme_check_functions(cls: type[Scheme], options: Mapping[str, Any],
 
     def converges_poiseuille() -> None:
         coarse, fine = (channel_error(r) for r in CHANNEL_ROWS)
+        print(f"{cls.name} converges_poiseuille: L2 error {100 * coarse:.3g} % "
+              f"({CHANNEL_ROWS[0]} rows), {100 * fine:.3g} % ({CHANNEL_ROWS[1]} rows), "
+              f"observed order {math.log(coarse / fine) / math.log(2.0):.2f}")
         assert fine <= CONVERGENCE_RATIO * coarse and fine < CONVERGENCE_FINE, (
             f"{cls.name}: start-up Poiseuille flow at t = {CHANNEL_TIME} L^2/nu: L2 error "
             f"{100 * coarse:.2f} % at {CHANNEL_ROWS[0]} rows and {100 * fine:.2f} % at "
