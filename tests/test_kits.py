@@ -139,6 +139,19 @@ def test_scheme_kit_catches_flipped_pressure_gradient(name):
         _check(scheme_checks(FlippedPressure), name)()
 
 
+class UndeclaredField(WCSPH):
+    """wcsph allocating a field its fields() does not declare: the plan would omit it."""
+
+    def initialise(self) -> None:
+        self.sim.particles.add_field("undeclared_work_array")
+        super().initialise()
+
+
+def test_scheme_kit_catches_undeclared_field():
+    with pytest.raises(AssertionError, match="undeclared_work_array"):
+        _check(scheme_checks(UndeclaredField), "plan_matches_run")()
+
+
 TANK = REG.get("scene", "hydrostatic_tank")
 TAYLOR_GREEN = REG.get("scene", "taylor_green")
 

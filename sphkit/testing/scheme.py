@@ -10,8 +10,8 @@ check                      what is asserted
 time_step_positive_finite  ``time_step()`` > 0 and finite after ``initialise()`` and after steps
 declarations               ``stages``/``fields`` return Stage lists / field names for every
                            combination of needs; ``supported_boundaries`` are registered
-plan_fields_allocated      every field ``fields()`` declares exists after a step, one row per
-                           particle
+plan_matches_run           after a few steps of an inviscid tank and of a Carreau-Yasuda
+                           channel, the allocated fields are exactly ``sphkit plan``'s
 fluid_at_rest              hydrostatic tank (H = 0.1 m, dx = H/10, inviscid water) after
                            T = 0.5 sqrt(H/g): max fluid speed < 0.1 g T, rms < 0.02 g T
 pressure_holds_column      same run: mean fluid vertical velocity |<v>| < 0.1 g T, i.e. the
@@ -123,7 +123,7 @@ def _scheme_check_functions(cls: type[Scheme], options: Mapping[str, Any],
             if strain and not viscous:
                 continue
             needs = Needs(viscous=viscous, strain_rate=strain, multi_material=multi,
-                          bodies=bodies, periodic=(walls, False), walls=walls)
+                          bodies=bodies, periodic=(not walls, False), walls=walls)
             stages = cls.stages(o, needs)
             assert isinstance(stages, list) and stages and all(
                 isinstance(s, Stage) for s in stages), (
@@ -139,15 +139,28 @@ def _scheme_check_functions(cls: type[Scheme], options: Mapping[str, Any],
         assert 0.0 <= cls.neighbor_skin <= 1.0, \
             f"{cls.name}: neighbor_skin = {cls.neighbor_skin!r} must be in [0, 1]"
 
-    def plan_fields_allocated() -> None:
-        sim, _ = rest()
-        ps = sim.particles
-        declared = cls.fields(sim.config.scheme.options, sim.needs)
-        missing = [f for f in declared if not ps.has(f)]
-        assert not missing, (f"{cls.name}: fields() declares {missing}, which the run never "
-                             "allocated (sphkit plan would report fields the run lacks)")
-        short = [f for f in declared if len(ps.fields[f]) != len(ps)]
-        assert not short, f"{cls.name}: fields {short} do not have one row per particle"
+    def plan_matches_run() -> None:
+        from sphkit.engine.assembly import plan
+
+        shear_thinning = {"model": "carreau_yasuda", "mu_0": CHANNEL_MU, "mu_inf": 0.05,
+                          "lambda": 0.5, "n": 0.3}
+        channel = assemble_config(raw(
+            {"name": "poiseuille", "width": CHANNEL_WIDTH, "dx": CHANNEL_WIDTH / 8},
+            [{"name": "fluid", "density": CHANNEL_RHO, "rheology": shear_thinning}],
+            (CHANNEL_FORCE, 0.0)), registry())
+        channel.scheme.initialise()
+        advance(channel, steps=3)
+        for sim, case in ((rest()[0], "inviscid hydrostatic tank"),
+                          (channel, "Carreau-Yasuda channel")):
+            ps = sim.particles
+            planned = set(plan(sim.config).fields)
+            have = set(ps.fields)
+            assert have == planned, (
+                f"{cls.name}, {case}: sphkit plan lists fields {sorted(planned - have)} that "
+                f"the run never allocated, and the run allocated {sorted(have - planned)} "
+                "that the plan omits (declare them in fields())")
+            short = [f for f in have if len(ps.fields[f]) != len(ps)]
+            assert not short, f"{cls.name}: fields {short} do not have one row per particle"
 
     def fluid_at_rest() -> None:
         sim, T = rest()
@@ -255,7 +268,7 @@ def _scheme_check_functions(cls: type[Scheme], options: Mapping[str, Any],
             ("config_rejects_unknown_option", config_rejects_unknown_option),
             ("declarations", declarations),
             ("time_step_positive_finite", time_step_positive_finite),
-            ("plan_fields_allocated", plan_fields_allocated),
+            ("plan_matches_run", plan_matches_run),
             ("fluid_at_rest", fluid_at_rest),
             ("pressure_holds_column", pressure_holds_column),
             ("conserves_mass_momentum", conserves_mass_momentum),
