@@ -101,16 +101,10 @@ def _scene_check_functions(cls: type[Scene], options: Mapping[str, Any],
     def builds() -> None:
         s = setup()
         assert isinstance(s, SceneSetup), f"{cls.name}: build() returned {type(s).__name__}"
-        again = c_build_again()
+        again, _ = build()  # a second, uncached build
         assert len(again.blocks) == len(s.blocks) and all(
             np.array_equal(a.pos, b.pos) for a, b in zip(again.blocks, s.blocks, strict=True)
         ), f"{cls.name}: two builds with the same options gave different particles"
-
-    def c_build_again() -> SceneSetup:
-        from sphkit.engine.assembly import scene_context
-
-        c = cfg()
-        return c.scene.cls.build(c.scene.options, scene_context(c))
 
     def scales() -> None:
         s = setup()
