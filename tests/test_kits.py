@@ -36,15 +36,8 @@ SCENE_CASES: dict[str, tuple[dict, dict]] = {
 #: the scheme options per built-in scheme (defaults) and checks a built-in fails for a
 #: reason reported, not hidden
 
-def _nan(fields: str) -> dict[str, str]:
-    return {"options_reject_nan": f"{fields} accept nan or inf (no allow_inf_nan=False); "
-                                  "plugins/ is not this kit's to change: reported"}
-
-
 SCHEME_XFAIL: dict[str, dict[str, str]] = {
-    "wcsph": _nan("sound_speed, sound_speed_factor, background_pressure"),
     "isph_three_step": {
-        **_nan("artificial_speed_factor, max_dt, speed_limit_factor"),
         "fluid_at_rest": "inviscid water at rest develops spurious motion (rms 0.02 m/s = "
                          "0.04 g T after T = 0.05 s at dx = H/10), the known limit in "
                          "docs/schemes/isph.md",
@@ -63,14 +56,10 @@ BOUNDARY_XFAIL: dict[str, dict[str, str]] = {
 _DRY_GAUGES = ("the SurfaceElevation probe returns NaN at gauges with no water particle "
                "within dx (the gauges over the prism / sand near the shore)")
 SCENE_XFAIL: dict[str, dict[str, str]] = {
-    "dam_break": _nan("tank_length, tank_height"),
-    "geometry": _nan("velocity_scale"),
-    "heinrich_slide": {**_nan("density, length"), "probes_finite": _DRY_GAUGES},
-    "hydrostatic_tank": _nan("width, depth, tank_height"),
-    "rzadkiewicz_landslide": {**_nan("length"), "probes_finite": _DRY_GAUGES},
-    "taylor_green": _nan("length, velocity"),
+    "heinrich_slide": {"probes_finite": _DRY_GAUGES},
+    "rzadkiewicz_landslide": {"probes_finite": _DRY_GAUGES},
 }
-BODY_XFAIL: dict[str, dict[str, str]] = {"incline_slide": _nan("direction, travel")}
+BODY_XFAIL: dict[str, dict[str, str]] = {}
 BODY_CASES = {
     "prescribed": ({"body": "prism", "times": [0.0, 0.02, 0.05], "x": [0.0, 0.002, 0.003],
                     "y": [0.0, -0.001, -0.004]},

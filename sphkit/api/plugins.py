@@ -33,9 +33,11 @@ KINDS = ("kernel", "rheology", "scheme", "boundary", "body", "scene")
 
 
 class Options(BaseModel):
-    """Base of every plugin's options model: unknown keys are errors, never ignored."""
+    """Base of every plugin's options model: unknown keys are errors, never ignored, and a
+    float option given as inf or NaN is refused (a default may still be inf)."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True, populate_by_name=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, populate_by_name=True,
+                              allow_inf_nan=False)
 
 
 class NoOptions(Options):

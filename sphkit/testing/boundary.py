@@ -12,8 +12,8 @@ check                      what is asserted
 wall_layers_cover_support  for support/dx in 2 ... 6: an int >= 1 with layers dx >= support
                            - dx / 2, so the support of the first fluid row (dx/2 from the
                            wall surface) lies wholly in wall particles
-wall_density_declared      ``wall_density`` is "extrapolated" or "continuity"
-fields_provided            every field in ``fields`` exists after assembly, one row per
+declarations               ``provides`` and ``capabilities`` are tuples of non-empty strings
+fields_provided            every field in ``provides`` exists after assembly, one row per
                            particle
 wall_pressure_finite       after ``update()`` every wall particle's p and rho are finite
 wall_pressure_hydrostatic  bottom-wall particles under the middle half of the tank within the
@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 
 from sphkit.api.particles import FLUID, WALL
-from sphkit.api.plugins import Boundary
+from sphkit.api.plugins import Boundary, Needs
 
 from ._common import (
     Check,
@@ -54,10 +54,19 @@ SUPPORTS_OVER_DX = (2.0, 2.6, 3.0, 4.0, 4.5, 6.0)
 PRESSURE_TOL = 0.02
 
 
+_WALLS = Needs(viscous=True, strain_rate=False, multi_material=False, bodies=False,
+               periodic=(False, False), walls=True)
+
+
 def _pick_scheme(reg: Any, boundary: str) -> str:
-    names = reg.names("scheme")
-    ok = [n for n in names if not reg.get("scheme", n).supported_boundaries
-          or boundary in reg.get("scheme", n).supported_boundaries]
+    cls = reg.get("boundary", boundary)
+
+    def accepts(name: str) -> bool:
+        s = reg.get("scheme", name)
+        reqs = s.requires(s.Options(), _WALLS)
+        return all(r.met_by(cls) for r in reqs if r.provider == "boundary" and not r.optional)
+
+    ok = [n for n in reg.names("scheme") if accepts(n)]
     if "wcsph" in ok:
         return "wcsph"
     assert ok, f"no registered scheme accepts the boundary {boundary!r}"
@@ -95,15 +104,16 @@ def _boundary_check_functions(cls: type[Boundary], options: Mapping[str, Any],
                 f"the support of the first fluid row (dx/2 from the wall) {s - 0.5 - n:.3g} dx "
                 "short of wall particles")
 
-    def wall_density_declared() -> None:
-        assert cls.wall_density in ("extrapolated", "continuity"), (
-            f"{cls.name}: wall_density = {cls.wall_density!r}, must be 'extrapolated' or "
-            "'continuity'")
+    def declarations() -> None:
+        for attr in ("provides", "capabilities"):
+            value = getattr(cls, attr)
+            assert isinstance(value, tuple) and all(isinstance(v, str) and v for v in value), (
+                f"{cls.name}: {attr} = {value!r}, must be a tuple of non-empty strings")
 
     def fields_provided() -> None:
         sim = sim_()
         ps = sim.particles
-        declared = tuple(getattr(cls, "fields", ()))
+        declared = tuple(cls.provides)
         missing = [f for f in declared if not ps.has(f)]
         assert not missing, f"{cls.name}: declares fields {missing} but never allocates them"
         short = [f for f in declared if len(ps.fields[f]) != len(ps)]
@@ -140,7 +150,7 @@ def _boundary_check_functions(cls: type[Boundary], options: Mapping[str, Any],
 
     return [metadata_check(cls, "boundary"), *options_checks(cls, opts),
             ("wall_layers_cover_support", wall_layers_cover_support),
-            ("wall_density_declared", wall_density_declared),
+            ("declarations", declarations),
             ("fields_provided", fields_provided),
             ("wall_pressure_finite", wall_pressure_finite),
             ("wall_pressure_hydrostatic", wall_pressure_hydrostatic)]

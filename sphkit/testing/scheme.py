@@ -9,7 +9,7 @@ check                      what is asserted
 =========================  ===================================================================
 time_step_positive_finite  ``time_step()`` > 0 and finite after ``initialise()`` and after steps
 declarations               ``stages``/``fields`` return Stage lists / field names for every
-                           combination of needs; ``supported_boundaries`` are registered
+                           combination of needs; ``requires`` returns Requirements
 plan_matches_run           after a few steps of an inviscid tank and of a Carreau-Yasuda
                            channel, the allocated fields are exactly ``sphkit plan``'s
 fluid_at_rest              hydrostatic tank (H = 0.1 m, dx = H/10, inviscid water) after
@@ -35,7 +35,7 @@ from typing import Any
 import numpy as np
 
 from sphkit.api.particles import FLUID
-from sphkit.api.plugins import Needs, Scheme, Stage
+from sphkit.api.plugins import Needs, Requirement, Scheme, Stage
 
 from ._common import (
     Check,
@@ -79,9 +79,8 @@ CONVERGENCE_FINE = 0.03
 def _scheme_check_functions(cls: type[Scheme], options: Mapping[str, Any],
                             boundary: str | None, kernel: str) -> list[Check]:
     opts = dict(options)
-    bname = boundary or (cls.supported_boundaries[0] if cls.supported_boundaries
-                         else "dummy_particles")
     registry = cached(lambda: registry_with(cls))
+    bname = boundary or "dummy_particles"
 
     def raw(scene: dict[str, Any], materials: list[dict[str, Any]],
             gravity: tuple[float, float], h_over_dx: float = 1.5) -> dict[str, Any]:
@@ -132,10 +131,9 @@ def _scheme_check_functions(cls: type[Scheme], options: Mapping[str, Any],
             fields = cls.fields(o, needs)
             assert all(isinstance(f, str) and f for f in fields), \
                 f"{cls.name}: fields() must return field names, got {fields!r}"
-        reg = registry()
-        unknown = [b for b in cls.supported_boundaries if b not in reg.names("boundary")]
-        assert not unknown, (f"{cls.name}: supported_boundaries names unregistered boundary "
-                             f"plugins {unknown}; registered: {reg.names('boundary')}")
+            reqs = cls.requires(o, needs)
+            assert all(isinstance(r, Requirement) for r in reqs), \
+                f"{cls.name}: requires() must return Requirement records, got {reqs!r}"
         assert 0.0 <= cls.neighbor_skin <= 1.0, \
             f"{cls.name}: neighbor_skin = {cls.neighbor_skin!r} must be in [0, 1]"
 
@@ -283,7 +281,8 @@ def scheme_checks(scheme_cls: type[Scheme], options: Mapping[str, Any] | None = 
 
     ``options`` is the scheme table of the runs (without ``name``; default: the scheme's
     defaults); ``boundary`` the boundary plugin of the walled scenes (default: the first of
-    ``supported_boundaries``, else ``dummy_particles``); ``kernel`` a registered kernel name.
+    ``dummy_particles``; the scheme's ``requires`` must accept it); ``kernel`` a registered
+    kernel name.
     ``xfail`` maps a check name to the reason it is known to fail (marked
     ``xfail(strict=True)``, so a fix is noticed). Ids are ``"<label>-<check>"``.
     """
