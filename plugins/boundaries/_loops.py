@@ -12,7 +12,9 @@ from sphkit.sph.neighbors import min_image
 def adami_loop(kernel, no_slip):
     """Wall pressure and viscous velocity extrapolated from the fluid (Adami et al. 2012):
     p_w = (sum_f p_f W_wf + g . sum_f rho_f r_wf W_wf) / sum_f W_wf,
-    v_w = 2 v_prescribed - sum_f v_f W_wf / sum_f W_wf (no-slip) or the average (free-slip).
+    v_w = 2 v_prescribed - sum_f v_f W_wf / sum_f W_wf (no-slip) or the average (free-slip),
+    v_prescribed = ``vpres`` (m/s, per particle: the wall's own velocity plus its prescribed
+    surface velocity).
     A wall also takes the material of its nearest fluid particle (for the equation of state).
     """
     ops = kernel_ops(kernel)
@@ -20,8 +22,8 @@ def adami_loop(kernel, no_slip):
     support = ops.support
 
     @jit(parallel=True)
-    def adami(walls, pos, vel, rho, p, kind, material, start, index, h, px, py, gx, gy,
-              vwall):
+    def adami(walls, pos, vel, vpres, rho, p, kind, material, start, index, h, px, py, gx,
+              gy, vwall):
         rc = support * h
         for t in prange(walls.shape[0]):
             i = walls[t]
@@ -55,15 +57,15 @@ def adami_loop(kernel, no_slip):
             if sw > 0.0:
                 p[i] = (sp + gx * srx + gy * sry) / sw
                 if no_slip:
-                    vwall[i, 0] = 2.0 * vel[i, 0] - svx / sw
-                    vwall[i, 1] = 2.0 * vel[i, 1] - svy / sw
+                    vwall[i, 0] = 2.0 * vpres[i, 0] - svx / sw
+                    vwall[i, 1] = 2.0 * vpres[i, 1] - svy / sw
                 else:
                     vwall[i, 0] = svx / sw
                     vwall[i, 1] = svy / sw
                 material[i] = mat
             else:
                 p[i] = 0.0
-                vwall[i, 0] = vel[i, 0]
-                vwall[i, 1] = vel[i, 1]
+                vwall[i, 0] = vpres[i, 0]
+                vwall[i, 1] = vpres[i, 1]
 
     return adami

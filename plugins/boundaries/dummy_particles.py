@@ -4,6 +4,7 @@ the fluid each step (Adami, Hu & Adams 2012), as in the reference paper's edge +
 import math
 from typing import ClassVar, Literal
 
+import numpy as np
 from pydantic import Field
 
 from sphkit.api.plugins import Boundary, Options
@@ -21,8 +22,10 @@ class DummyOptions(Options):
 class DummyParticles(Boundary):
     """Wall particles with p_w = (sum p_f W + g . sum rho_f r_wf W) / sum W and, for no-slip,
     v_w = 2 v_prescribed - (sum v_f W) / sum W, so the viscous terms see the wall's own
-    velocity at its surface. Body particles are treated the same way, with their body's
-    velocity (the acceleration term of Adami et al. is left out)."""
+    velocity at its surface. v_prescribed is the particle's ``vel`` plus, where the scene
+    gives one, its ``wall_velocity`` (a lid that slides while staying in place). Body
+    particles are treated the same way, with their body's velocity (the acceleration term
+    of Adami et al. is left out)."""
 
     name = "dummy_particles"
     description = "fixed wall layers, pressure and velocity extrapolated from the fluid"
@@ -39,6 +42,9 @@ class DummyParticles(Boundary):
         super().__init__(options, sim)
         self.vwall = sim.particles.add_field("vel_wall", (2,))
         self._loop = adami_loop(sim.kernel, options.slip == "no_slip")
+        ps = sim.particles
+        # prescribed velocity: vel, or vel + wall_velocity where a scene sets one
+        self._vpres = np.empty_like(ps.vel) if ps.has("wall_velocity") else None
 
     def update(self) -> None:
         sim = self.sim
@@ -47,5 +53,8 @@ class DummyParticles(Boundary):
         if len(walls) == 0:
             return
         nb = sim.neighbors
-        self._loop(walls, ps.pos, ps.vel, ps.rho, ps.p, ps.kind, ps.material, nb.start,
+        vpres = ps.vel
+        if self._vpres is not None:
+            vpres = np.add(ps.vel, ps.wall_velocity, out=self._vpres)
+        self._loop(walls, ps.pos, ps.vel, vpres, ps.rho, ps.p, ps.kind, ps.material, nb.start,
                    nb.index, sim.h, nb.px, nb.py, sim.gravity[0], sim.gravity[1], ps.vel_wall)

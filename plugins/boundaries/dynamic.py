@@ -4,6 +4,7 @@ so fluid approaching a wall compresses it and is pushed back."""
 
 import math
 
+import numpy as np
 from pydantic import Field
 
 from sphkit.api.plugins import Boundary, Options
@@ -30,4 +31,14 @@ class DynamicBoundary(Boundary):
 
     def __init__(self, options, sim):
         super().__init__(options, sim)
-        self.vwall = sim.particles.vel
+        ps = sim.particles
+        self.vwall = ps.vel
+        if ps.has("wall_velocity"):
+            # a wall sliding in place: the viscous terms see vel + wall_velocity ("vel_wall")
+            self.vwall = ps.add_field("vel_wall", (2,))
+
+    def update(self) -> None:
+        """Walls with a prescribed surface velocity: vel_wall = vel + wall_velocity."""
+        ps = self.sim.particles
+        if ps.has("wall_velocity"):
+            np.add(ps.vel, ps.wall_velocity, out=ps.vel_wall)

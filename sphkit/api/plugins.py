@@ -199,7 +199,16 @@ class Body(Plugin):
 
 @dataclass
 class Block:
-    """Particles a scene lays out: positions (n, 2) in m and what they are."""
+    """Particles a scene lays out: positions (n, 2) in m and what they are.
+
+    ``vel`` (m/s, (n, 2)) is the particles' initial velocity, the one the scheme moves them
+    with: a wall block given a ``vel`` translates. ``wall_velocity`` (m/s; (2,) for the whole
+    block or (n, 2) per particle, wall blocks only) is the velocity of a wall's surface that
+    the boundary plugin imposes on the fluid (no-slip) while the particles stay in place:
+    a lid or a belt. It should be tangential to the wall, since a wall that does not move
+    cannot take fluid through its surface. Assembly stores it in the per-particle field
+    ``wall_velocity``, allocated only when some block sets it.
+    """
 
     pos: np.ndarray
     kind: str  # "fluid", "wall" or "body"
@@ -208,6 +217,7 @@ class Block:
     pressure: np.ndarray | None = None
     body: str = ""  # label of a body block, matched by a [[bodies]] entry's ``body``
     density: float | None = None  # kg/m^3, for body blocks
+    wall_velocity: np.ndarray | tuple[float, float] | None = None  # m/s, wall blocks only
 
 
 @dataclass
@@ -238,6 +248,8 @@ class SceneContext:
     materials: tuple[str, ...]
     densities: dict[str, float] = field(default_factory=dict)  # kg/m^3 by material
     gravity: tuple[float, float] = (0.0, -9.81)  # m/s^2
+    #: Pa s by material; None where the viscosity depends on the shear rate
+    viscosities: dict[str, float | None] = field(default_factory=dict)
 
     def density(self, material: str) -> float:
         """Reference density (kg/m^3) of a material the config defines."""

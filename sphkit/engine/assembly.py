@@ -32,7 +32,9 @@ def scene_context(config: Config, registry: Registry | None = None) -> SceneCont
     return SceneContext(wall_layers=int(layers), h_over_dx=config.kernel.h_over_dx,
                         materials=config.material_names,
                         densities={m.name: m.density for m in config.materials},
-                        gravity=config.gravity)
+                        gravity=config.gravity,
+                        viscosities={m.name: m.rheology.cls.constant_viscosity(
+                            m.rheology.options) for m in config.materials})
 
 
 def build_scene(config: Config) -> SceneSetup:
@@ -115,6 +117,8 @@ def plan(config: Config) -> Plan:
     if needs.strain_rate:
         fields += ["shear_rate", "grad_v"]
     fields += [f for f in scheme.fields(config.scheme.options, needs) if f not in fields]
+    if any(b.wall_velocity is not None for b in setup.blocks):
+        fields.append("wall_velocity")
     bfields = getattr(config.boundary.cls, "fields", ())
     fields += [f for f in bfields if f not in fields] if needs.walls else []
     counts = {name: 0 for name in KIND_NAMES}
@@ -128,8 +132,12 @@ def _particles_from_blocks(config: Config, setup: SceneSetup) -> tuple[ParticleS
     names = config.material_names
     rho0 = np.array([m.density for m in config.materials])
     pos, kind, mat, vel, p, mat_label, dens, body = [], [], [], [], [], [], [], []
-    for b in setup.blocks:
+    wall_vel = []
+    moving = any(b.wall_velocity is not None for b in setup.blocks)
+    for i, b in enumerate(setup.blocks):
         n = len(b.pos)
+        if moving:
+            wall_vel.append(_wall_velocity(config, i, b))
         if n == 0:
             continue
         code = {"fluid": FLUID, "wall": WALL, "body": BODY}[b.kind]
@@ -153,10 +161,36 @@ def _particles_from_blocks(config: Config, setup: SceneSetup) -> tuple[ParticleS
     ps = ParticleSet(P, K, M, D * setup.dx**2, rho0[M])
     ps.vel[:] = np.concatenate(vel)
     ps.p[:] = np.concatenate(p)
+    if moving:
+        ps.add_field("wall_velocity", (2,))[:] = np.concatenate(wall_vel)
     labels = {"material": np.concatenate(mat_label).astype(str),
               "kind": np.array(KIND_NAMES, dtype=object)[K].astype(str),
               "body": np.concatenate(body).astype(str)}
     return ps, labels
+
+
+def _wall_velocity(config: Config, i: int, block) -> np.ndarray:
+    """Block ``i``'s prescribed wall velocity as (n, 2) m/s (zeros if it sets none)."""
+    n = len(block.pos)
+    if block.wall_velocity is None:
+        return np.zeros((n, 2))
+    where = f"scene {config.scene.name!r}, block {i} ({block.kind})"
+    if block.kind != "wall":
+        raise ConfigError(
+            f"{where}: wall_velocity is only for wall blocks (the velocity a wall's surface "
+            f"imposes on the fluid while its particles stay in place); a {block.kind} block "
+            "moves with its own vel")
+    wv = np.asarray(block.wall_velocity, dtype=float)
+    if wv.shape == (2,):
+        wv = np.broadcast_to(wv, (n, 2))
+    if wv.shape != (n, 2):
+        raise ConfigError(
+            f"{where}: wall_velocity must be one (u, v) pair in m/s for the block or an "
+            f"({n}, 2) array, one per particle; got shape {np.shape(block.wall_velocity)}")
+    if not np.all(np.isfinite(wv)):
+        raise ConfigError(f"{where}: wall_velocity must be finite (m/s); got "
+                          f"{wv[~np.isfinite(wv).all(axis=1)][0].tolist()}")
+    return wv
 
 
 def assemble(config: Config, registry: Registry | None = None) -> Simulation:
