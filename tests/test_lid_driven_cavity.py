@@ -113,15 +113,16 @@ def test_lid_stays_in_place_and_drags_the_fluid(scheme, boundary, tmp_path):
     on average at a good fraction of U. Ghia's steady u at y = 0.9766 is 0.84 U; the row
     average at t = 0.5 measured 0.61 U (wcsph, dummy_particles), 0.39 U (wcsph, dynamic: the
     wall's particles carry U itself, not 2 U - the fluid average, so the drag is weaker) and
-    0.53 U (isph_three_step), the profile still developing. (0.3, 0.8) U separates a dragged
+    0.52 U (isph_three_step), the profile still developing. (0.3, 0.8) U separates a dragged
     fluid from a lid that does not drive it (0: the fluid starts at rest) or a row moving
     at the lid's own speed (U)."""
     over = {"scene.dx": 0.05, "run.end_time": 0.5, "run.output_interval": 0.5,
             "boundary.name": boundary}
     if scheme != "wcsph":
-        # its defaults, not the example's wcsph options; walls solved in the PPE (with the
-        # default extrapolated wall rows this closed box blows up within 15 steps)
-        over["scheme"] = {"name": scheme, "wall_pressure": "ppe", "alpha": 0.1}
+        # its defaults, not the example's wcsph options, with the step of
+        # docs/scripts/lid_driven_cavity.py (the default alpha = 0.25 blows up within 15
+        # steps in this closed cavity)
+        over["scheme"] = {"name": scheme, "alpha": 0.05}
     ds = sphkit.run(_config(**over), output=tmp_path / "lid.nc")
     assert ds.attrs["status"] == "completed"
     walls = ds.kind.values == "wall"
@@ -153,8 +154,8 @@ def _centreline(ds):
 def test_coarse_re100_centreline_shape(tmp_path):
     """dx = L/20 to t = 8 L/U with WCSPH (about 40 s): the vertical centreline's u has its
     minimum (the return flow of the primary vortex) below the cavity centre, negative, near
-    Ghia's -0.2109 at y = 0.4531. Measured -0.159 there (averaged over t = 5.3-8); the
-    minimum deepens with refinement (-0.18 at L/50, docs/validation/lid_driven_cavity.md).
+    Ghia's -0.2109 at y = 0.4531. Measured -0.159 there (averaged over t = 5.3-8); it is
+    -0.171, -0.179, -0.179 at L/25, L/36, L/50 (docs/validation/lid_driven_cavity.md).
     The band -0.21 +- 0.07 holds the coarse run's bias with a 0.02 margin and fails for a
     lid driving at half speed (min u ~ -0.1) or a vortex turning the wrong way."""
     ds = sphkit.run(_config(**{"scene.dx": 0.05, "run.end_time": 8.0,
@@ -174,12 +175,14 @@ def test_coarse_re100_centreline_shape(tmp_path):
 def test_re100_against_ghia(tmp_path):
     """The L/50 case of docs/validation/lid_driven_cavity.md (dx = L/50 to t = 12 L/U, the
     profiles averaged over t = 8-12): RMS and largest deviation from Ghia's centreline
-    profiles within the bounds measured there plus a margin."""
+    profiles within the bounds measured there (RMS 0.030 for u, 0.026 for v; largest 0.052
+    for both) plus a third: the margin is for platform differences in the floating-point
+    sums, the run itself being deterministic."""
     ds = sphkit.run(_config(**{"scene.dx": 0.02, "run.end_time": 12.0,
                                "run.output_interval": 12.0, "run.probe_interval": 0.25}),
                     output=tmp_path / "f.nc")
     u, v, gu, gv = _centreline(ds)
-    assert np.sqrt(np.mean((u - gu) ** 2)) < 0.05
-    assert np.sqrt(np.mean((v - gv) ** 2)) < 0.05
-    assert np.abs(u - gu).max() < 0.12
-    assert np.abs(v - gv).max() < 0.12
+    assert np.sqrt(np.mean((u - gu) ** 2)) < 0.04
+    assert np.sqrt(np.mean((v - gv) ** 2)) < 0.035
+    assert np.abs(u - gu).max() < 0.07
+    assert np.abs(v - gv).max() < 0.07

@@ -3,19 +3,23 @@
 Every case is examples/lid_driven_cavity.toml (Re 100) or examples/lid_driven_cavity_re1000.toml
 (Re 1000): a unit square of a rho = 1 kg/m^3 fluid, the lid sliding in place at U = 1 m/s,
 WCSPH (c0 = 10 U, particle shifting A = 2), Wendland C2 with h = 1.5 dx, Adami no-slip walls,
-at the resolutions of ``RESOLUTIONS``, with only ``scene.dx``, ``run.end_time`` and the output
-intervals changed. The centreline probes (Shepard kernel averages at Ghia's interior
-stations) are averaged over the last third of the run (steady state: the kinetic energy
-changes by less than its frame-to-frame noise there) and compared with Ghia's tables by the
-RMS and the largest deviation over the stations, in units of U.
+at the resolutions of ``CASES``, with only ``scene.dx``, ``run.end_time`` and the output
+intervals changed; Re 100 also with isph_three_step (its defaults, alpha = 0.05). The
+centreline probes (Shepard kernel averages at Ghia's interior stations) are averaged over
+the last third of the run (after the spin-up; the page reports how much the kinetic energy
+still varies there) and compared with Ghia's tables by the RMS and the largest deviation over
+the stations, in units of U.
 
 Usage (from the repository root)::
 
-    python docs/scripts/lid_driven_cavity.py            # Re 100 and Re 1000
-    python docs/scripts/lid_driven_cavity.py --re 100   # Re 100 only (the page keeps the
-                                                        # Re 1000 results of the last full run)
+    python docs/scripts/lid_driven_cavity.py                    # every case
+    python docs/scripts/lid_driven_cavity.py --case re100-wcsph  # some (the page keeps the
+                                                                # others' last results)
+    python docs/scripts/lid_driven_cavity.py --page-only         # page and figure from JSON
 
-It writes docs/validation/lid_driven_cavity.json (every number),
+Every case took 1949 s (33 min) in all on one numba thread of a shared, loaded 2-core
+machine, the L/50 Re 100 case 540 s of it. It writes docs/validation/lid_driven_cavity.json
+(every number),
 docs/validation/lid_driven_cavity.png and rewrites the page. Each case runs in this process
 with the numba threads the environment gives (NUMBA_NUM_THREADS).
 """
@@ -37,26 +41,37 @@ ROOT = Path(__file__).resolve().parents[2]
 OUT = ROOT / "docs" / "validation"
 EXAMPLES = {100: ROOT / "examples" / "lid_driven_cavity.toml",
             1000: ROOT / "examples" / "lid_driven_cavity_re1000.toml"}
-#: cells across the cavity (L / dx) of each Reynolds number
-RESOLUTIONS = {100: (25, 36, 50), 1000: (25, 36)}
-#: simulated time (L / U) of each Reynolds number: Re 100 is steady after ~5 L/U, Re 1000
-#: needs longer (its primary vortex spins up on the viscous time scale)
-END_TIME = {100: 12.0, 1000: 30.0}
+#: scheme tables (replacing the example's [scheme]) by name
+SCHEMES = {"wcsph": None,
+           # the default alpha = 0.25 blows up within 15 steps in this closed cavity
+           "isph_three_step": {"name": "isph_three_step", "alpha": 0.05}}
+#: case -> (Reynolds number, scheme, cells across the cavity L / dx, simulated time L / U):
+#: Re 100 is steady after ~5 L/U, Re 1000 needs longer (its vortex spins up more slowly)
+CASES = {"re100-wcsph": (100, "wcsph", (25, 36, 50), 12.0),
+         "re1000-wcsph": (1000, "wcsph", (25, 36), 20.0),
+         "re100-isph_three_step": (100, "isph_three_step", (25, 36), 12.0)}
 PROBE_INTERVAL = 0.25  # L / U
 AVERAGE = 1.0 / 3.0  # share of the run, at its end, that the profiles are averaged over
 
 
-def run_case(re: int, cells: int) -> dict:
+def run_case(re: int, scheme: str, cells: int, end: float) -> dict:
     """One run: time-averaged centreline profiles, their deviation from Ghia, timings."""
     import sphkit
+    from sphkit.api.errors import InstabilityError
     from sphkit_plugins.scenes.lid_driven_cavity import ghia_profiles
 
-    end = END_TIME[re]
     over = {"scene.dx": 1.0 / cells, "run.end_time": end, "run.output_interval": end,
             "run.probe_interval": PROBE_INTERVAL, "run.progress": False}
+    if SCHEMES[scheme] is not None:
+        over["scheme"] = SCHEMES[scheme]
     t0 = time.perf_counter()
     with tempfile.TemporaryDirectory() as tmp:
-        ds = sphkit.run(EXAMPLES[re], overrides=over, output=Path(tmp) / "cavity.nc")
+        try:
+            ds = sphkit.run(EXAMPLES[re], overrides=over, output=Path(tmp) / "cavity.nc")
+        except InstabilityError as err:  # recorded on the page, not hidden
+            return {"re": re, "scheme": scheme, "cells": cells, "dx": 1.0 / cells,
+                    "end_time": end, "status": str(err).split(":")[0], "failed": True,
+                    "wall_time_s": round(time.perf_counter() - t0, 1)}
         ds.load()
     wall = time.perf_counter() - t0
     t = ds.probe_time.values
@@ -70,7 +85,7 @@ def run_case(re: int, cells: int) -> dict:
     dv = v - np.interp(x, g["x"], g["v"])
     ke = ds.kinetic_energy.values
     return {
-        "re": re, "cells": cells, "dx": 1.0 / cells, "end_time": end,
+        "re": re, "scheme": scheme, "cells": cells, "dx": 1.0 / cells, "end_time": end,
         "status": ds.attrs["status"], "steps": int(ds.attrs["steps"]),
         "particles": int(ds.sizes["particle"]), "wall_time_s": round(wall, 1),
         "y": y.tolist(), "u": u.tolist(), "x": x.tolist(), "v": v.tolist(),
@@ -98,22 +113,25 @@ def plot(results: dict[str, list[dict]], path: Path) -> None:
 
     from sphkit_plugins.scenes.lid_driven_cavity import ghia_profiles
 
-    res = sorted(results, key=int)
+    res = [k for k in CASES if k in results]
     fig, axes = plt.subplots(len(res), 3, figsize=(13, 4.2 * len(res)), squeeze=False)
     for row, key in zip(axes, res, strict=True):
-        re = int(key)
+        re, scheme = CASES[key][:2]
         g = ghia_profiles(re)
+        title = f"Re = {re}, {scheme}"
         for r in results[key]:
+            if r.get("failed"):
+                continue
             lab = f"L/dx = {r['cells']}"
             row[0].plot(r["u"], r["y"], "-o", ms=3, label=lab)
             row[1].plot(r["x"], r["v"], "-o", ms=3, label=lab)
             row[2].plot(r["probe_time"], r["kinetic_energy"], label=lab)
         row[0].plot(g["u"], g["y"], "ks", mfc="none", label="Ghia et al. (1982)")
         row[1].plot(g["x"], g["v"], "ks", mfc="none", label="Ghia et al. (1982)")
-        row[0].set(xlabel="u / U at x = L/2", ylabel="y / L", title=f"Re = {re}")
-        row[1].set(xlabel="x / L", ylabel="v / U at y = L/2", title=f"Re = {re}")
-        row[2].set(xlabel="t U / L", ylabel="kinetic energy (J/m)", title=f"Re = {re}")
-        end = results[key][0]["end_time"]
+        row[0].set(xlabel="u / U at x = L/2", ylabel="y / L", title=title)
+        row[1].set(xlabel="x / L", ylabel="v / U at y = L/2", title=title)
+        row[2].set(xlabel="t U / L", ylabel="kinetic energy (J/m)", title=title)
+        end = CASES[key][3]
         row[2].axvspan((1 - AVERAGE) * end, end, color="0.9", label="averaged")
         for ax in row:
             ax.grid(alpha=0.3)
@@ -153,20 +171,25 @@ def render(data: dict) -> str:
         "![centreline profiles and kinetic energy](lid_driven_cavity.png)",
         "",
     ]
-    for key in sorted(results, key=int):
+    for key in [k for k in CASES if k in results]:
         rows = results[key]
-        re = int(key)
-        lines += [f"## Re = {re}", "",
+        re, scheme = CASES[key][:2]
+        lines += [f"## Re = {re}, {scheme}", "",
                   "| L/dx | particles | t end (L/U) | steps | wall time (s) | u RMS | u max | "
                   "v RMS | v max | min u (Ghia) | KE spread |",
                   "|---|---|---|---|---|---|---|---|---|---|---|"]
         ghia_min = {100: -0.21090, 1000: -0.38289}.get(re, math.nan)
         for r in rows:
+            if r.get("failed"):
+                lines.append(f"| {r['cells']} | | {r['end_time']:g} | | "
+                             f"{r['wall_time_s']:.0f} | {r['status']} | | | | | |")
+                continue
             lines.append(
                 f"| {r['cells']} | {r['particles']} | {r['end_time']:g} | {r['steps']} | "
                 f"{r['wall_time_s']:.0f} | {r['u_rms']:.4f} | {r['u_max']:.4f} | "
                 f"{r['v_rms']:.4f} | {r['v_max']:.4f} | {r['u_min']:.3f} ({ghia_min:.3f}) | "
                 f"{r['ke_spread']:.3f} |")
+        rows = [r for r in rows if not r.get("failed")]
         if len(rows) > 1:
             lines += ["", "Observed order (least-squares slope of log error against log dx): "
                       + ", ".join(f"{k.replace('_', ' ')} {observed_order(rows, k):.2f}"
@@ -177,41 +200,67 @@ def render(data: dict) -> str:
 
 
 NOTES = """
-Re 100: the error shrinks with refinement at the observed orders above, below first order:
-the WCSPH profile carries particle noise (a probe averages about 7 particles, and the
-average over the window removes only part of it) and the stations next to the lid
-(y = 0.95-0.98 L, within one kernel support of it) see the fluid on one side only, so the
-largest deviation sits there at every resolution. Re 1000 at these resolutions is
-under-resolved: the wall layers under the lid are 2-3 particles thick, so the primary
-vortex is weaker than Ghia's (min u above -0.38) and the secondary vortices are not
-resolved; the table reports what the runs give, not a convergence claim.
+Re 100, wcsph: the RMS error of u falls from 0.068 to 0.030 between L/25 and L/50 (observed
+order about 1.2) and its largest deviation from 0.15 to 0.05; v improves more slowly (order
+about 0.5). The largest deviations sit at the stations next to the lid (y = 0.95-0.98 L,
+within a kernel support of it, where the Shepard average sees fluid on one side only) and
+shrink with the support. The minimum of u (the primary vortex's return flow) settles at
+-0.18 against Ghia's -0.211: a 15 % deficit that refinement from L/36 to L/50 does not
+reduce, so the remaining error is not only resolution (the weak compressibility at
+c0 = 10 U, the shifting and the Shepard average are the candidates; not separated here).
 
-isph_three_step does not complete this case: with its default extrapolated wall rows the
-closed cavity blows up within 15 steps, and with `wall_pressure = "ppe"` and `alpha = 0.1`
-it runs but blows up at t = 8.6 L/U at L/dx = 25 (particles cluster without a shifting
-term, which the scheme does not have). tests/test_lid_driven_cavity.py checks that its lid
-stays in place and drags the fluid over the first 0.5 L/U.
+Re 1000, wcsph: no valid result. The kinetic energy stays near 0.01 J/m until t = 11 L/U
+(L/36) or 14 L/U (L/25), then jumps to about 0.04 and swings by tens of percent: the runs
+do not settle (KE spread 0.5 and 1.3 over the window), and an earlier run of this script to
+t = 30 L/U blew up at t = 27.9 L/U at L/25 (a particle above the speed bound 10 U), hence
+the end time of 20. The profiles averaged over that window are far from Ghia's (RMS 0.2 of
+U, barely changing with refinement): the layers under the lid and along the right wall
+are a few particles thick at these resolutions. The rows are what the runs give, not a
+convergence claim; Re 1000 needs L/100 or finer, which this machine could not run within
+the time available.
+
+Re 100, isph_three_step: with its default alpha = 0.25 the closed cavity blows up within 15
+steps (with wall_pressure = "ppe" and alpha = 0.1 it ran but blew up at t = 8.6 L/U at L/25);
+with alpha = 0.05 it completes at L/25 and L/36, with two to four times the wcsph error, a
+weaker vortex (min u -0.13 and -0.155, lower kinetic energy) and no convergence at these
+resolutions: the u error falls little (RMS 0.124 to 0.112) and the v error grows (0.070 to
+0.087). The scheme has no particle shifting; without it the particles of this closed,
+shearing flow cluster, which is the likely cause (not verified here).
 """
 
 
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--re", type=int, nargs="+", default=sorted(RESOLUTIONS),
-                    choices=sorted(RESOLUTIONS), help="Reynolds numbers to run")
+    ap.add_argument("--case", nargs="+", default=list(CASES), choices=list(CASES),
+                    help="cases to run")
+    ap.add_argument("--page-only", action="store_true",
+                    help="run nothing: redraw the figure and the page from the JSON")
     args = ap.parse_args(argv)
     path = OUT / "lid_driven_cavity.json"
+    if args.page_only:
+        data = json.loads(path.read_text())
+        data["notes"] = NOTES
+        path.write_text(json.dumps(data, indent=1) + "\n")
+        plot(data["results"], OUT / "lid_driven_cavity.png")
+        (OUT / "lid_driven_cavity.md").write_text(render(data))
+        return
     old = json.loads(path.read_text())["results"] if path.exists() else {}
+    # results of runs before the scheme was part of a case's name were wcsph runs
+    old = {(k if "-" in k else f"re{k}-wcsph"): v for k, v in old.items()}
     t0 = time.perf_counter()
-    results = {k: v for k, v in old.items() if int(k) not in args.re}
-    for re in args.re:
+    results = {k: v for k, v in old.items() if k in CASES and k not in args.case}
+    for key in args.case:
+        re, scheme, cells_list, end = CASES[key]
         rows = []
-        for cells in RESOLUTIONS[re]:
-            r = run_case(re, cells)
-            print(f"Re {re} L/dx {cells}: u rms {r['u_rms']:.4f} max {r['u_max']:.4f}, "
-                  f"v rms {r['v_rms']:.4f} max {r['v_max']:.4f}, {r['wall_time_s']:.0f} s",
+        for cells in cells_list:
+            r = run_case(re, scheme, cells, end)
+            errors = "" if r.get("failed") else (
+                f"u rms {r['u_rms']:.4f} max {r['u_max']:.4f}, v rms {r['v_rms']:.4f} max "
+                f"{r['v_max']:.4f}, ")
+            print(f"{key} L/dx {cells}: {errors}{r['wall_time_s']:.0f} s, {r['status']}",
                   flush=True)
             rows.append(r)
-        results[str(re)] = rows
+        results[key] = rows
     data = {"date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
             "machine": f"{platform.machine()} {os.cpu_count()} cpu",
             "threads": os.environ.get("NUMBA_NUM_THREADS", "default"),
