@@ -293,7 +293,7 @@ def test_missing_field_is_named(monkeypatch, registry):
     msg = _refused_before_allocation(monkeypatch, cfg, registry)
     assert ("scheme 'isph_three_step' needs field 'vel_wall' from the boundary" in msg)
     assert "boundary 'extrapolated_no_velocity' provides: (none)" in msg
-    assert "Boundary plugins that do: dummy_particles." in msg
+    assert "Boundary plugins that do: dummy_particles, dynamic." in msg
 
 
 def test_missing_capability_is_named(monkeypatch, registry):
@@ -321,13 +321,23 @@ def test_body_stage_requires_body_particles(monkeypatch):
     assert f"the body stage needs capability '{BODY_PARTICLES}' from the boundary" in msg
 
 
-def test_optional_field_falls_back_as_declared():
+class ContinuityNoVelocity(BareWalls):
+    """Continuity walls, and no wall-velocity field."""
+
+    name = "continuity_no_velocity"
+    capabilities = (WALL_CONTINUITY,)
+
+
+def test_optional_field_falls_back_as_declared(registry):
     """wcsph reads the boundary's vel_wall if it provides one, else the walls' own
     velocity; the plan says which."""
-    dyn = plan(load_config(EXAMPLES / "hydrostatic_tank.toml",
-                           overrides={"boundary.name": "dynamic"}))
-    assert "boundary 'dynamic' does not provide 'vel_wall': 'vel' is read instead" in str(dyn)
-    assert "vel_wall" not in dyn.fields
+    registry.add(ContinuityNoVelocity)
+    bare = plan(load_config(EXAMPLES / "hydrostatic_tank.toml", registry=registry,
+                            overrides={"boundary.name": "continuity_no_velocity"}),
+                registry=registry)
+    assert ("boundary 'continuity_no_velocity' does not provide 'vel_wall': 'vel' is read "
+            "instead") in str(bare)
+    assert "vel_wall" not in bare.fields
     dummy = plan(load_config(EXAMPLES / "hydrostatic_tank.toml"))
     assert "boundary 'dummy_particles' provides 'vel_wall'" in str(dummy)
 
