@@ -43,6 +43,11 @@ from sphkit_plugins.schemes._isph_loops import (
 if TYPE_CHECKING:  # pragma: no cover
     from sphkit_plugins.schemes._isph_ppe import SolveResult
 
+#: largest shifting diffusivity D = A h |u| dt, in h^2: the shift is an explicit diffusion
+#: step of the particle concentration, and A = 10 at alpha = 0.25 (D = 2.5 h^2) made the
+#: Taylor-Green run at L/100 unstable in 15 steps (the shift overshoots the disorder it
+#: corrects); 0.5 h^2 ran it
+SHIFT_DMAX = 0.5
 TIMERS = ("neighbours", "viscosity", "density", "assembly", "solve", "correction")
 
 DYNAMIC_WHY = (
@@ -97,6 +102,12 @@ class FreeSurfaceOptions(Options):
         "mirror", description="pressure gradient of a surface particle: mirror (eqs. 49-51, "
         "its neighbours' terms doubled), plain (eq. 40 with p = 0), or fit (particles on or "
         "next to the surface: least-squares linear fit of the solved pressures around them)")
+    closed_domain: Literal["auto", "off"] = Field(
+        "auto", description="auto: a fluid that fills its domain (periodic axes and walls all "
+        "round, every lattice cell of the room it can reach occupied at the start, e.g. "
+        "Taylor-Green or a full channel) has no free surface: no particle is flagged, the "
+        "pressure level is held at the mean of the scene's initial pressure and the "
+        "continuity density keeps the domain's volume; off: the detector runs everywhere")
 
 
 class ISPHOptions(Options):
@@ -131,6 +142,12 @@ class ISPHOptions(Options):
                             description="pressure Poisson solver")
     free_surface: FreeSurfaceOptions = Field(default_factory=FreeSurfaceOptions,
                                              description="free-surface detection")
+    shifting: float | None = Field(
+        None, ge=0, le=20, description="particle shifting coefficient A of Lind et al. "
+        "(2012), with the velocity carried to the shifted position (0: off); None: 10 in a "
+        "closed domain (free_surface.closed_domain), where the particles of a vortex flow "
+        "would otherwise gather along the stretching lines until the run fails, and 0 "
+        "otherwise. Particles on or next to a free surface are not shifted")
     max_dt: float | None = Field(None, gt=0, description="upper bound on the step, s")
     speed_limit_factor: float = Field(
         10.0, gt=1, description="blow-up bound: this times the scene's velocity scale, m/s")
@@ -196,6 +213,8 @@ class ISPHThreeStep(Scheme):
         st.append(Stage("pressure Poisson equation", tuple(ppe_terms)))
         st.append(Stage("projection", ("pressure_gradient", options.free_surface.gradient),
                         "u_{t+1}, x_{t+1} = x_t + dt (u_{t+1} + u_t) / 2"))
+        if options.shifting:
+            st.append(Stage("particle shifting", ("lind_2012",)))
         return st
 
     @classmethod
@@ -275,6 +294,7 @@ class ISPHThreeStep(Scheme):
                     "the fluid's fall towards the walls a second time; use density = "
                     "'continuity' with these walls, or wall_pressure = 'ppe' (the paper's edge "
                     "particles) with summation")
+        self._setup_closed()
         self.timers = dict.fromkeys(TIMERS, 0.0)
         self._frame: list[SolveResult] = []
         self._unconverged = 0
@@ -287,6 +307,27 @@ class ISPHThreeStep(Scheme):
         self._amax = 0.0  # largest fluid acceleration of the last step, m/s^2
         self._dt_proposed: float | None = None  # the last time_step(), until a step uses it
         self._tau = math.nan
+
+    def _setup_closed(self) -> None:
+        """Whether the fluid fills its domain (``self.closed``), and the particle shifting
+        that follows from it (``self.shift_coef``, 0: off)."""
+        o = self.options
+        sim = self.sim
+        ps = sim.particles
+        self.closed = False
+        if o.free_surface.closed_domain == "auto":
+            from sphkit_plugins.schemes._isph_walls import fills_domain
+
+            self.closed = fills_domain(ps.pos[ps.solids()], ps.pos[ps.indices(FLUID)],
+                                       sim.dx, sim.setup.periodic)
+        self.shift_coef = (10.0 if self.closed else 0.0) if o.shifting is None \
+            else float(o.shifting)
+        self._shift = None
+        if self.shift_coef > 0:
+            from sphkit_plugins.schemes._isph_shift import shift_loop
+
+            self._shift = shift_loop(sim.kernel)
+            self._near_surface = np.zeros(len(ps), dtype=np.bool_)
 
     def _setup_walls(self) -> None:
         """Edge/dummy split of the paper's walls and wall normals; stored per particle (the
@@ -480,6 +521,8 @@ class ISPHThreeStep(Scheme):
         nb.wrap(ps.pos)
         if self._continuity is not None:
             self._continuity_after(dt, fluid)
+        if self._shift is not None:
+            self._apply_shifting(dt, fluid)
         self._amax = dv / dt
         self._tick("correction", t0)
         self.dt_last = dt
@@ -528,6 +571,35 @@ class ISPHThreeStep(Scheme):
             self._shepard(fluid, ps.pos, ps.rho, ps.m, ps.kind, ps.material, nb.start,
                           nb.index, sim.h, nb.px, nb.py, out)
             ps.rho[fluid] = out[fluid]
+        if self.closed:
+            # the fluid's volume is the domain's: the pressure cannot correct a uniform
+            # compression (its source has no mean), so the density is held to it
+            vol = ps.m[fluid] / ps.rho[fluid]
+            ps.rho[fluid] *= vol.sum() / (ps.m[fluid] / self._rho_ref(fluid)).sum()
+
+    def _apply_shifting(self, dt: float, fluid: np.ndarray) -> None:
+        """Lind et al. (2012) shifting of the fluid particles not on or next to the free
+        surface, dr = -D grad C, D = min(A h |u| dt, SHIFT_DMAX h^2) (at most 0.1 h), with u
+        carried to the new position
+        by u += (dr . grad) u (see _isph_shift.py)."""
+        sim = self.sim
+        ps = sim.particles
+        nb = sim.neighbors
+        rows = fluid
+        if self.n_surface:
+            near = self._near_surface
+            if len(near) != len(ps):
+                near = self._near_surface = np.zeros(len(ps), dtype=np.bool_)
+            self._touches(fluid, ps.free_surface, ps.pos, nb.start, nb.index, sim.h, nb.px,
+                          nb.py, near)
+            rows = fluid[~near[fluid]]
+        dr = np.empty((len(rows), 2))
+        du = np.empty((len(rows), 2))
+        self._shift(rows, ps.pos, ps.vel, ps.rho, ps.m, nb.start, nb.index, sim.h, nb.px,
+                    nb.py, sim.dx, self.shift_coef, dt, SHIFT_DMAX * sim.h**2, 0.1 * sim.h, dr, du)
+        ps.vel[rows] += du
+        ps.pos[rows] += dr
+        nb.wrap(ps.pos)
 
     def _density_pass(self) -> None:
         sim = self.sim
@@ -544,6 +616,10 @@ class ISPHThreeStep(Scheme):
         o = self.options.free_surface
         fluid = ps.indices(FLUID)
         surf = np.zeros(len(fluid), dtype=bool)
+        if self.closed:  # a fluid that fills its domain has no free surface
+            ps.free_surface[:] = False
+            self.n_surface = 0
+            return
         if o.method in ("density", "both"):
             full = ps.m[fluid] / self.sim.dx**2 * self.c_lattice
             surf |= ps.m[fluid] * ps.number_density[fluid] < o.density_ratio * full
@@ -629,8 +705,17 @@ class ISPHThreeStep(Scheme):
         self.ppe_guess = x.copy()
         res = self.ppe.solve(x)
         self._tick("solve", t0)
+        level = float(ps.p[fluid].mean()) if pinned >= 0 else 0.0
         ps.p[:] = pfix
         ps.p[rowpart] = x
+        if pinned >= 0:
+            # no free surface: the level is free; keep the mean fluid pressure of the last
+            # step (in a closed domain the scene's initial mean) rather than one particle's
+            # value, which wanders with that particle's noise (pinning one particle: 12.9%
+            # Taylor-Green energy error at L/50 against 3.7% with the mean kept)
+            shift = level - float(ps.p[fluid].mean())
+            ps.p[rowpart] += shift
+            ps.p[pinned] += shift
         ps.p_fixed[:] = True
         ps.p_fixed[rowpart] = False
         if dummies is not None and len(dummies):
