@@ -146,10 +146,20 @@ class PressureSystem:
 
     # -- assembly ----------------------------------------------------------------------------
     def assemble(self, rowpart, rowtype, col, pfix, src, pos, rho, m, kind, start, index, h,
-                 px, py, eta2, gx, gy, ids=None) -> None:
+                 px, py, eta2, gx, gy, ids=None, row_scale=None) -> None:
         """Build the matrix and right-hand side for the unknowns owned by ``rowpart``;
         ``ids``: the particle ids of those owners, which lets the multigrid hierarchy be
-        reused by the next solves (``ppe.multigrid_rebuild_every``)."""
+        reused by the next solves (``ppe.multigrid_rebuild_every``).
+
+        ``row_scale`` (one positive factor per unknown, or None) multiplies each row and its
+        right-hand side after assembly: the scheme passes rho_0 h^2 for the Laplace rows
+        (units 1 / (kg m^-3 m^2) times Pa) and 1 for the extrapolation rows (units of Pa),
+        so that every row is an equation in pascals whose coefficients depend on the
+        particle arrangement only. Unscaled, the two kinds of row differ by the factor
+        1 / (rho h^2), 10 at the lab-scale dam break and 1e-5 at 1000 times its size, where
+        the relative residual then measured the extrapolation rows alone and the solves
+        took 4 -> 90 iterations before diverging. The solution is the same; the
+        tolerance ||b - A x|| / ||b|| is then a dimensionless, scale-free test."""
         self._ids = None if ids is None else np.asarray(ids, dtype=np.int64)
         n = len(rowpart)
         counts = (start[rowpart + 1] - start[rowpart] + 1).astype(np.int64)
@@ -179,6 +189,11 @@ class PressureSystem:
         indices = self._indices[:nnz]
         data = self._data[:nnz]
         self._compact(pstart, self._pcols, self._pvals, indptr, indices, data)
+        if row_scale is not None:
+            row_scale = np.asarray(row_scale, dtype=float)
+            data *= np.repeat(row_scale, rowlen)
+            rhs *= row_scale
+            diag *= row_scale
         self._csr, self._matrix = (indptr, indices, data), None
         self.rhs, self.diag = rhs, diag
 

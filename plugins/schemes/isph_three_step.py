@@ -697,9 +697,14 @@ class ISPHThreeStep(Scheme):
         src[laplace] = (rho_star - ref) / (ref * dt * self._tau)
         if pinned >= 0:
             src[interior] -= src[interior].mean()
+        # every row in pascals: the Laplace rows times rho_0 h^2 (scale-free solves, see
+        # PressureSystem.assemble)
+        scale = np.where(rowtype[rowpart] == LAPLACE_ROW,
+                         self._rho_ref(rowpart) * sim.h * sim.h, 1.0)
         self.ppe.assemble(rowpart, rowtype, col, pfix, src, ps.pos, ps.rho, ps.m, ps.kind,
                           nb.start, nb.index, sim.h, nb.px, nb.py, self.eta2,
-                          float(sim.gravity[0]), float(sim.gravity[1]), ids=ps.id[rowpart])
+                          float(sim.gravity[0]), float(sim.gravity[1]), ids=ps.id[rowpart],
+                          row_scale=scale)
         t0 = self._tick("assembly", t0)
         x = ps.p[rowpart].copy()
         self.ppe_guess = x.copy()
