@@ -167,7 +167,7 @@ def test_poiseuille_quick(examples, tmp_path):
     """10 rows across the channel, to 2 viscous times: the start-up follows the Morris series
     to 2.5% of the steady centreline speed (1.9% measured; the error is the discretisation's,
     0.6% with the example's 20 rows, see the slow test). The closed channel has no free
-    surface: the pressure level is pinned at one particle."""
+    surface: the pressure level is held at the mean of the last step."""
     ds = poiseuille(examples, tmp_path, 1.0e-4, 2.0e-3)
     errs = poiseuille_errors(ds, (2e-4, 5e-4, 1e-3, 2e-3))
     print("\nmax |u - u_Morris| / u_max:", {f"{k:.1e}": f"{v:.4f}" for k, v in errs.items()})

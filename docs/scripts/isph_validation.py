@@ -170,7 +170,7 @@ def tank(tmp: Path, end: float) -> list[str]:
 def poiseuille(tmp: Path) -> list[str]:
     lines = ["## Newtonian transient Poiseuille flow (Morris et al. 1997)", "",
              "examples/poiseuille.toml with scheme = isph_three_step (closed periodic channel, "
-             "no free surface: the pressure level is pinned at one particle). Max over the "
+             "no free surface: the pressure level is held at its mean). Max over the "
              "velocity profile of |u - u_Morris| / u_max, u_max = F L^2 / (8 nu).", "",
              "| rows | steps | mean dt (s) | t = 0.2 ms | 0.5 ms | 1 ms | 2 ms | 4 ms | 6 ms |",
              "|---|---|---|---|---|---|---|---|---|"]

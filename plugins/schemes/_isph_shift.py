@@ -5,7 +5,8 @@ Without shifting, the particles of a projection scheme gather along the stretchi
 a vortex flow (the Taylor-Green stagnation lines) until holes open and the pressure solve
 fails; Lind et al. move each particle down the gradient of the particle concentration,
 
-    dr_a = -A h |u_a| dt grad C_a,   grad C_a = sum_b V_b (1 + R (W_ab / W(dx))^n) grad_a W_ab,
+    dr_a = -D grad C_a,   D = A h |u_a| dt,
+    grad C_a = sum_b V_b (1 + R (W_ab / W(dx))^n) grad_a W_ab,
 
 R = 0.2, n = 4 (their eq. 16 with the tensile-correction term), and correct the velocity of
 the particle to its new position, u_a <- u_a + (dr_a . grad) u_a, with the renormalised
@@ -13,7 +14,7 @@ gradient grad u_a = sum_b V_b (u_b - u_a) (x) grad_a W_ab L_a^-1,
 L_a = sum_b V_b (r_b - r_a) (x) grad_a W_ab (Bonet & Lok 1999). Without the correction
 the shifted particle keeps the velocity of the place it left, a diffusion of the velocity
 field: it doubled the Taylor-Green kinetic-energy error at dx = L/25 (7.0% against 3.4%
-after two decay times, Re 100).
+after two decay times, Re 100, measured before the diffusivity cap of the scheme).
 
 The loop is in gather form (iteration a writes only row a) over the Verlet pair list.
 """
