@@ -580,8 +580,7 @@ class ISPHThreeStep(Scheme):
     def _apply_shifting(self, dt: float, fluid: np.ndarray) -> None:
         """Lind et al. (2012) shifting of the fluid particles not on or next to the free
         surface, dr = -D grad C, D = min(A h |u| dt, SHIFT_DMAX h^2) (at most 0.1 h), with u
-        carried to the new position
-        by u += (dr . grad) u (see _isph_shift.py)."""
+        carried to the new position by u += (dr . grad) u (see _isph_shift.py)."""
         sim = self.sim
         ps = sim.particles
         nb = sim.neighbors
