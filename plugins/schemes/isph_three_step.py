@@ -666,12 +666,18 @@ class ISPHThreeStep(Scheme):
         """max |rho - rho_0| / rho_0 over fluid particles (summation: over particles not on
         the free surface, measured at the current positions, relative to the full-support
         value of the kernel)."""
+        _, err = self.relative_density_errors()
+        return float(err.max()) if len(err) else 0.0
+
+    def relative_density_errors(self) -> tuple[np.ndarray, np.ndarray]:
+        """Rows and |rho - rho_0| / rho_0 of the particles :meth:`density_error` maximises
+        (for the density health check, per material)."""
         sim = self.sim
         ps = sim.particles
         fluid = ps.indices(FLUID)
         if self.options.density == "continuity":
             rho0 = self._rho_ref(fluid)
-            return float(np.max(np.abs(ps.rho[fluid] - rho0) / rho0))
+            return fluid, np.abs(ps.rho[fluid] - rho0) / rho0
         nb = sim.neighbors
         sigma = np.empty(len(ps))
         divr = np.empty(len(ps))
@@ -681,10 +687,15 @@ class ISPHThreeStep(Scheme):
         self._numdens(ps.pos, ps.rho, ps.m, ps.kind, nb.start, nb.index, sim.h, nb.px, nb.py,
                       sigma, divr, nf)
         inner = fluid[~ps.free_surface[fluid]]
-        if len(inner) == 0:
-            return 0.0
         ratio = sigma[inner] * sim.dx**2 / self.c_lattice
-        return float(np.max(np.abs(ratio - 1.0)))
+        return inner, np.abs(ratio - 1.0)
+
+    @property
+    def health_bounds(self) -> dict[str, tuple[str, float]]:
+        """Default health bounds (sphkit.engine.health): density error 3 % (the L/24 dam
+        break's largest frame is 0.7 %, docs/health.md), PPE residual 10x the tolerance."""
+        return {"density_error": ("warn", 0.03),
+                "ppe_residual": ("warn", max(10.0 * self.options.ppe.tolerance, 1e-6))}
 
     def step_diagnostics(self) -> dict[str, float]:
         """The step just taken: dt (s), PPE iterations and true relative residual, number

@@ -239,6 +239,27 @@ class WCSPH(Scheme):
     def speed_limit(self) -> float:
         return self.c0
 
+    def elastic_energy(self) -> float:
+        """Energy stored by the Tait equation in the fluid, J per m of width:
+        sum m e(rho), e = B / rho_0 [(r^(gamma-1) - 1) / (gamma - 1) + 1/r - 1], r = rho / rho_0,
+        the work int p / rho^2 drho of compressing from rho_0 (the background pressure, a
+        constant, stores none). Used by the energy health check."""
+        ps = self.sim.particles
+        fluid = ps.indices(FLUID)
+        mat = ps.material[fluid]
+        rho0 = self.sim.rho0[mat]
+        r = ps.rho[fluid] / rho0
+        g = self.options.gamma
+        e = self.B[mat] / rho0 * ((r ** (g - 1.0) - 1.0) / (g - 1.0) + 1.0 / r - 1.0)
+        return float(np.dot(ps.m[fluid], e))
+
+    @property
+    def health_bounds(self) -> dict[str, tuple[str, float]]:
+        """Default health bounds (sphkit.engine.health): the density error of a weakly-
+        compressible fluid scales as Mach^2 = (U / c0)^2; the bound is 5 Mach^2, at least 3 %."""
+        mach = self.sim.setup.velocity_scale / self.c0
+        return {"density_error": ("warn", max(0.03, 5.0 * mach**2))}
+
     def diagnostics(self) -> dict[str, float]:
         ps = self.sim.particles
         fluid = ps.indices(FLUID)

@@ -11,9 +11,16 @@ import copy
 import json
 import tomllib
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    ValidationError,
+    field_validator,
+    model_validator,
+)
 
 from sphkit.api.errors import ConfigError, PluginError, did_you_mean
 from sphkit.api.plugins import Options, Plugin
@@ -25,6 +32,55 @@ PositiveFloat = Annotated[float, Field(gt=0, allow_inf_nan=False)]
 
 class _Strict(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+HealthMode = Literal["off", "warn", "error"]
+
+
+class HealthCheckConfig(_Strict):
+    """Mode and bound of one health check; unset: the scheme's default (docs/health.md).
+
+    In a file either a table (``density_error = { mode = "error", bound = 0.02 }``), a mode
+    alone (``energy = "off"``) or a bound alone (``volume = 0.01``)."""
+
+    mode: HealthMode | None = Field(
+        None, description="off: not measured; warn: the run completes and its status says "
+        "which check passed its bound, when and by how much; error: the run stops like a "
+        "blow-up (default: the scheme's)")
+    bound: PositiveFloat | None = Field(
+        None, description="the value above which the check is flagged, dimensionless "
+        "(default: the scheme's)")
+
+    @model_validator(mode="before")
+    @classmethod
+    def _shorthand(cls, value: Any) -> Any:
+        if isinstance(value, str):
+            return {"mode": value}
+        if isinstance(value, int | float) and not isinstance(value, bool):
+            return {"bound": value}
+        return value
+
+
+def _check(meaning: str) -> Any:
+    return Field(default_factory=HealthCheckConfig, description=meaning)
+
+
+class HealthConfig(_Strict):
+    """[run.health]: per check its mode (off / warn / error) and bound (docs/health.md)."""
+
+    density_error: HealthCheckConfig = _check(
+        "largest |rho - rho_0| / rho_0 per fluid material, each frame")
+    energy: HealthCheckConfig = _check(
+        "energy created: (E - E_0 - W) / E_0, E kinetic + potential + elastic, W the work of "
+        "a body force along a periodic axis; not checked with moving walls or bodies")
+    volume: HealthCheckConfig = _check("|V / V_0 - 1| per material, V = sum m / rho")
+    mass: HealthCheckConfig = _check("|M / M_0 - 1| per material")
+    ppe_residual: HealthCheckConfig = _check(
+        "largest relative pressure-solve residual since the last frame (schemes that solve "
+        "one)")
+    free_surface: HealthCheckConfig = _check(
+        "share of the fluid flagged free surface, where the fluid had no free surface at the "
+        "start (schemes that flag one)")
 
 
 class RunConfig(_Strict):
@@ -45,6 +101,9 @@ class RunConfig(_Strict):
         None, ge=0.0, le=1.0,
         description="Verlet skin of the neighbour list as a fraction of the kernel support "
         "(default: the scheme's; wcsph 0.1, isph_three_step 0.05)")
+    health: HealthConfig = Field(
+        default_factory=HealthConfig,
+        description="health checks: per check off / warn / error and a bound")
 
 
 class PluginChoice(BaseModel):
@@ -372,5 +431,6 @@ def _field_description(model: type[BaseModel], loc: list[str]) -> str:
     return f" ({loc[0]}: {info.description})"
 
 
-__all__ = ["Config", "Material", "Options", "PluginChoice", "RunConfig", "load_config",
-           "validate_config", "read_file", "set_dotted", "parse_overrides"]
+__all__ = ["Config", "HealthCheckConfig", "HealthConfig", "Material", "Options", "PluginChoice",
+           "RunConfig", "load_config", "validate_config", "read_file", "set_dotted",
+           "parse_overrides"]

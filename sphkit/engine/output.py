@@ -4,8 +4,10 @@ frame in flight; the file opens straight into xarray.
 Layout: dims ``time`` (frames) and ``particle``; coords ``time`` (s), ``particle`` (id),
 ``kind`` and ``material`` (names); per-frame data vars ``x``, ``y``, ``u``, ``v``, ``p``,
 ``rho`` (and ``mu``, ``shear_rate`` where the scene has them) and scheme diagnostics on
-``time``; probe series on their own dim ``probe_time`` (vector probes add a point dim named
-``<probe>_point``). Attributes: CF units, the resolved config as JSON, versions, status.
+``time``; health-check values on ``time`` (``health_*``, ``energy_*``, see
+:mod:`sphkit.engine.health`); probe series on their own dim ``probe_time`` (vector probes
+add a point dim named ``<probe>_point``). Attributes: CF units, the resolved config as JSON,
+versions, status.
 """
 
 from __future__ import annotations
@@ -18,6 +20,8 @@ from typing import TYPE_CHECKING
 
 import netCDF4
 import numpy as np
+
+from sphkit.engine.health import Variable
 
 if TYPE_CHECKING:  # pragma: no cover
     from sphkit.api.state import Simulation
@@ -110,6 +114,8 @@ class RunWriter:
             var.units, var.long_name = pr.units, pr.long_name
         self.diag_names: list[str] | None = None
         self.step_names: list[str] | None = None
+        self.health_vars: list[str] = []
+        self._health_meta: dict[str, Variable] = {}
         self._steps: list[tuple[float, dict[str, float]]] = []
         cfg = sim.config
         ds.Conventions = "CF-1.8"
@@ -123,8 +129,24 @@ class RunWriter:
         ds.scene_attrs = json.dumps(sim.setup.attrs, sort_keys=True, default=float)
         ds.sync()
 
-    def write_frame(self, sim: Simulation, diagnostics: dict[str, float]) -> None:
-        """Append one frame (all particles in id order) and flush it to disk."""
+    def define_health(self, variables: list[Variable]) -> None:
+        """Create the per-frame variables of the health checks (on ``time``)."""
+        self.health_vars = []
+        self._health_meta = {v.name: v for v in variables}
+        for v in variables:
+            self._define_health(v)
+
+    def _define_health(self, v: Variable) -> None:
+        var = self.ds.createVariable(v.name, "f8", ("time",), fill_value=np.nan)
+        var.units, var.long_name = v.units, v.long_name
+        if v.check is not None:
+            var.health_check = v.check
+        self.health_vars.append(v.name)
+
+    def write_frame(self, sim: Simulation, diagnostics: dict[str, float],
+                    health: dict[str, float] | None = None) -> None:
+        """Append one frame (all particles in id order, the scheme's diagnostics and the
+        health values of :mod:`sphkit.engine.health`) and flush it to disk."""
         ds = self.ds
         k = len(ds.dimensions["time"])
         ps = sim.particles
@@ -141,6 +163,12 @@ class RunWriter:
                 var.long_name = f"scheme diagnostic {d}"
         for d in self.diag_names:
             ds[d][k] = diagnostics.get(d, np.nan)
+        if health:
+            for name, value in health.items():
+                if name not in self.health_vars:
+                    meta = self._health_meta.get(name) or Variable(name, None, "1", name)
+                    self._define_health(meta)
+                ds[name][k] = value
         self._flush_steps()
         ds.sync()
 
@@ -171,12 +199,17 @@ class RunWriter:
         self._steps = []
 
     def write_probes(self, sim: Simulation) -> None:
-        """Append one sample of every probe."""
+        """Append one sample of every probe, evaluated now."""
+        self.write_probe_values(sim.t, [pr(sim) for pr in self.probes])
+
+    def write_probe_values(self, t: float, values: list) -> None:
+        """Append one probe sample at time ``t`` (s): ``values`` in the order of the
+        scene's probes."""
         ds = self.ds
         k = len(ds.dimensions["probe_time"])
-        ds["probe_time"][k] = sim.t
-        for pr in self.probes:
-            ds[pr.name][k, ...] = pr(sim)
+        ds["probe_time"][k] = t
+        for pr, v in zip(self.probes, values, strict=True):
+            ds[pr.name][k, ...] = v
 
     def close(self, status: str, **attrs: float | int | str) -> None:
         """Record the final status and run statistics, then close the file."""

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-import math
+import json
 import sys
 import time as _time
 from pathlib import Path
@@ -15,6 +15,7 @@ from sphkit.api.particles import FLUID
 from sphkit.api.state import Simulation
 from sphkit.engine.assembly import assemble
 from sphkit.engine.config import Config
+from sphkit.engine.health import HealthMonitor
 from sphkit.engine.output import RunWriter
 from sphkit.engine.registry import Registry
 from sphkit.sph.jit import jit
@@ -31,13 +32,23 @@ def default_output(config: Config) -> Path:
     return Path(f"{config.scene.name}.nc")
 
 
+_EXP = 0x7FF0000000000000  # exponent bits of a float64; all set: inf or nan
+
+
 @jit
-def _first_bad(pos, vel, rho, p, kind, limit2, x0, x1, y0, y1):
+def _first_bad(pos, vel, rho, p, bits_pos, bits_vel, bits_rho, bits_p, kind, limit2, x0, x1,
+               y0, y1):
     """(0, -1) if the state is sound, else (code, row) of the first problem found:
-    1 not finite, 2 too fast (fluid), 3 outside the domain (fluid)."""
+    1 not finite, 2 too fast (fluid), 3 outside the domain (fluid).
+
+    ``bits_*`` are the same float64 arrays viewed as int64 (``a.view(np.int64)``, no copy):
+    finiteness is an integer test of the exponent bits, because the fastmath flags (nsz +
+    reassoc imply no NaN to LLVM) fold a float ``isfinite`` to True."""
+    e = np.int64(_EXP)
     for i in range(pos.shape[0]):
-        s = pos[i, 0] + pos[i, 1] + vel[i, 0] + vel[i, 1] + rho[i] + p[i]
-        if not math.isfinite(s):
+        if ((bits_pos[i, 0] & e) == e or (bits_pos[i, 1] & e) == e
+                or (bits_vel[i, 0] & e) == e or (bits_vel[i, 1] & e) == e
+                or (bits_rho[i] & e) == e or (bits_p[i] & e) == e):
             return 1, i
         if kind[i] == 0:
             if vel[i, 0] * vel[i, 0] + vel[i, 1] * vel[i, 1] > limit2:
@@ -47,11 +58,20 @@ def _first_bad(pos, vel, rho, p, kind, limit2, x0, x1, y0, y1):
     return 0, -1
 
 
+def _bits(arr: np.ndarray) -> np.ndarray:
+    """An int64 view of a float64 array (a copy only if the array is not contiguous)."""
+    return np.ascontiguousarray(arr).view(np.int64)
+
+
 def check_state(sim: Simulation, speed_limit: float) -> None:
-    """Raise InstabilityError naming step, time, particle and quantity if the state is bad."""
+    """Raise InstabilityError naming step, time, particle and quantity if the state is bad:
+    a non-finite position, velocity, density or pressure, a fluid speed above
+    ``speed_limit`` (m/s) or a fluid particle outside the scene's domain."""
     ps = sim.particles
     (x0, x1), (y0, y1) = sim.setup.domain
-    code, _ = _first_bad(ps.pos, ps.vel, ps.rho, ps.p, ps.kind, speed_limit**2, x0, x1, y0, y1)
+    pos, vel, rho, p = ps.pos, ps.vel, ps.rho, ps.p
+    code, _ = _first_bad(pos, vel, rho, p, _bits(pos), _bits(vel), _bits(rho), _bits(p),
+                         ps.kind, speed_limit**2, x0, x1, y0, y1)
     if code == 0:
         return
     for field, label in CHECKED:
@@ -73,7 +93,6 @@ def check_state(sim: Simulation, speed_limit: float) -> None:
             f"is {np.sqrt(speed2[k]):.4g} m/s, above the bound {speed_limit:.4g} m/s "
             "(reduce the time step or its safety factor, or raise run.max_speed)",
             step=sim.step, time=sim.t, particle=int(ps.id[row]), quantity="speed")
-    (x0, x1), (y0, y1) = sim.setup.domain
     pos = ps.pos[fluid]
     out = (pos[:, 0] < x0) | (pos[:, 0] > x1) | (pos[:, 1] < y0) | (pos[:, 1] > y1)
     if out.any():
@@ -115,9 +134,68 @@ class _Progress:
             self.bar.close()
 
 
+class _ProbeSchedule:
+    """Probe samples at t = k probe_dt without touching the time step.
+
+    A step that crosses sample times is taken as the scheme proposes it; each sample in
+    (t_n, t_n+1] is the linear interpolation of the probes evaluated before and after that
+    step (where one side is NaN, e.g. a gauge with no fluid, the nearer side's value). So the
+    probe interval changes no step and no frame, and a sample's error is that of linear
+    interpolation in time, O(dt^2)."""
+
+    def __init__(self, writer: RunWriter, sim: Simulation, interval: float, eps: float) -> None:
+        self.writer = writer
+        self.sim = sim
+        self.interval = interval
+        self.eps = eps
+        self.k = 1  # index of the next sample time
+        self._cache: tuple[int, float, list] | None = None
+
+    def next_time(self) -> float:
+        return self.k * self.interval
+
+    def _values(self) -> list:
+        sim = self.sim
+        if self._cache is not None and self._cache[0] == sim.step and self._cache[1] == sim.t:
+            return self._cache[2]
+        vals = [np.asarray(pr(sim), dtype=float) for pr in self.writer.probes]
+        self._cache = (sim.step, sim.t, vals)
+        return vals
+
+    def before_step(self, t_new: float) -> list | None:
+        """The probes now if the step ending at ``t_new`` (s) crosses a sample time."""
+        if self.next_time() > t_new + self.eps:
+            return None
+        return self._values()
+
+    def after_step(self, t_old: float, before: list | None) -> None:
+        """Write every sample in (t_old, t] interpolated between ``before`` and now."""
+        if before is None:
+            return
+        sim = self.sim
+        after = self._values()
+        span = sim.t - t_old
+        while self.next_time() <= sim.t + self.eps:
+            ts = self.next_time()
+            w = 1.0 if span <= 0 else min(max((ts - t_old) / span, 0.0), 1.0)
+            vals = []
+            for v0, v1 in zip(before, after, strict=True):
+                v = v0 + w * (v1 - v0)
+                near = v1 if w >= 0.5 else v0
+                vals.append(np.where(np.isfinite(v), v, near))
+            self.writer.write_probe_values(ts if abs(ts - sim.t) > self.eps else sim.t, vals)
+            self.k += 1
+
+
 def run_simulation(sim: Simulation, output: str | Path, progress: bool | None = None
                    ) -> Path:
-    """Step ``sim`` to ``run.end_time``, writing frames and probes to ``output``."""
+    """Step ``sim`` to ``run.end_time``, writing frames and probes to ``output``.
+
+    The schedule: frames land on multiples of ``run.output_interval`` (only the step that
+    crosses a frame time is shortened to end on it); probe samples are interpolated between
+    steps (:class:`_ProbeSchedule`) and change no step. The health checks
+    (:mod:`sphkit.engine.health`) run on every frame.
+    """
     cfg = sim.config.run
     end = cfg.end_time
     eps = 1e-9 * end
@@ -128,36 +206,48 @@ def run_simulation(sim: Simulation, output: str | Path, progress: bool | None = 
     status = "completed"
     wall0 = _time.perf_counter()
     bar = _Progress(cfg.progress if progress is None else progress, end)
+    health: HealthMonitor | None = None
     try:
         scheme.initialise()
         limit = cfg.max_speed or scheme.speed_limit()
         check_state(sim, limit)
-        writer.write_frame(sim, scheme.diagnostics())
+        health = HealthMonitor(sim, cfg.health)
+        writer.define_health(health.variables)
+        diag = scheme.diagnostics()
+        writer.write_frame(sim, diag, health.check_frame(diag))
         writer.write_probes(sim)
-        n_frame, n_probe = 1, 1
+        probes = _ProbeSchedule(writer, sim, probe_dt, eps)
+        per_step = health.needs_steps
+        n_frame = 1
         dt_sum = 0.0
         while sim.t < end - eps:
             if cfg.max_steps is not None and sim.step >= cfg.max_steps:
                 status = f"stopped after max_steps = {cfg.max_steps}"
                 break
-            next_event = min(n_frame * frame_dt, n_probe * probe_dt, end)
+            next_frame = min(n_frame * frame_dt, end)
             dt = cfg.dt if cfg.dt is not None else scheme.time_step()
             if not np.isfinite(dt) or dt <= 0:
                 raise InstabilityError(
                     f"unstable at step {sim.step}, t = {sim.t:.6g} s: time step is {dt}",
                     step=sim.step, time=sim.t, particle=None, quantity="time step")
-            dt = min(dt, next_event - sim.t)
+            dt = min(dt, next_frame - sim.t)
+            t_old = sim.t
+            t_new = next_frame if abs(t_old + dt - next_frame) <= eps else t_old + dt
+            before = probes.before_step(t_new)
             scheme.step(dt)
-            sim.t = next_event if abs(sim.t + dt - next_event) <= eps else sim.t + dt
+            sim.t = t_new
             sim.step += 1
             dt_sum += dt
             writer.add_step(sim.t, scheme.step_diagnostics())
             check_state(sim, limit)
-            if sim.t >= n_probe * probe_dt - eps:
-                writer.write_probes(sim)
-                n_probe += 1
+            if per_step:
+                health.after_step(dt)
+            probes.after_step(t_old, before)
             if sim.t >= n_frame * frame_dt - eps or sim.t >= end - eps:
-                writer.write_frame(sim, scheme.diagnostics())
+                diag = scheme.diagnostics()
+                values = health.measure(diag)
+                writer.write_frame(sim, diag, values)
+                health.judge(values)
                 n_frame = int(np.floor(sim.t / frame_dt + 1e-6)) + 1
             bar.update(sim.t, sim.step)
     except InstabilityError as exc:
@@ -170,9 +260,16 @@ def run_simulation(sim: Simulation, output: str | Path, progress: bool | None = 
         raise
     bar.close(sim.t, sim.step)
     wall = _time.perf_counter() - wall0
+    summary = health.summary()
+    if summary:
+        status = f"{status} with health warnings: {summary}"
+        health.warn()
     writer.close(status, steps=sim.step, mean_dt=dt_sum / max(sim.step, 1),
                  neighbor_builds=sim.neighbors.builds,
-                 particle_steps_per_second=len(sim.particles) * sim.step / max(wall, 1e-9))
+                 particle_steps_per_second=len(sim.particles) * sim.step / max(wall, 1e-9),
+                 health_notes="; ".join(health.notes),
+                 health_settings=json.dumps({k: [s.mode, s.bound]
+                                             for k, s in health.settings.items()}))
     return Path(output)
 
 
