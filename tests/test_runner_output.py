@@ -139,3 +139,48 @@ def test_mass_is_constant_and_walls_fixed(examples, tmp_path):
     assert ds.attrs["steps"] > 10
     walls = ds.kind.values == "wall"
     assert np.ptp(ds.x.values[:, walls], axis=0).max() == 0.0
+
+
+@pytest.mark.parametrize("name, extra", [
+    ("dam_break_isph", {"scheme.alpha": 0.9}),
+    ("dam_break", {}),
+])
+def test_probe_interval_does_not_change_the_physics(examples, tmp_path, name, extra):
+    """Probe samples are interpolated between steps, so a tenfold change of the probe
+    interval changes no step: the same number of steps, bit-identical frames, and the front
+    at the common sample times equal to round-off (1e-12 m; the weights of the linear
+    interpolation are computed from k * interval, which differ in the last bit). The ISPH
+    case at alpha 0.9 takes steps of ~4 ms, 8x the finer probe interval (the old schedule
+    capped every step at it)."""
+    base = {"scene.dx": 0.146 / 12, "run.end_time": 0.1, "run.output_interval": 0.05,
+            "run.progress": False, **extra}
+    runs = []
+    for k, probe in enumerate((0.005, 0.0005)):
+        cfg = sphkit.load_config(examples / f"{name}.toml",
+                                 overrides={**base, "run.probe_interval": probe})
+        runs.append(sphkit.run(cfg, output=tmp_path / f"p{k}.nc"))
+    coarse, fine = runs
+    assert coarse.attrs["steps"] == fine.attrs["steps"]
+    for v in ("x", "y", "u", "v", "p", "rho"):
+        np.testing.assert_array_equal(coarse[v].values, fine[v].values)
+    assert fine.sizes["probe_time"] == 10 * (coarse.sizes["probe_time"] - 1) + 1
+    common = fine.isel(probe_time=slice(None, None, 10))
+    np.testing.assert_allclose(common.probe_time.values, coarse.probe_time.values,
+                               rtol=0, atol=1e-12)
+    np.testing.assert_allclose(common.front.values, coarse.front.values, rtol=0, atol=1e-12)
+    if name == "dam_break_isph":
+        assert coarse.attrs["mean_dt"] > 4 * 0.0005
+
+
+def test_probe_samples_interpolate_between_steps(examples, tmp_path):
+    """Each probe sample lies between the probe's values at the steps around it: the front
+    (monotone in a dam break's first 0.1 s) sampled every 0.5 ms with steps of ~4 ms is
+    monotone and starts at the initial front."""
+    cfg = sphkit.load_config(examples / "dam_break_isph.toml", overrides={
+        "scene.dx": 0.146 / 12, "run.end_time": 0.1, "run.output_interval": 0.05,
+        "run.probe_interval": 0.0005, "scheme.alpha": 0.9, "run.progress": False})
+    ds = sphkit.run(cfg, output=tmp_path / "i.nc")
+    front = ds.front.values
+    np.testing.assert_allclose(np.diff(ds.probe_time.values), 0.0005, rtol=1e-9)
+    assert np.all(np.diff(front) >= -1e-12) and front[-1] > front[0]
+    assert front[0] == pytest.approx(0.146, abs=1e-9)

@@ -58,7 +58,20 @@ class HealthCheckConfig(_Strict):
             return {"mode": value}
         if isinstance(value, int | float) and not isinstance(value, bool):
             return {"bound": value}
+        _known_keys(cls, value, "a health check")
         return value
+
+
+def _known_keys(model: type[BaseModel], value: Any, what: str) -> None:
+    """Unknown keys of a table are an error naming them, the closest key and the valid
+    ones of this table (not of the file's top level)."""
+    if not isinstance(value, dict):
+        return
+    valid = list(model.model_fields)
+    bad = [k for k in value if k not in valid]
+    if bad:
+        raise ValueError(f"unknown key {bad[0]!r} of {what}.{did_you_mean(bad[0], valid)} "
+                         f"Valid keys: {', '.join(valid)}")
 
 
 def _check(meaning: str) -> Any:
@@ -67,6 +80,12 @@ def _check(meaning: str) -> Any:
 
 class HealthConfig(_Strict):
     """[run.health]: per check its mode (off / warn / error) and bound (docs/health.md)."""
+
+    @model_validator(mode="before")
+    @classmethod
+    def _checks(cls, value: Any) -> Any:
+        _known_keys(cls, value, "[run.health] (the health checks)")
+        return value
 
     density_error: HealthCheckConfig = _check(
         "largest |rho - rho_0| / rho_0 per fluid material, each frame")

@@ -57,8 +57,9 @@ class CaseResult:
 
     @property
     def ok(self) -> bool:
-        """A completed run, or one stopped on purpose (run.max_steps): its data are valid."""
-        return self.status == "completed" or self.status.startswith("stopped")
+        """A completed run (health warnings included: "completed with health warnings: ..."),
+        or one stopped on purpose (run.max_steps): its data are valid."""
+        return self.status.startswith(("completed", "stopped"))
 
 
 def run_case(name: str, raw: dict[str, Any], source: str, output: str,
@@ -554,7 +555,7 @@ def completed_mask(ds: xr.Dataset) -> np.ndarray:
     """Per case: True where the run completed (or stopped on purpose) and has data."""
     status = ds["status"].values if "status" in ds.coords else np.full(ds.sizes["case"],
                                                                        "completed")
-    return np.asarray([s == "completed" or str(s).startswith("stopped") for s in status])
+    return np.asarray([str(s).startswith(("completed", "stopped")) for s in status])
 
 
 def metrics_frame(m: xr.Dataset) -> Any:
