@@ -47,8 +47,8 @@ def _cmd_plugins(args: argparse.Namespace) -> int:
 
 
 def _cmd_compare(args: argparse.Namespace) -> int:
-    from sphkit.study.spec import load_study
     from sphkit.study.compare import compare, completed_mask
+    from sphkit.study.spec import load_study
 
     study = load_study(args.study, overrides=args.set or None, output=args.output,
                        processes=args.processes, scheduler=args.scheduler)

@@ -17,7 +17,6 @@ import xarray as xr
 from sphkit.cli import main
 from sphkit.engine.runner import open_run
 from sphkit.reference import metrics, validation
-from sphkit.study.spec import Reference, study_from_dict
 from sphkit.study.compare import (
     CaseResult,
     compare,
@@ -27,6 +26,7 @@ from sphkit.study.compare import (
     score_case,
     study_metrics,
 )
+from sphkit.study.spec import Reference, study_from_dict
 
 KO = "dambreak_front_KO1996_experiment_pysph"
 

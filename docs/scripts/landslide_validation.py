@@ -22,8 +22,8 @@ import xarray as xr  # noqa: E402
 
 import sphkit  # noqa: E402
 from sphkit.engine.config import read_file  # noqa: E402
-from sphkit.study.spec import study_from_dict  # noqa: E402
 from sphkit.study.compare import format_metrics  # noqa: E402
+from sphkit.study.spec import study_from_dict  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
 EX = ROOT / "examples"

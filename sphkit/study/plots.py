@@ -25,8 +25,8 @@ import numpy as np
 import xarray as xr
 
 from sphkit.api.errors import SphkitError
-from sphkit.study.spec import CaseInfo, Reference, references_from_specs
 from sphkit.study.compare import STATS, completed_mask, point_coordinate, time_index
+from sphkit.study.spec import CaseInfo, Reference, references_from_specs
 
 
 def _figure(**kw: Any) -> Any:
