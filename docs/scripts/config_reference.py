@@ -10,7 +10,7 @@ from pydantic import BaseModel
 from pydantic_core import PydanticUndefined
 
 from sphkit.api.plugins import KINDS
-from sphkit.engine.config import RunConfig
+from sphkit.engine.config import HealthConfig, RunConfig
 from sphkit.engine.registry import get_registry
 
 OUT = Path(__file__).resolve().parents[1] / "config.md"
@@ -24,12 +24,19 @@ def _type(annotation: object) -> str:
     return text.replace("typing.", "").replace("NoneType", "None").replace("|", "\\|")
 
 
+def _cell(text: str | None) -> str:
+    """Text for a markdown table cell (a literal | would end the cell)."""
+    return (text or "").replace("|", "\\|")
+
+
 def table(model: type[BaseModel]) -> list[str]:
     rows = ["| key | type | default | meaning |", "|---|---|---|---|"]
     for name, f in model.model_fields.items():
         key = f.alias or name
         default = "required" if f.default is PydanticUndefined and f.default_factory is None \
             else repr(f.default if f.default_factory is None else f.default_factory())
+        if f.annotation is HealthConfig:
+            default = "see [run.health]"
         rows.append(f"| `{key}` | {_type(f.annotation)} | {default} | {f.description or ''} |")
     return rows
 
@@ -49,6 +56,21 @@ def render() -> str:
         "## [run]",
         "",
         *table(RunConfig),
+        "",
+        "## [run.health]",
+        "",
+        "Health checks measured on every frame ([health.md](health.md) has each check's",
+        "value, its default mode and bound per scheme, and the measurements behind them).",
+        "Each key takes a table `{ mode = \"warn\", bound = 0.02 }`, a mode alone",
+        "(`energy = \"off\"`) or a bound alone (`volume = 0.01`); what is not set is the",
+        "scheme's default. `mode` is `off` (not measured), `warn` (the run completes; its",
+        "status names the check, when and by how much) or `error` (the run stops like a",
+        "blow-up); `bound` is a number > 0, dimensionless.",
+        "",
+        "| key | checks |",
+        "|---|---|",
+        *[f"| `{name}` | {_cell(f.description)} |"
+          for name, f in HealthConfig.model_fields.items()],
         "",
         "## [kernel] (core keys)",
         "",
