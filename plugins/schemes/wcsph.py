@@ -256,8 +256,13 @@ class WCSPH(Scheme):
     @property
     def health_bounds(self) -> dict[str, tuple[str, float]]:
         """Default health bounds (sphkit.engine.health): the density error of a weakly-
-        compressible fluid scales as Mach^2 = (U / c0)^2; the bound is 5 Mach^2, at least 3 %."""
+        compressible fluid scales as Mach^2 = (U / c0)^2; the bound is 5 Mach^2, at least 3 %.
+        With rigid bodies 20 Mach^2, at least 20 %: the fluid dragged behind a body's corner
+        goes into tension for a few frames (Heinrich's slide: 16 % in 13 particles at
+        t = 0.15 s, docs/health.md)."""
         mach = self.sim.setup.velocity_scale / self.c0
+        if self.sim.needs.bodies:
+            return {"density_error": ("warn", max(0.2, 20.0 * mach**2))}
         return {"density_error": ("warn", max(0.03, 5.0 * mach**2))}
 
     def diagnostics(self) -> dict[str, float]:
