@@ -72,7 +72,7 @@ def test_wcsph_taylor_green_cfl_067_is_flagged(examples, tmp_path):
 
 def test_isph_dam_break_l12_alpha_0999_is_flagged(examples, tmp_path):
     """Row 3: ISPH dam break L/12 at alpha 0.999. Measured (0.2 s): density error up to
-    30 % (issue 14: 28 %), over the 3 % bound from t = 0.06 s; 1.9 % at the default 0.25."""
+    30 % (issue 14: 28 %), over the 5 % bound from t = 0.06 s; 1.9 % at the default 0.25."""
     over = {"scene.dx": L12, "run.end_time": 0.2, "run.output_interval": 0.02}
     clean = run(examples, "dam_break_isph", tmp_path / "clean.nc", **over)
     assert clean.attrs["status"] == "completed"
@@ -155,7 +155,7 @@ def test_settings_resolve_defaults_scheme_then_config(examples):
     isph = assemble(sphkit.load_config(examples / "dam_break_isph.toml",
                                        overrides={"scheme.ppe.tolerance": 1e-6}))
     si = resolve_settings(isph.scheme, None)
-    assert si["density_error"].bound == 0.03 and si["ppe_residual"].bound == pytest.approx(1e-5)
+    assert si["density_error"].bound == 0.05 and si["ppe_residual"].bound == pytest.approx(1e-5)
 
 
 @pytest.mark.parametrize("value, words", [

@@ -692,9 +692,10 @@ class ISPHThreeStep(Scheme):
 
     @property
     def health_bounds(self) -> dict[str, tuple[str, float]]:
-        """Default health bounds (sphkit.engine.health): density error 3 % (the L/24 dam
-        break's largest frame is 0.7 %, docs/health.md), PPE residual 10x the tolerance."""
-        return {"density_error": ("warn", 0.03),
+        """Default health bounds (sphkit.engine.health): density error 5 % (the L/24 dam
+        break example's largest frame, at the wall impact, is 1.8-4.1 % depending on the
+        step sequence, docs/health.md), PPE residual 10x the tolerance."""
+        return {"density_error": ("warn", 0.05),
                 "ppe_residual": ("warn", max(10.0 * self.options.ppe.tolerance, 1e-6))}
 
     def step_diagnostics(self) -> dict[str, float]:
