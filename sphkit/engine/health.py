@@ -38,6 +38,7 @@ import numpy as np
 
 from sphkit.api.errors import ConfigError, InstabilityError
 from sphkit.api.particles import FLUID
+from sphkit.sph.jit import jit
 
 if TYPE_CHECKING:  # pragma: no cover
     from sphkit.api.state import Simulation
@@ -65,6 +66,17 @@ MEANING: dict[str, str] = {
                     "frame",
     "free_surface": "share of the fluid flagged as free surface in a closed domain",
 }
+
+
+@jit
+def _fluid_power(m, vel, kind, gx, gy):
+    """sum over fluid particles (kind 0) of m (gx u + gy v): one pass, no temporaries (it runs
+    every step of a driven flow)."""
+    total = 0.0
+    for i in range(m.shape[0]):
+        if kind[i] == 0:
+            total += m[i] * (gx * vel[i, 0] + gy * vel[i, 1])
+    return total
 
 
 class HealthError(InstabilityError):
@@ -258,9 +270,10 @@ class HealthMonitor:
             self._add(f"energy_{k}", None, "J m-1", long)
 
     def _drive_power(self) -> float:
+        """sum m g_drive . v over the fluid (W per m of width)."""
         ps = self.sim.particles
-        fluid = ps.indices(FLUID)
-        return float(np.dot(ps.m[fluid], ps.vel[fluid] @ self.g_drive))
+        return float(_fluid_power(ps.m, ps.vel, ps.kind, float(self.g_drive[0]),
+                                  float(self.g_drive[1])))
 
     def energy_parts(self) -> dict[str, float]:
         """Kinetic, potential (above the initial lowest fluid particle) and elastic energy

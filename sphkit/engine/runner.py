@@ -163,27 +163,31 @@ class _ProbeSchedule:
         return vals
 
     def before_step(self, t_new: float) -> list | None:
-        """The probes now if the step ending at ``t_new`` (s) crosses a sample time."""
-        if self.next_time() > t_new + self.eps:
+        """The probes now if the step ending at ``t_new`` (s) crosses a sample time before
+        its end (a sample at the end itself needs only the values after the step)."""
+        if self.next_time() >= t_new - self.eps:
             return None
         return self._values()
 
     def after_step(self, t_old: float, before: list | None) -> None:
         """Write every sample in (t_old, t] interpolated between ``before`` and now."""
-        if before is None:
-            return
         sim = self.sim
+        if self.next_time() > sim.t + self.eps:
+            return
         after = self._values()
         span = sim.t - t_old
         while self.next_time() <= sim.t + self.eps:
             ts = self.next_time()
-            w = 1.0 if span <= 0 else min(max((ts - t_old) / span, 0.0), 1.0)
-            vals = []
-            for v0, v1 in zip(before, after, strict=True):
-                v = v0 + w * (v1 - v0)
-                near = v1 if w >= 0.5 else v0
-                vals.append(np.where(np.isfinite(v), v, near))
-            self.writer.write_probe_values(ts if abs(ts - sim.t) > self.eps else sim.t, vals)
+            if before is None or abs(ts - sim.t) <= self.eps or span <= 0:
+                self.writer.write_probe_values(sim.t, after)
+            else:
+                w = min(max((ts - t_old) / span, 0.0), 1.0)
+                vals = []
+                for v0, v1 in zip(before, after, strict=True):
+                    v = v0 + w * (v1 - v0)
+                    near = v1 if w >= 0.5 else v0
+                    vals.append(np.where(np.isfinite(v), v, near))
+                self.writer.write_probe_values(ts, vals)
             self.k += 1
 
 
