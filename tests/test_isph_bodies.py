@@ -19,8 +19,12 @@ def test_incline_slide_with_isph_follows_its_equation_and_stops_at_the_foot(exam
     """The prism's speed along the slope equals the integral of g . t + F . t / M over the
     recorded fluid force within 1% (measured 0.16% at 0.8 of the slide); it stops exactly at
     ``travel`` and stays there, slower than a free fall along the slope."""
+    # steps of at most 0.5 ms, as the probe interval used to impose: the 1-DOF integral of
+    # the sampled force is only as fine as the steps (at the scheme's own, longer steps the
+    # speed at 0.8 of the slide is 1.1195 m/s against the integral's 1.0284, 9 % apart)
     ds = sphkit.run(examples / "heinrich.toml", output=tmp_path / "isph_slide.nc",
-                    overrides={**QUICK, "run.end_time": 1.0, "run.probe_interval": 0.0005})
+                    overrides={**QUICK, "scheme": {**ISPH, "max_dt": 0.0005},
+                               "run.end_time": 1.0, "run.probe_interval": 0.0005})
     t = ds.probe_time.values
     tan = np.array([math.cos(math.pi / 4), -math.sin(math.pi / 4)])
     mass = 2000.0 * np.sum(ds.kind.values == "body") * DX**2
