@@ -247,6 +247,17 @@ def test_isph_closed_domain_checks_free_surface(examples, tmp_path):
     assert np.all(ds.health_ppe_residual.values[1:] < 1e-3)
 
 
+def test_isph_output_has_the_ppe_residual_with_its_attributes(examples, tmp_path):
+    ds = run(examples, "dam_break_isph", tmp_path / "r.nc",
+             **{"scene.dx": L12, "run.end_time": 0.04, "run.output_interval": 0.02})
+    res = ds.health_ppe_residual
+    assert res.attrs["health_check"] == "ppe_residual" and res.attrs["units"] == "1"
+    assert "residual" in res.attrs["long_name"]
+    # the frame's largest residual is at most the solver's failure bound and at least 0
+    assert np.all((res.values[1:] > 0) & (res.values[1:] <= 1e-2))
+    np.testing.assert_array_equal(res.values[1:], ds.ppe_residual_max.values[1:])
+
+
 def test_free_surface_share_is_checked_only_where_none_was_at_the_start(examples):
     """The free-surface check on an ISPH tank: with the tank's real surface it is skipped;
     with no particle flagged at the start it is on, and a void of k flagged particles reads

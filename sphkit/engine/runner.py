@@ -216,9 +216,11 @@ def run_simulation(sim: Simulation, output: str | Path, progress: bool | None = 
         limit = cfg.max_speed or scheme.speed_limit()
         check_state(sim, limit)
         health = HealthMonitor(sim, cfg.health)
-        writer.define_health(health.variables)
         diag = scheme.diagnostics()
-        writer.write_frame(sim, diag, health.check_frame(diag))
+        values = health.measure(diag)  # the first measurement also finds the PPE residual
+        writer.define_health(health.variables)
+        writer.write_frame(sim, diag, values)
+        health.judge(values)
         writer.write_probes(sim)
         probes = _ProbeSchedule(writer, sim, probe_dt, eps)
         per_step = health.needs_steps
