@@ -34,8 +34,9 @@ class CaseResult:
 
     @property
     def ok(self) -> bool:
-        """A completed run, or one stopped on purpose (run.max_steps): its data are valid."""
-        return self.status == "completed" or self.status.startswith("stopped")
+        """A completed run (health warnings included: "completed with health warnings: ..."),
+        or one stopped on purpose (run.max_steps): its data are valid."""
+        return self.status.startswith(("completed", "stopped"))
 
 
 def summary(names: Sequence[str], results: Sequence[CaseResult]) -> str:

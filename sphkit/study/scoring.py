@@ -156,7 +156,7 @@ def completed_mask(ds: xr.Dataset) -> np.ndarray:
     """Per case: True where the run completed (or stopped on purpose) and has data."""
     status = ds["status"].values if "status" in ds.coords else np.full(ds.sizes["case"],
                                                                        "completed")
-    return np.asarray([s == "completed" or str(s).startswith("stopped") for s in status])
+    return np.asarray([str(s).startswith(("completed", "stopped")) for s in status])
 
 
 def metrics_frame(m: xr.Dataset) -> Any:
