@@ -280,9 +280,16 @@ def test_free_surface_share_is_checked_only_where_none_was_at_the_start(examples
 
 
 # -- NaN blow-ups (issue 17 item 2) -----------------------------------------------------------
+def test_nan_plugin_option_is_refused_before_the_run(examples):
+    """A NaN background pressure, one of issue 17's NaN routes, no longer reaches the run:
+    every plugin's Options refuse inf and NaN."""
+    with pytest.raises(ConfigError, match="scheme.background_pressure = nan"):
+        sphkit.load_config(examples / "dam_break.toml",
+                           overrides={"scheme.background_pressure": float("nan")})
+
+
 @pytest.mark.parametrize("over, quantity", [
     ({"gravity": [float("nan"), -9.81]}, None),
-    ({"scheme.background_pressure": float("nan")}, None),
     ({"materials.water.density": 1e-300}, None),
 ])
 def test_nan_routes_stop_with_step_particle_quantity(examples, tmp_path, over, quantity):

@@ -5,7 +5,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 import pytest
-from pydantic import Field
+from pydantic import ConfigDict, Field
 
 from sphkit.api.plugins import Options, Rheology
 from sphkit.engine.registry import get_registry
@@ -67,6 +67,8 @@ class NoExample(Rheology):
 
 
 class LaxParams(Options):
+    # sphkit's Options refuse inf and NaN; a plugin can undo that, and the kit notices
+    model_config = ConfigDict(allow_inf_nan=True)  # merged with the parent's config
     mu: float = Field(description="viscosity, Pa s")  # no bounds, accepts nan
     c: float = Field(default=1.0, ge=0.0)  # undocumented, bound not enforced below
 
