@@ -59,6 +59,11 @@ def plugin_versions(sim: Simulation) -> dict[str, str]:
     return out
 
 
+#: health values are buffered and written at most this often (wall seconds), and at close:
+#: a killed run loses at most this much of them, never a frame
+HEALTH_FLUSH_SECONDS = 1.0
+
+
 class RunWriter:
     """Creates the file, appends frames and probe samples, records the run's status."""
 
@@ -116,6 +121,8 @@ class RunWriter:
         self.step_names: list[str] | None = None
         self.health_vars: list[str] = []
         self._health_meta: dict[str, Variable] = {}
+        self._health_buffer: list[tuple[int, dict[str, float]]] = []
+        self._health_written = _time.perf_counter()
         self._steps: list[tuple[float, dict[str, float]]] = []
         cfg = sim.config
         ds.Conventions = "CF-1.8"
@@ -164,13 +171,30 @@ class RunWriter:
         for d in self.diag_names:
             ds[d][k] = diagnostics.get(d, np.nan)
         if health:
-            for name, value in health.items():
+            for name in health:
                 if name not in self.health_vars:
                     meta = self._health_meta.get(name) or Variable(name, None, "1", name)
                     self._define_health(meta)
-                ds[name][k] = value
+            self._health_buffer.append((k, health))
+            if _time.perf_counter() - self._health_written >= HEALTH_FLUSH_SECONDS:
+                self._flush_health()
         self._flush_steps()
         ds.sync()
+
+    def _flush_health(self) -> None:
+        """Write the buffered health values, one slice per variable (a scalar write into
+        netCDF costs ~0.15 ms, as much as a few WCSPH steps of a small run)."""
+        self._health_written = _time.perf_counter()
+        if not self._health_buffer:
+            return
+        frames = np.array([k for k, _ in self._health_buffer])
+        lo, hi = int(frames.min()), int(frames.max())
+        for name in self.health_vars:
+            block = np.full(hi - lo + 1, np.nan)
+            for k, values in self._health_buffer:
+                block[k - lo] = values.get(name, np.nan)
+            self.ds[name][lo:hi + 1] = block
+        self._health_buffer = []
 
     def add_step(self, t: float, values: dict[str, float]) -> None:
         """Buffer one step's scheme diagnostics (time ``t`` at the end of the step, s); they
@@ -215,6 +239,7 @@ class RunWriter:
         """Record the final status and run statistics, then close the file."""
         ds = self.ds
         self._flush_steps()
+        self._flush_health()
         ds.status = status
         ds.wall_time = _time.perf_counter() - self._t0
         for k, v in attrs.items():
