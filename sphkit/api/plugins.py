@@ -203,6 +203,10 @@ class Scheme(Plugin):
     #: whether the scheme moves rigid bodies (calls the body stage); assembly refuses
     #: [[bodies]] for a scheme that does not
     supports_bodies: ClassVar[bool] = False
+    #: default bounds of the run-time health checks, ``{check: (mode, bound)}`` with mode
+    #: "off", "warn" or "error" (docs/health.md); a property may compute them from the
+    #: options. {}: the engine's defaults. The config's ``[run.health]`` overrides both.
+    health_bounds: ClassVar[dict[str, tuple[str, float]]] = {}
     #: Verlet skin of the neighbour list as a fraction of the kernel support, used unless
     #: the config sets run.neighbor_skin: the trade between pairs per loop and rebuilds
     neighbor_skin: ClassVar[float] = 0.1
