@@ -26,17 +26,10 @@ from collections.abc import Callable, Mapping
 from typing import Any, NamedTuple
 
 import numpy as np
-from pydantic import ValidationError
 
 from sphkit.api.plugins import Options, Rheology
 
-from ._common import _ROUND, strict_call
-from ._common import accepts_float as _accepts_float
-from ._common import bounds as _bounds
-from ._common import field_keys as _field_keys
-from ._common import loc_names as _loc_names
-from ._common import violations as _violations
-from ._common import without as _without
+from ._common import _ROUND, options_checks, strict_call
 
 #: shear rates (1/s) at which the rheology checks sample a model: 0 and 1e-12 ... 1e12
 RATES = np.concatenate([[0.0], np.logspace(-12.0, 12.0, 241)])
@@ -115,12 +108,7 @@ def _rheology_check_functions(cls: type[Rheology], example: Mapping[str, Any] | 
         assert isinstance(opts, type) and issubclass(opts, Options), \
             f"{cls.name}: Options must subclass sphkit.api.plugins.Options"
 
-    def options_documented() -> None:
-        missing = [n for n, info in opts.model_fields.items() if not info.description]
-        assert not missing, (f"{cls.name}: every option needs description= (with its unit); "
-                             f"missing for {', '.join(missing)}")
-
-    checks += [("metadata", metadata), ("options_documented", options_documented)]
+    checks += [("metadata", metadata)]
 
     if example is None:
         example = getattr(cls, "example_params", None)
@@ -137,51 +125,9 @@ def _rheology_check_functions(cls: type[Rheology], example: Mapping[str, Any] | 
     def params_with(**overrides: Any) -> Options:
         return opts.model_validate({**example, **overrides})
 
-    def example_params_valid() -> None:
-        try:
-            opts.model_validate(example)
-        except ValidationError as exc:
-            raise AssertionError(f"{cls.name}: example parameters {example!r} do not "
-                                 f"validate:\n{exc}") from exc
-
-    def options_forbid_unknown_keys() -> None:
-        key = "not_a_parameter_of_" + cls.name
-        try:
-            opts.model_validate({**example, key: 1.0})
-        except ValidationError as exc:
-            assert key in _loc_names(exc), f"{cls.name}: the error does not name {key!r}"
-            return
-        raise AssertionError(f"{cls.name}: Options accepted an unknown key {key!r}")
-
-    def options_reject_out_of_range() -> None:
-        for name, info in opts.model_fields.items():
-            for bad in _violations(_bounds(info)):
-                try:
-                    opts.model_validate({**_without(example, opts, name), name: bad})
-                except ValidationError as exc:
-                    assert _field_keys(opts, name) & _loc_names(exc), (
-                        f"{cls.name}: {name} = {bad!r} was rejected, but the error does not "
-                        f"name the field:\n{exc}")
-                    continue
-                raise AssertionError(f"{cls.name}: {name} = {bad!r} breaks the field's "
-                                     f"declared bounds {_bounds(info)} but was accepted")
-
-    def options_reject_nan() -> None:
-        for name, info in opts.model_fields.items():
-            if not _accepts_float(info):
-                continue
-            for bad in (math.nan, math.inf):
-                try:
-                    opts.model_validate({**_without(example, opts, name), name: bad})
-                except ValidationError:
-                    continue
-                raise AssertionError(f"{cls.name}: {name} = {bad!r} was accepted; use "
-                                     "Field(allow_inf_nan=False)")
-
-    checks += [("example_params_valid", example_params_valid),
-               ("options_forbid_unknown_keys", options_forbid_unknown_keys),
-               ("options_reject_out_of_range", options_reject_out_of_range),
-               ("options_reject_nan", options_reject_nan)]
+    # the option checks every kit shares; the example check keeps the rheology kit's id
+    renamed = {"example_options_valid": "example_params_valid"}
+    checks += [(renamed.get(name, name), fn) for name, fn in options_checks(cls, example)]
 
     def finite_at_zero() -> None:
         p = params_with()
