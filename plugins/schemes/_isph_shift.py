@@ -22,9 +22,9 @@ The loop is in gather form (iteration a writes only row a) over the Verlet pair 
 import functools
 import math
 
+from sphkit.sph import terms
 from sphkit.sph.jit import jit, prange
 from sphkit.sph.kernel_ops import kernel_ops
-from sphkit.sph.neighbors import min_image
 
 
 @functools.cache
@@ -40,6 +40,7 @@ def shift_loop(kernel):
     w = ops.w
     dwdr = ops.dwdr
     support = ops.support
+    pair, weight = terms.pair_geometry, terms.shifting_weight  # closure cells: cache keys
 
     @jit(parallel=True)
     def shift(rows, pos, vel, rho, m, start, index, h, px, py, dx, coef, dt, dmax, cap, dr,
@@ -61,16 +62,13 @@ def shift_loop(kernel):
             l11 = 0.0
             for k in range(start[i], start[i + 1]):
                 j = index[k]
-                rx = min_image(pos[i, 0] - pos[j, 0], px)
-                ry = min_image(pos[i, 1] - pos[j, 1], py)
-                r2 = rx * rx + ry * ry
+                rx, ry, r2 = pair(pos, i, j, px, py)
                 if r2 >= rc2 or r2 == 0.0:
                     continue
                 r = math.sqrt(r2)
                 v = m[j] / rho[j]
                 fr = dwdr(r, h) / r  # grad_a W = fr (r_a - r_b)
-                q = w(r, h) / wdx
-                f = v * (1.0 + 0.2 * q * q * q * q) * fr
+                f = v * weight(w(r, h), wdx) * fr
                 gx += f * rx
                 gy += f * ry
                 ux = vel[j, 0] - vel[i, 0]
