@@ -39,7 +39,8 @@ def table4(ds):
 def test_dam_break_quick(examples, tmp_path):
     """CI resolution L/24 (1176 fluid particles) to T = 3: r >= 0.99 and NSE >= 0.9 against
     both experiments; density error (continuity density, Shepard re-initialised every step)
-    below the issue's 1% in every frame (0.59-0.72% measured: the largest frame moves with
+    below the issue's 1% in every frame (0.59-0.72% measured with the probe-capped steps,
+    0.65% since probe samples no longer shorten a step: the largest frame moves with
     rounding-level changes such as the particle order; the slow test holds L/40 to it)."""
     ds = dam_break(examples, tmp_path, 24)
     rows, text = table4(ds)
