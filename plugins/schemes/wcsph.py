@@ -166,8 +166,8 @@ class WCSPH(Scheme):
         self.ran(EOS)
         ps = self.sim.particles
         tait_pressure_loop(ps.rho, ps.p, ps.material, ps.kind, self.sim.rho0, self.B,
-                      self.options.gamma, self.options.background_pressure,
-                      self.wall_continuity)
+                           self.options.gamma, self.options.background_pressure,
+                           self.wall_continuity)
 
     def _evaluate(self) -> None:
         sim = self.sim
@@ -179,7 +179,7 @@ class WCSPH(Scheme):
             sim.boundary.update()
             if not self.wall_continuity:
                 tait_density_loop(ps.solids(), ps.rho, ps.p, ps.material, sim.rho0, self.B,
-                             self.options.gamma, self.options.background_pressure)
+                                  self.options.gamma, self.options.background_pressure)
             vwall = ps.fields[self._wall_velocity]
         if self._strain:
             self.ran(STRAIN_RATE)
@@ -204,7 +204,7 @@ class WCSPH(Scheme):
         ps = sim.particles
         fluid = ps.indices(FLUID)
         tait_density_loop(fluid, ps.rho, ps.p, ps.material, sim.rho0, self.B, self.options.gamma,
-                     0.0)
+                          0.0)
         self._evaluate()
 
     def time_step(self) -> float:

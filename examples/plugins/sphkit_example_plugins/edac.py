@@ -114,12 +114,14 @@ class EDAC(Scheme):
         self.c0 = options.sound_speed_factor * sim.setup.velocity_scale
         self.nu_e = options.alpha_e * self.c0 * sim.h / 8.0
         self._rates = edac_rates(sim.kernel, sim.needs.viscous)
+        # the wall velocity through the name the boundary declares, else the walls' own
+        self._vwall = "vel_wall" if "vel_wall" in type(sim.boundary).provides else "vel"
 
     def _evaluate(self) -> None:
         sim, ps, nb = self.sim, self.sim.particles, self.sim.neighbors
         if sim.needs.walls:
             sim.boundary.update()
-        vwall = ps.vel_wall if ps.has("vel_wall") else ps.vel
+        vwall = ps.fields[self._vwall] if sim.needs.walls else ps.vel
         if sim.viscosity is not None:
             sim.viscosity.update(vwall)
         mu = ps.mu if sim.needs.viscous else np.zeros(1)
