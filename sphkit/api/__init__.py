@@ -20,8 +20,11 @@ from sphkit.api.particles import BODY, FLUID, WALL, ParticleSet
 from sphkit.api.plugins import (
     BODY_PARTICLES,
     KINDS,
+    VISCOSITY_STAGE,
     WALL_CONTINUITY,
     WALL_EXTRAPOLATED,
+    WALL_STAGE,
+    WALL_VELOCITY,
     Block,
     Body,
     Boundary,
@@ -40,15 +43,17 @@ from sphkit.api.plugins import (
     ShearRateOptions,
     Stage,
     model_rate,
+    wall_requirements,
 )
 from sphkit.api.probes import Probe
 from sphkit.api.state import Simulation
 
 __all__ = [
     "BODY", "BODY_PARTICLES", "FLUID", "KINDS", "WALL", "WALL_CONTINUITY", "WALL_EXTRAPOLATED",
-    "Block", "Body", "Boundary", "ConfigError", "InstabilityError", "Kernel", "MaterialNeeds",
-    "Needs", "NoOptions", "Options", "ParticleSet", "Plugin", "PluginError", "Probe",
+    "WALL_STAGE", "WALL_VELOCITY", "VISCOSITY_STAGE", "Block", "Body", "Boundary", "ConfigError",
+    "InstabilityError", "Kernel", "MaterialNeeds", "Needs", "NoOptions", "Options", "ParticleSet",
+    "Plugin", "PluginError", "Probe",
     "Requirement", "Rheology", "Scene", "SceneContext", "SceneSetup", "Scheme",
     "ShearRateOptions", "Simulation", "SolverError", "SphkitError", "Stage", "hookimpl",
-    "model_rate",
+    "model_rate", "wall_requirements",
 ]

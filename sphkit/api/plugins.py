@@ -157,6 +157,12 @@ WALL_EXTRAPOLATED = "wall_density:extrapolated"
 WALL_CONTINUITY = "wall_density:continuity"
 #: ``update`` also sets the pressure and the viscous velocity of body particles
 BODY_PARTICLES = "body_particles"
+#: the field in which a boundary that provides it keeps the velocity that wall and body rows
+#: show the viscous terms (a lid's tangential speed, a no-slip mirror of the fluid ...)
+WALL_VELOCITY = "vel_wall"
+#: stage names of :meth:`Scheme.walls_and_viscosity` (a scheme lists them in ``stages``)
+WALL_STAGE = "wall update"
+VISCOSITY_STAGE = "strain rate and viscosity"
 
 
 @dataclass(frozen=True)
@@ -194,6 +200,16 @@ class Requirement:
         if self.field:
             return f"field {self.field!r}"
         return "capability " + " or ".join(repr(c) for c in self.capability)
+
+
+def wall_requirements(*capabilities: str, purpose: str) -> tuple[Requirement, ...]:
+    """What a scheme with walls usually asks of the boundary: one of ``capabilities`` for the
+    wall pressure (``purpose`` says how it is used), and the boundary's wall velocity
+    (:data:`WALL_VELOCITY`) for the viscous terms if it provides one, else the wall rows' own
+    ``vel``. Read the chosen field with :meth:`Scheme.wall_velocity`."""
+    return (Requirement("boundary", capability=capabilities, purpose=purpose),
+            Requirement("boundary", field=WALL_VELOCITY, optional=True, fallback="vel",
+                        purpose="the velocity walls show the viscous terms"))
 
 
 class Scheme(Plugin):
@@ -265,6 +281,29 @@ class Scheme(Plugin):
                 raise RuntimeError(f"scheme {self.name!r} ran stage {stage!r}, which its "
                                    f"plan omits (planned: {', '.join(sorted(self._planned))})")
             self.trace.append(stage)
+
+    def wall_velocity(self) -> np.ndarray:
+        """The (n, 2) velocity (m/s) that wall and body rows show the viscous terms: the
+        boundary's :data:`WALL_VELOCITY` field if its class provides it, else ``vel``."""
+        ps = self.sim.particles
+        provided = WALL_VELOCITY in getattr(type(self.sim.boundary), "provides", ())
+        return ps.fields[WALL_VELOCITY] if provided else ps.vel
+
+    def walls_and_viscosity(self) -> tuple[np.ndarray, np.ndarray]:
+        """The usual start of a force evaluation: the boundary's ``update`` (stage
+        :data:`WALL_STAGE`, run when the pipeline has it), then the viscosity stage
+        (:data:`VISCOSITY_STAGE`: strain rates and each material's viscosity, with the walls'
+        velocity). Returns (the wall velocity of :meth:`wall_velocity`, the per-particle
+        dynamic viscosity ``mu`` in Pa s, or a one-element zero array in an inviscid run)."""
+        sim = self.sim
+        if self.runs(WALL_STAGE):
+            self.ran(WALL_STAGE)
+            sim.boundary.update()
+        vwall = self.wall_velocity()
+        if self.runs(VISCOSITY_STAGE):
+            self.ran(VISCOSITY_STAGE)
+            sim.viscosity.update(vwall)
+        return vwall, sim.particles.mu if sim.needs.viscous else np.zeros(1)
 
     def initialise(self) -> None:
         """Called once before the first step (initial pressure, wall state ...)."""

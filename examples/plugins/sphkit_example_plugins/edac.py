@@ -9,7 +9,8 @@ with the continuity equation for rho. The pressure diffusion damps the acoustic 
 Tait equation of state leaves in weakly-compressible SPH. Every pair formula comes from
 :mod:`sphkit.sph.terms`: continuity, the symmetric pressure gradient, the Shao-Lo viscous
 term, and the Shao-Lo Laplacian, which here diffuses pressure instead of solving a Poisson
-equation. Integrated by kick-drift-kick; walls take the boundary plugin's pressure.
+equation. Integrated by the shared kick-drift-kick; walls take the boundary plugin's
+pressure.
 """
 
 from __future__ import annotations
@@ -20,9 +21,20 @@ import math
 import numpy as np
 from pydantic import Field
 
-from sphkit.api import FLUID, Needs, Options, Requirement, Scheme, Stage
-from sphkit.api.plugins import WALL_EXTRAPOLATED
+from sphkit.api import (
+    FLUID,
+    VISCOSITY_STAGE,
+    WALL_EXTRAPOLATED,
+    WALL_STAGE,
+    Needs,
+    Options,
+    Requirement,
+    Scheme,
+    Stage,
+    wall_requirements,
+)
 from sphkit.sph import terms
+from sphkit.sph.integrate import KickDriftKick
 from sphkit.sph.jit import jit, prange
 from sphkit.sph.kernel_ops import kernel_ops
 
@@ -83,54 +95,42 @@ class EDAC(Scheme):
     description = "entropically damped artificial compressibility (EDAC)"
     citation = "Ramachandran & Puri (2019), Comput. Fluids 179:579-594"
     Options = EDACOptions
+    INTEGRATED = (("vel", "acc"), ("rho", "drho"), ("p", "dp"))
 
     @classmethod
     def stages(cls, options: EDACOptions, needs: Needs) -> list[Stage]:
         forces = ("continuity", "edac_pressure", "pressure_gradient", "gravity")
         return [Stage("neighbour list", ("verlet_list",)),
-                *([Stage("wall update", ("boundary plugin",))] if needs.walls else []),
-                *([Stage("strain rate and viscosity", ("velocity_gradient", "rheology"))]
+                *([Stage(WALL_STAGE, ("boundary plugin",))] if needs.walls else []),
+                *([Stage(VISCOSITY_STAGE, ("velocity_gradient", "rheology"))]
                   if needs.strain_rate else []),
                 Stage("forces", forces + (("viscous_shao_lo",) if needs.viscous else ())),
                 Stage("integrate", ("kdk",))]
 
     @classmethod
     def requires(cls, options: EDACOptions, needs: Needs) -> tuple[Requirement, ...]:
-        """Walls need their pressure from the boundary; their viscous velocity if it has one."""
-        return (Requirement("boundary", capability=(WALL_EXTRAPOLATED,),
-                            purpose="wall pressure extrapolated from the fluid"),
-                Requirement("boundary", field="vel_wall", optional=True, fallback="vel",
-                            purpose="the velocity walls show the viscous term"),
-                ) if needs.walls else ()
+        return wall_requirements(WALL_EXTRAPOLATED, purpose="wall pressure from the fluid"
+                                 ) if needs.walls else ()
 
     @classmethod
     def fields(cls, options: EDACOptions, needs: Needs) -> tuple[str, ...]:
-        return ("acc", "drho", "dp", "vel_half", "rho_half", "p_half")
+        return ("acc", "drho", "dp", *KickDriftKick.fields(cls.INTEGRATED))
 
     def __init__(self, options: EDACOptions, sim) -> None:
         super().__init__(options, sim)
-        for name in self.fields(options, sim.needs):
-            sim.particles.add_field(name, (2,) if name in ("acc", "vel_half") else ())
+        for name, shape in (("acc", (2,)), ("drho", ()), ("dp", ())):
+            sim.particles.add_field(name, shape)
         self.c0 = options.sound_speed_factor * sim.setup.velocity_scale
         self.nu_e = options.alpha_e * self.c0 * sim.h / 8.0
         self._rates = edac_rates(sim.kernel, sim.needs.viscous)
-        # the wall velocity through the name the boundary declares, else the walls' own
-        self._vwall = "vel_wall" if "vel_wall" in type(sim.boundary).provides else "vel"
+        self._kdk = KickDriftKick(sim, self.INTEGRATED)
 
-    def _evaluate(self) -> None:
+    def initialise(self) -> None:
         sim, ps, nb = self.sim, self.sim.particles, self.sim.neighbors
-        if sim.needs.walls:
-            sim.boundary.update()
-        vwall = ps.fields[self._vwall] if sim.needs.walls else ps.vel
-        if sim.viscosity is not None:
-            sim.viscosity.update(vwall)
-        mu = ps.mu if sim.needs.viscous else np.zeros(1)
+        vwall, mu = self.walls_and_viscosity()
         self._rates(ps.pos, ps.vel, vwall, ps.rho, ps.p, ps.m, mu, ps.kind, nb.start, nb.index,
                     sim.h, nb.px, nb.py, (0.1 * sim.h) ** 2, self.c0, self.nu_e,
                     sim.gravity[0], sim.gravity[1], ps.acc, ps.drho, ps.dp)
-
-    def initialise(self) -> None:
-        self._evaluate()
 
     def time_step(self) -> float:
         ps = self.sim.particles
@@ -141,20 +141,7 @@ class EDAC(Scheme):
         return dt
 
     def step(self, dt: float) -> None:
-        ps, half = self.sim.particles, 0.5 * dt
-        ps.vel_half[:] = ps.vel + half * ps.acc
-        ps.rho_half[:] = ps.rho + half * ps.drho
-        ps.p_half[:] = ps.p + half * ps.dp
-        ps.pos += dt * ps.vel_half
-        ps.vel += dt * ps.acc
-        ps.rho += dt * ps.drho
-        ps.p += dt * ps.dp
-        self.sim.neighbors.wrap(ps.pos)
-        self.sim.neighbors.update(ps)
-        self._evaluate()
-        ps.vel[:] = ps.vel_half + half * ps.acc
-        ps.rho[:] = ps.rho_half + half * ps.drho
-        ps.p[:] = ps.p_half + half * ps.dp
+        self._kdk.step(dt, self.initialise)
 
     def speed_limit(self) -> float:
         return self.c0
