@@ -10,7 +10,6 @@ import pytest
 from sphkit.api.errors import ConfigError
 from sphkit.study.spec import (
     CaseInfo,
-    dam_break_front,
     expand,
     load_reference_data,
     load_study,
@@ -188,7 +187,8 @@ def test_references_resolve_and_check_probes_and_cases(study):
                                                    r"a shipped data set nor a file"),
     (f'{{ data = "{KO}", probe = "front", y = "Z" }}', r"reference.y = 'Z': no such column"),
     (f'{{ data = "{KO}", probe = "front", transform = "dambreak" }}',
-     r"transform = 'dambreak': unknown transform\. Did you mean 'dam_break_front'\?"),
+     r"transform = 'dambreak': unknown transform plugin 'dambreak'\. Did you mean "
+     r"'dam_break_front'\? Registered transform plugins: dam_break_front"),
     (f'{{ data = "{KO}", probe = "front", time = 0.01 }}',
      r"reference.time = 0.01: probe 'front' is a scalar series"),
     ('{ probe = "front" }', r"must be a table with one of data = "),
@@ -227,10 +227,16 @@ def test_read_csv_table_rejects_ragged_rows(tmp_path):
 def test_dam_break_front_transform_is_the_koshizuka_oka_scaling():
     t = np.array([0.0, 0.1, 0.2])
     z = np.array([0.146, 0.2, 0.3])
-    T, Z = dam_break_front(t, z, CaseInfo("c", {"gravity": [0.0, -9.81]}))
+    fn = resolve_transform("dam_break_front").apply
+    T, Z = fn(t, z, CaseInfo("c", {"gravity": [0.0, -9.81]}))
     assert np.allclose(T, t * math.sqrt(2 * 9.81 / 0.146))
     assert np.allclose(Z, z / 0.146)
-    assert resolve_transform("sphkit.study.spec:dam_break_front") is dam_break_front
+
+
+def test_a_transform_named_as_module_function_is_refused_not_imported():
+    with pytest.raises(ConfigError, match=r"names Python code; sphkit never imports code .*"
+                                          r"registered transforms: dam_break_front"):
+        resolve_transform("sphkit_plugins.transforms.dam_break_front:DamBreakFront")
 
 
 def test_expand_single_key():

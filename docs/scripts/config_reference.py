@@ -17,7 +17,7 @@ from sphkit.engine.registry import distribution_registry
 OUT = Path(__file__).resolve().parents[1] / "config.md"
 SECTION = {"kernel": "[kernel]", "rheology": "rheology = { model = ... }",
            "scheme": "[scheme]", "boundary": "[boundary]", "body": "[[bodies]]",
-           "scene": "[scene]"}
+           "scene": "[scene]", "transform": "a study reference's transform = ..."}
 
 
 def _type(annotation: object) -> str:

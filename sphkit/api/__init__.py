@@ -25,6 +25,7 @@ from sphkit.api.plugins import (
     Block,
     Body,
     Boundary,
+    CaseInfo,
     Kernel,
     MaterialNeeds,
     Needs,
@@ -39,6 +40,7 @@ from sphkit.api.plugins import (
     Scheme,
     ShearRateOptions,
     Stage,
+    Transform,
     model_rate,
 )
 from sphkit.api.probes import Probe
@@ -46,9 +48,9 @@ from sphkit.api.state import Simulation
 
 __all__ = [
     "BODY", "BODY_PARTICLES", "FLUID", "KINDS", "WALL", "WALL_CONTINUITY", "WALL_EXTRAPOLATED",
-    "Block", "Body", "Boundary", "ConfigError", "InstabilityError", "Kernel", "MaterialNeeds",
-    "Needs", "NoOptions", "Options", "ParticleSet", "Plugin", "PluginError", "Probe",
-    "Requirement", "Rheology", "Scene", "SceneContext", "SceneSetup", "Scheme",
-    "ShearRateOptions", "Simulation", "SolverError", "SphkitError", "Stage", "hookimpl",
-    "model_rate",
+    "Block", "Body", "Boundary", "CaseInfo", "ConfigError", "InstabilityError", "Kernel",
+    "MaterialNeeds", "Needs", "NoOptions", "Options", "ParticleSet", "Plugin", "PluginError",
+    "Probe", "Requirement", "Rheology", "Scene", "SceneContext", "SceneSetup", "Scheme",
+    "ShearRateOptions", "Simulation", "SolverError", "SphkitError", "Stage", "Transform",
+    "hookimpl", "model_rate",
 ]

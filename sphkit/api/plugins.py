@@ -21,20 +21,22 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, ClassVar, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import ConfigDict, Field
 
 from sphkit.api.errors import PluginError
+from sphkit.api.strict import NumbersNotBooleans
 
 if TYPE_CHECKING:  # pragma: no cover
     from sphkit.api.probes import Probe
     from sphkit.api.state import Simulation
 
-KINDS = ("kernel", "rheology", "scheme", "boundary", "body", "scene")
+KINDS = ("kernel", "rheology", "scheme", "boundary", "body", "scene", "transform")
 
 
-class Options(BaseModel):
-    """Base of every plugin's options model: unknown keys are errors, never ignored, and a
-    float option given as inf or NaN is refused (a default may still be inf)."""
+class Options(NumbersNotBooleans):
+    """Base of every plugin's options model: unknown keys are errors, never ignored, a
+    float option given as inf or NaN is refused (a default may still be inf), and a number
+    option refuses true / false (:class:`sphkit.api.strict.NumbersNotBooleans`)."""
 
     model_config = ConfigDict(extra="forbid", frozen=True, populate_by_name=True,
                               allow_inf_nan=False)
@@ -423,6 +425,36 @@ class Scene(Plugin):
     def dx(cls, options: Options) -> float:
         """Initial particle spacing (m) of this scene's options."""
         return float(options.dx)
+
+
+@dataclass(frozen=True)
+class CaseInfo:
+    """What a transform may know about a study case: its name and its resolved config as
+    plain data (:meth:`sphkit.engine.config.Config.to_dict`)."""
+
+    name: str
+    config: dict[str, Any]
+
+
+class Transform(Plugin):
+    """Maps a case's probe series into a reference's variables before they are compared
+    (e.g. the dam-break front in Koshizuka-Oka's T = t sqrt(2 g / L), Z = z / L).
+
+    A study names a transform by its registered ``name`` (``transform = "dam_break_front"``
+    in a reference table); the name is all a study file or a saved study dataset holds, so
+    reading either never imports code. ``apply`` receives the abscissa ``x`` (probe_time in
+    s for a scalar probe, the point coordinate in m for a profile at one time), the
+    ``values`` (in the probe's units) and the :class:`CaseInfo`, and returns the new
+    ``(x, values)`` arrays, of one length, in the reference's variables. It must not modify
+    its inputs.
+    """
+
+    kind = "transform"
+
+    @classmethod
+    def apply(cls, x: np.ndarray, values: np.ndarray, case: CaseInfo
+              ) -> tuple[np.ndarray, np.ndarray]:
+        raise NotImplementedError
 
 
 @dataclass(frozen=True)

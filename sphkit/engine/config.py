@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import copy
 import json
+import re
 import tomllib
 from pathlib import Path
 from typing import Annotated, Any, Literal
@@ -24,17 +25,23 @@ from pydantic import (
 
 from sphkit.api.errors import ConfigError, PluginError, did_you_mean
 from sphkit.api.plugins import Options, Plugin
+from sphkit.api.strict import BooleanGiven, NumbersNotBooleans, bounded_repr
 from sphkit.engine.registry import Registry, get_registry
 
 PositiveFloat = Annotated[float, Field(gt=0, allow_inf_nan=False)]
 """A finite number > 0."""
 
 
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+class _Strict(NumbersNotBooleans):
+    """Base of the core's config tables: unknown keys, booleans given for numbers, and inf
+    or NaN given for any number are errors."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
 HealthMode = Literal["off", "warn", "error"]
+MAX_SPEED = 1e150
+"""Largest run.max_speed accepted, m/s: its square is the largest a float64 holds well."""
 
 
 class HealthCheckConfig(_Strict):
@@ -54,6 +61,9 @@ class HealthCheckConfig(_Strict):
     @model_validator(mode="before")
     @classmethod
     def _shorthand(cls, value: Any) -> Any:
+        if isinstance(value, bool):
+            raise ValueError("must be a mode ('off', 'warn' or 'error'), a bound (a number) "
+                             "or a table { mode = ..., bound = ... }, not a boolean")
         if isinstance(value, str):
             return {"mode": value}
         if isinstance(value, int | float) and not isinstance(value, bool):
@@ -123,6 +133,14 @@ class RunConfig(_Strict):
     health: HealthConfig = Field(
         default_factory=HealthConfig,
         description="health checks: per check off / warn / error and a bound")
+
+    @field_validator("max_speed")
+    @classmethod
+    def _speed_squares_finitely(cls, value: float | None) -> float | None:
+        if value is not None and value > MAX_SPEED:
+            raise ValueError(f"must be at most {MAX_SPEED:g} m/s (the blow-up test compares "
+                             "squared speeds, and the square must be a finite number)")
+        return value
 
 
 class PluginChoice(BaseModel):
@@ -247,34 +265,100 @@ class Config(BaseModel):
 
 
 # -- reading -------------------------------------------------------------------------------
+MAX_FILE_BYTES = 8 * 2**20
+"""Largest config or study file read, bytes (a config is a few kB)."""
+MAX_VALUES = 100_000
+"""Most values (table entries and list items, YAML aliases counted at every use) a loaded
+file or a --set value may hold."""
+MAX_DEPTH = 64
+"""Deepest nesting of tables and lists a loaded file or a --set value may have."""
+
+
 def read_file(path: str | Path) -> dict[str, Any]:
-    """Parse a TOML, YAML or JSON file into plain data."""
+    """Parse a TOML, YAML or JSON file (UTF-8 text) into plain data.
+
+    Refused with a :class:`ConfigError`: a missing path or a directory, an unreadable file,
+    a file over :data:`MAX_FILE_BYTES`, bytes that are not UTF-8 text (a binary file, a
+    Latin-1 file), a syntax error, and data with more than :data:`MAX_VALUES` values or
+    nested deeper than :data:`MAX_DEPTH` (a YAML alias bomb)."""
     path = Path(path)
+    where = f"config file {str(path)!r}"
+    if path.is_dir():
+        raise ConfigError(f"{where} is a directory, not a config file")
     if not path.is_file():
-        raise ConfigError(f"config file {str(path)!r} does not exist")
-    text = path.read_text()
+        raise ConfigError(f"{where} does not exist")
     suffix = path.suffix.lower()
+    if suffix not in (".toml", ".yaml", ".yml", ".json"):
+        raise ConfigError(f"{where}: unknown format {suffix!r}; use .toml, .yaml, .yml or "
+                          ".json")
+    try:
+        size = path.stat().st_size
+        if size > MAX_FILE_BYTES:
+            raise ConfigError(f"{where} is {size} bytes; a config file may be at most "
+                              f"{MAX_FILE_BYTES} bytes")
+        blob = path.read_bytes()
+    except OSError as exc:
+        raise ConfigError(f"{where} cannot be read: {exc.strerror or exc}") from None
+    text = decode_text(blob, where)
     try:
         if suffix == ".toml":
-            return tomllib.loads(text)
-        if suffix in (".yaml", ".yml"):
-            import yaml
-
-            data = yaml.safe_load(text)
+            data: Any = tomllib.loads(text)
         elif suffix == ".json":
             data = json.loads(text)
         else:
-            raise ConfigError(f"config file {str(path)!r}: unknown format {suffix!r}; "
-                              "use .toml, .yaml, .yml or .json")
+            import yaml
+
+            data = yaml.safe_load(text)
+    except RecursionError:
+        raise ConfigError(f"{where} nests tables or lists too deeply to parse") from None
     except (tomllib.TOMLDecodeError, json.JSONDecodeError, ValueError) as exc:
-        if isinstance(exc, ConfigError):
-            raise
-        raise ConfigError(f"config file {str(path)!r} could not be parsed: {exc}") from None
-    except Exception as exc:  # yaml errors
-        raise ConfigError(f"config file {str(path)!r} could not be parsed: {exc}") from None
+        raise ConfigError(f"{where} could not be parsed: {exc}") from None
+    except Exception as exc:  # noqa: BLE001 - yaml errors (yaml is imported lazily)
+        raise ConfigError(f"{where} could not be parsed: {bounded_repr(str(exc), 600)[1:-1]}"
+                          ) from None
     if not isinstance(data, dict):
-        raise ConfigError(f"config file {str(path)!r} must hold a table/mapping at top level")
+        raise ConfigError(f"{where} must hold a table/mapping at top level; got "
+                          f"{type(data).__name__}")
+    check_size(data, where)
     return data
+
+
+def decode_text(blob: bytes, where: str) -> str:
+    """``blob`` as UTF-8 text (a BOM is dropped), or a ConfigError saying what it is."""
+    if b"\x00" in blob[:8192]:
+        raise ConfigError(f"{where} is a binary file (it holds NUL bytes), not a TOML, YAML "
+                          "or JSON text")
+    try:
+        return blob.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        line = blob[: exc.start].count(b"\n") + 1
+        raise ConfigError(f"{where} is not UTF-8 text: byte 0x{blob[exc.start]:02x} on line "
+                          f"{line} (byte {exc.start}) cannot be decoded; save the file as "
+                          "UTF-8 (a Latin-1 file, or a binary one?)") from None
+
+
+def check_size(data: Any, where: str) -> None:
+    """Refuse data with more than :data:`MAX_VALUES` values or deeper than
+    :data:`MAX_DEPTH`; shared sub-objects (YAML aliases) count at every use, and the walk
+    stops at the limit, so an alias bomb is refused in milliseconds."""
+    count = 0
+    stack: list[tuple[Any, int]] = [(data, 0)]
+    while stack:
+        node, depth = stack.pop()
+        if depth > MAX_DEPTH:
+            raise ConfigError(f"{where}: tables and lists nest deeper than {MAX_DEPTH} "
+                              "levels; a config nests a few")
+        if isinstance(node, dict):
+            items: Any = node.values()
+        elif isinstance(node, list | tuple):
+            items = node
+        else:
+            continue
+        count += len(node)
+        if count > MAX_VALUES:
+            raise ConfigError(f"{where}: holds more than {MAX_VALUES} values (YAML aliases "
+                              "counted at every use); a config holds a few hundred")
+        stack.extend((child, depth + 1) for child in items)
 
 
 def load_config(path: str | Path, overrides: list[str] | dict[str, Any] | None = None,
@@ -301,6 +385,7 @@ def parse_overrides(items: list[str]) -> dict[str, Any]:
             raise ConfigError(f"override {item!r} must look like dotted.key=value")
         key, value = item.split("=", 1)
         out[key.strip()] = parse_value(value.strip())
+        check_size(out[key.strip()], f"override {key.strip()!r}")
     return out
 
 
@@ -308,7 +393,7 @@ def parse_value(text: str) -> Any:
     """Interpret a command-line value as TOML (number, bool, array, inline table), else str."""
     try:
         return tomllib.loads(f"v = {text}")["v"]
-    except tomllib.TOMLDecodeError:
+    except (tomllib.TOMLDecodeError, RecursionError):
         return text
 
 
@@ -351,10 +436,13 @@ def validate_config(raw: dict[str, Any], registry: Registry | None = None,
                     source: str | None = None) -> Config:
     """Validate plain data (as read from a file) into a :class:`Config`."""
     reg = registry or get_registry()
+    if not isinstance(raw, dict):
+        raise ConfigError(f"a config must be a table/mapping; got {bounded_repr(raw)}")
     try:
         base = _RawConfig.model_validate(raw)
     except ValidationError as exc:
-        raise ConfigError(format_validation_error(exc, "", _RawConfig, None)) from None
+        raise ConfigError(_by_material_name(format_validation_error(exc, "", _RawConfig, None),
+                                            raw)) from None
     materials = []
     for i, mat in enumerate(base.materials):
         rheo = dict(mat.rheology)
@@ -368,11 +456,14 @@ def validate_config(raw: dict[str, Any], registry: Registry | None = None,
         del i
     kernel_raw = dict(base.kernel)
     h_over_dx = kernel_raw.pop("h_over_dx", 1.5)
-    if not isinstance(h_over_dx, int | float) or not 0.5 <= float(h_over_dx) <= 4.0:
-        raise ConfigError(f"kernel.h_over_dx = {h_over_dx!r}: must be a number in [0.5, 4] "
-                          "(smoothing length over initial particle spacing)")
+    if (isinstance(h_over_dx, bool) or not isinstance(h_over_dx, int | float)
+            or not 0.5 <= float(h_over_dx) <= 4.0):
+        shown = str(h_over_dx).lower() if isinstance(h_over_dx, bool) else bounded_repr(h_over_dx)
+        raise ConfigError(f"kernel.h_over_dx = {shown}: must be a number in [0.5, 4], not a "
+                          "boolean or text (smoothing length over initial particle spacing)")
     kname = _pop_name(kernel_raw, "kernel")
-    kchoice = resolve_plugin(reg, "kernel", kname, kernel_raw, "kernel")
+    kchoice = resolve_plugin(reg, "kernel", kname, kernel_raw, "kernel",
+                             table_keys=("name", "h_over_dx"))
     bodies = []
     for j, body in enumerate(base.bodies):
         body = dict(body)
@@ -396,48 +487,137 @@ def validate_config(raw: dict[str, Any], registry: Registry | None = None,
     )
 
 
+def _by_material_name(message: str, raw: dict[str, Any]) -> str:
+    """``materials.0.density`` written as ``materials.water.density`` (the name a --set
+    override uses) where entry 0 has a name."""
+    mats = raw.get("materials")
+    if not isinstance(mats, list):
+        return message
+
+    def name(match: re.Match[str]) -> str:
+        i = int(match.group(1))
+        entry = mats[i] if i < len(mats) else None
+        label = entry.get("name") if isinstance(entry, dict) else None
+        if isinstance(label, str) and re.fullmatch(r"[A-Za-z][A-Za-z0-9_\-]*", label):
+            return f"materials.{label}"
+        return match.group(0)
+
+    return re.sub(r"\bmaterials\.(\d+)\b", name, message)
+
+
 def _pop_name(section: dict[str, Any], path: str) -> str:
     if "name" not in section:
         raise ConfigError(f"{path} needs name = <plugin name>")
     name = section.pop("name")
     if not isinstance(name, str):
-        raise ConfigError(f"{path}.name = {name!r}: must be a plugin name (a string)")
+        raise ConfigError(f"{path}.name = {bounded_repr(name)}: must be a plugin name (a "
+                          "string)")
     return name
 
 
 def resolve_plugin(reg: Registry, kind: str, name: str | type[Plugin], values: dict[str, Any],
-                   path: str, name_key: str = "name") -> PluginChoice:
-    """Look up a plugin and validate ``values`` with its Options model."""
+                   path: str, name_key: str = "name",
+                   table_keys: tuple[str, ...] | None = None) -> PluginChoice:
+    """Look up a plugin and validate ``values`` with its Options model; ``table_keys``
+    (default: ``name_key``) are the keys of the table that are not options."""
     try:
         cls = reg.get(kind, name)
     except PluginError as exc:
-        raise ConfigError(f"{path}.{name_key} = {name!r}: {exc}") from None
+        raise ConfigError(f"{path}.{name_key} = {bounded_repr(name)}: {exc}") from None
     try:
         options = cls.Options.model_validate(values)
     except ValidationError as exc:
-        raise ConfigError(format_validation_error(exc, path, cls.Options, cls)) from None
+        raise ConfigError(format_validation_error(
+            exc, path, cls.Options, cls,
+            table_keys=(name_key,) if table_keys is None else table_keys)) from None
     return PluginChoice(name=cls.name, cls=cls, options=options)
 
 
 def format_validation_error(exc: ValidationError, prefix: str, model: type[BaseModel],
-                            plugin: type[Plugin] | None) -> str:
-    """One paragraph per problem: dotted key, value, what is allowed, owning plugin."""
+                            plugin: type[Plugin] | None,
+                            table_keys: tuple[str, ...] = ()) -> str:
+    """One paragraph per problem: dotted key, value (quoted within
+    :data:`sphkit.api.strict.REPR_CHARS` characters), what is allowed, owning plugin.
+
+    An unknown key lists the valid keys of the table it is in (``table_keys`` are keys of
+    ``model``'s own table that are not its fields, such as a plugin table's ``name``)."""
     owner = f" ({plugin.kind} plugin {plugin.name!r})" if plugin else ""
-    lines = []
+    lines: list[str] = []
     for err in exc.errors():
         loc = [str(p) for p in err["loc"]]
+        if isinstance(err.get("input"), BooleanGiven):  # one line per field, not per type
+            loc = _field_path(model, loc)
+            line = (f"{'.'.join([prefix, *loc] if prefix else loc)} = {err['input']!r}: must "
+                    f"be a number, not a boolean (true/false)"
+                    f"{_field_description(_table_model(model, loc[:-1]) or model, loc[-1:])}"
+                    f"{owner}.")
+            if line not in lines:
+                lines.append(line)
+            continue
         dotted = ".".join([prefix, *loc] if prefix else loc) or prefix
-        field_desc = _field_description(model, loc)
+        table = _table_model(model, loc[:-1])
+        field_desc = _field_description(table or model, loc[-1:] if table else loc)
         if err["type"] == "extra_forbidden":
-            valid = [f.alias or name for name, f in model.model_fields.items()]
+            valid = [f.alias or name for name, f in (table or model).model_fields.items()]
+            if table is model or len(loc) <= 1:
+                valid = [*table_keys, *valid]
             lines.append(f"unknown key {dotted!r}{owner}.{did_you_mean(loc[-1], valid)} "
                          f"Valid keys: {', '.join(valid) or '(none)'}.")
         elif err["type"] == "missing":
             lines.append(f"{dotted} is required{owner}{field_desc}.")
         else:
             msg = err["msg"].removeprefix("Value error, ")
-            lines.append(f"{dotted} = {err.get('input')!r}: {msg}{field_desc}{owner}.")
+            lines.append(f"{dotted} = {bounded_repr(err.get('input'))}: {msg}{field_desc}"
+                         f"{owner}.")
     return "\n".join(lines)
+
+
+def _table_model(model: type[BaseModel], loc: list[str]) -> type[BaseModel] | None:
+    """The pydantic model of the table at ``loc`` inside ``model`` (list indices and
+    optional wrappers skipped), or None when ``loc`` leaves the models (a free dict)."""
+    current: type[BaseModel] = model
+    for part in loc:
+        if part.isdigit():
+            continue
+        by_key = {f.alias or name: f for name, f in current.model_fields.items()}
+        info = by_key.get(part)
+        if info is None:
+            return None
+        sub = _model_in(info.annotation)
+        if sub is None:
+            return None
+        current = sub
+    return current
+
+
+def _field_path(model: type[BaseModel], loc: list[str]) -> list[str]:
+    """``loc`` without the union-member tags pydantic appends after a field's own path."""
+    out: list[str] = []
+    current: type[BaseModel] | None = model
+    for part in loc:
+        if part.isdigit():
+            out.append(part)
+            continue
+        fields = ({f.alias or name: f for name, f in current.model_fields.items()}
+                  if current is not None else {})
+        if part not in fields:
+            break
+        out.append(part)
+        current = _model_in(fields[part].annotation)
+    return out or loc
+
+
+def _model_in(annotation: Any, depth: int = 0) -> type[BaseModel] | None:
+    """The first pydantic model class inside an annotation (``X | None``, ``list[X]``)."""
+    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+        return annotation
+    if depth > 4:
+        return None
+    for arg in getattr(annotation, "__args__", ()) or ():
+        found = _model_in(arg, depth + 1)
+        if found is not None:
+            return found
+    return None
 
 
 def _field_description(model: type[BaseModel], loc: list[str]) -> str:

@@ -41,6 +41,7 @@ from sphkit.api.plugins import (
     Rheology,
     Scene,
     Scheme,
+    Transform,
 )
 
 GROUP = "sphkit"
@@ -51,6 +52,7 @@ BASES: dict[str, type[Plugin]] = {
     "boundary": Boundary,
     "body": Body,
     "scene": Scene,
+    "transform": Transform,
 }
 _NAME = re.compile(r"^[a-z][a-z0-9_]*$")
 
@@ -279,6 +281,19 @@ def check_plugin_class(cls: type) -> None:
         sig = inspect.signature(cls.viscosity)
         if any(p.kind is p.VAR_KEYWORD for p in sig.parameters.values()):
             raise PluginError(f"rheology plugin {cls.name!r}: viscosity takes no **kwargs")
+    if cls.kind == "transform":
+        _check_transform(cls)
+
+
+def _check_transform(cls: type[Plugin]) -> None:
+    """A transform overrides ``apply(x, values, case)`` with exactly those parameters."""
+    if getattr(cls.apply, "__func__", None) is Transform.apply.__func__:
+        raise PluginError(f"transform plugin {cls.name!r}: define the classmethod "
+                          "apply(x, values, case) -> (x, values)")
+    params = list(inspect.signature(cls.apply).parameters.values())
+    if any(p.kind in (p.VAR_KEYWORD, p.VAR_POSITIONAL) for p in params) or len(params) != 3:
+        raise PluginError(f"transform plugin {cls.name!r}: apply must take exactly "
+                          f"(x, values, case); got {inspect.signature(cls.apply)}")
 
 
 def _is_jitted(fn: object) -> bool:

@@ -12,13 +12,26 @@ import numpy as np
 
 from sphkit.api.errors import ConfigError
 
+MAX_POINTS = 10**8
+"""Most lattice points one layout may have (1.6 GB of positions): a dx or a geometry that
+asks for more is a ConfigError before anything is allocated."""
+
 
 def lattice(x0: float, y0: float, x1: float, y1: float, dx: float) -> np.ndarray:
     """Centres (n, 2) of the cells of spacing dx that tile [x0, x1] x [y0, y1], in m."""
     if dx <= 0:
         raise ConfigError(f"dx = {dx!r}: must be > 0 (initial particle spacing, m)")
-    nx = int(round((x1 - x0) / dx))
-    ny = int(round((y1 - y0) / dx))
+    fx, fy = (x1 - x0) / dx, (y1 - y0) / dx
+    count = max(fx, 1.0) * max(fy, 1.0)
+    if not count <= MAX_POINTS:  # NaN and inf included
+        many = f"about {count:.3g}" if np.isfinite(count) else "an overflowing number of"
+        raise ConfigError(
+            f"dx = {dx:g} m over a {x1 - x0:g} x {y1 - y0:g} m region lays {many} "
+            f"particles, more than "
+            f"{MAX_POINTS:.0e} (sphkit.scenes.lattice.MAX_POINTS): raise dx or make the "
+            "geometry smaller")
+    nx = int(round(fx))
+    ny = int(round(fy))
     if nx <= 0 or ny <= 0:
         return np.zeros((0, 2))
     xs = x0 + (np.arange(nx) + 0.5) * dx

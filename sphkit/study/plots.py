@@ -26,10 +26,10 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
-from sphkit.api.errors import SphkitError
+from sphkit.api.errors import ConfigError, SphkitError
 from sphkit.study.exact import compare_exact
 from sphkit.study.scoring import STATS, completed_mask, point_coordinate, time_index
-from sphkit.study.spec import CaseInfo, Reference, references_from_specs
+from sphkit.study.spec import CaseInfo, Reference, references_from_specs, resolve_transform
 from sphkit.study.trade import plot_trade
 
 
@@ -51,7 +51,15 @@ def _stored(ds: xr.Dataset) -> dict[str, Any]:
 
 
 def _references(ds: xr.Dataset) -> list[Reference]:
+    """The stored references; missing data is a warning, a transform that is not a
+    registered plugin an error (nothing named by a dataset is ever imported)."""
     specs = _stored(ds).get("reference", [])
+    for i, spec in enumerate(specs):
+        if isinstance(spec, dict) and spec.get("transform") is not None:
+            try:
+                resolve_transform(spec["transform"])
+            except ConfigError as exc:
+                raise ConfigError(f"saved study: reference.{i}.{exc}") from None
     try:
         return references_from_specs(specs)
     except SphkitError as exc:

@@ -11,6 +11,7 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
+from sphkit.api.errors import ConfigError
 from sphkit.reference import metrics as _metrics
 from sphkit.study.exact import compare_exact
 from sphkit.study.quantities import COSTS, STATS
@@ -118,7 +119,10 @@ def study_metrics(ds: xr.Dataset, references: Sequence[Reference] | None = None
     those stored with the study; None if there are none."""
     if references is None:
         specs = json.loads(ds.attrs.get("study", "{}")).get("reference", [])
-        references = references_from_specs(specs) if specs else []
+        try:  # a stored transform resolves through the registry only, never an import
+            references = references_from_specs(specs) if specs else []
+        except ConfigError as exc:
+            raise ConfigError(f"saved study: {exc}") from None
     if not references:
         return None
     cases = ds["case"].values

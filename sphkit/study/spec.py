@@ -24,22 +24,21 @@ case is reported before the first one starts.
 from __future__ import annotations
 
 import copy
-import importlib
 import itertools
 import json
-import math
 import os
 import re
-from collections.abc import Callable, Mapping
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from types import MappingProxyType
 from typing import Any, Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
-from sphkit.api.errors import ConfigError, SphkitError, did_you_mean
+from sphkit.api.errors import ConfigError, PluginError, SphkitError, did_you_mean
+from sphkit.api.plugins import CaseInfo, Transform
+from sphkit.api.strict import NumbersNotBooleans, bounded_repr
 from sphkit.engine.config import (
     Config,
     format_validation_error,
@@ -47,6 +46,7 @@ from sphkit.engine.config import (
     set_dotted,
     validate_config,
 )
+from sphkit.engine.registry import Registry, get_registry
 from sphkit.study.quantities import (
     LARGER_IS_BETTER,
     RICHARDSON,
@@ -56,56 +56,39 @@ from sphkit.study.quantities import (
 )
 
 # -- transforms of a probe series into a reference's variables ---------------------------
-
-
-@dataclass(frozen=True)
-class CaseInfo:
-    """What a transform may know about a case: its name and resolved config (plain data)."""
-
-    name: str
-    config: dict[str, Any]
-
-
-Transform = Callable[[np.ndarray, np.ndarray, CaseInfo], tuple[np.ndarray, np.ndarray]]
+TransformFn = Callable[[np.ndarray, np.ndarray, CaseInfo], tuple[np.ndarray, np.ndarray]]
 """``transform(x, values, case) -> (x', values')``: x is probe_time (s) for scalar probes or
 the point coordinate (m) for a profile at one time."""
 
 
-def dam_break_front(x: np.ndarray, values: np.ndarray, case: CaseInfo
-                    ) -> tuple[np.ndarray, np.ndarray]:
-    """Surge front in Koshizuka-Oka variables: T = t sqrt(2 g / L), Z = z / L, with L the
-    front position at the first sample (the initial column width, as laid out), g from the
-    case's gravity. The same scaling as :func:`sphkit.reference.validation.dam_break_front`."""
-    g = abs(float(case.config.get("gravity", (0.0, -9.81))[1]))
-    finite = np.isfinite(values)
-    if not finite.any():
-        return x, values
-    L = float(values[finite][0])
-    return np.asarray(x) * math.sqrt(2.0 * g / L), np.asarray(values) / L
+def resolve_transform(name: Any, registry: Registry | None = None) -> type[Transform]:
+    """The registered transform plugin called ``name``; nothing is ever imported by name.
 
-
-TRANSFORMS: Mapping[str, Transform] = MappingProxyType({"dam_break_front": dam_break_front})
-"""Built-in named transforms; any other name must be ``package.module:function``."""
-
-
-def resolve_transform(name: str) -> Transform:
-    """A built-in transform by name, or a function given as ``package.module:function``."""
-    if name in TRANSFORMS:
-        return TRANSFORMS[name]
-    if ":" in name:
-        module, _, attr = name.partition(":")
-        try:
-            fn = getattr(importlib.import_module(module), attr)
-        except (ImportError, AttributeError) as exc:
-            raise ConfigError(f"transform = {name!r}: cannot import it ({exc})") from None
-        if callable(fn):
-            return fn
-    raise ConfigError(f"transform = {name!r}: unknown transform.{did_you_mean(name, TRANSFORMS)}"
-                      f" Built-in: {', '.join(TRANSFORMS)}; or give 'package.module:function'")
+    A ``module:function`` reference (what earlier versions imported) is refused with the
+    registered names: a study file or a saved study dataset may only name registered
+    plugins (docs/trust.md)."""
+    reg = registry or get_registry()
+    known = reg.names("transform")
+    listing = f"Registered transforms: {', '.join(known) or '(none)'}"
+    if not isinstance(name, str):
+        raise ConfigError(f"transform = {bounded_repr(name)}: must be the name of a registered "
+                          f"transform plugin (a string). {listing}")
+    if ":" in name or "." in name:
+        raise ConfigError(
+            f"transform = {bounded_repr(name)}: names Python code; sphkit never imports code "
+            "named by a study file or a saved dataset. Give the name of a registered "
+            f"transform plugin ({listing.lower()}); to add one, register a "
+            "sphkit.api.Transform through the sphkit entry-point group (docs/plugins.md)")
+    try:
+        cls = reg.get("transform", name)
+    except PluginError as exc:
+        raise ConfigError(f"transform = {bounded_repr(name)}: {exc}") from None
+    assert issubclass(cls, Transform)
+    return cls
 
 
 # -- the study file's schema ---------------------------------------------------------------
-class _Strict(BaseModel):
+class _Strict(NumbersNotBooleans):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
 
@@ -260,8 +243,9 @@ class Reference:
             out["transform"] = self.transform
         return out
 
-    def transform_fn(self) -> Transform | None:
-        return resolve_transform(self.transform) if self.transform else None
+    def transform_fn(self) -> TransformFn | None:
+        """The ``apply`` of the registered transform this reference names, or None."""
+        return resolve_transform(self.transform).apply if self.transform else None
 
 
 @dataclass
@@ -455,8 +439,9 @@ def _flat_vary(vary: dict[str, Any], where: str, prefix: str = "") -> dict[str, 
                 raise ConfigError(f"{where}vary.{dotted} = []: must list at least one value")
             out[dotted] = list(value)
         else:
-            raise ConfigError(f"{where}vary.{dotted} = {value!r}: must be a list of values "
-                              f"(write [{value!r}] for a single value, or put it in "
+            raise ConfigError(f"{where}vary.{dotted} = {bounded_repr(value)}: must be a list of "
+                              f"values (write [{bounded_repr(value)}] for a single value, or "
+                              "put it in "
                               "[overrides])")
     if not prefix and not out:
         raise ConfigError(f"{where}vary is empty: give at least one dotted key with a list "
@@ -661,8 +646,9 @@ def references_from_specs(specs: list[dict[str, Any]], directory: str | Path = "
 
 def _one_reference(raw: Any, directory: str | Path, where: str) -> Reference:
     if not isinstance(raw, dict) or sum(k in raw for k in ("data", "case", "exact")) != 1:
-        raise ConfigError(f"{where} = {raw!r}: must be a table with one of data = <shipped "
-                          "name or CSV path> and probe = <probe>, case = <case name>, or "
+        raise ConfigError(f"{where} = {bounded_repr(raw)}: must be a table with one of "
+                          "data = <shipped name or CSV path> and probe = <probe>, "
+                          "case = <case name>, or "
                           "exact = <exact solution>")
     if "exact" in raw:
         return _exact_reference(raw, where)
@@ -836,7 +822,7 @@ def _check_trade(trade: TradeSpec, cases: list[Case], refs: list[Reference],
                or not isinstance(v, int | float) or not v > 0]
         if bad:
             raise ConfigError(f"{where}trade.convergence.by = {conv.by!r}: its values must be "
-                              f"positive numbers (a resolution h); got {bad}")
+                              f"positive numbers (a resolution h); got {bounded_repr(bad)}")
         common = set.intersection(*(set(c.probes) for c in cases))
         if conv.probe not in common:
             raise ConfigError(f"{where}trade.convergence.probe = {conv.probe!r}: not a probe "
@@ -925,6 +911,6 @@ def _check_plot(plot: PlotSpec, cases: list[Case], where: str) -> None:
 
 __all__ = ["CaseInfo", "CaseReference", "ConvergenceSpec", "DataReference", "ExactReference",
            "PlotSpec", "TradeSpec", "ProbeInfo", "Reference",
-           "Study", "StudySpec", "TRANSFORMS", "Case", "case_dir", "dam_break_front", "expand",
+           "Study", "StudySpec", "Case", "TransformFn", "case_dir", "expand",
            "load_reference_data", "load_study", "read_csv_table", "references_from_specs",
            "resolve_transform", "study_from_dict", "value_label"]
