@@ -5,7 +5,8 @@ error messages are bounded.
 every plugin's :class:`~sphkit.api.plugins.Options`: a field declared as a number (``float``,
 ``int``, or a tuple, list or optional of them) refuses ``true`` / ``false``, which pydantic's
 lax mode would otherwise take as 1 / 0 (``end_time = true`` ran for one second). A field that
-admits a boolean (``bool``, ``bool | float``) is left alone.
+admits a boolean and a number (``bool | float``) is left alone. A field declared ``bool``
+takes only ``true`` / ``false`` (pydantic's lax mode took "yes", "off", 1 and 0).
 
 :func:`bounded_repr` quotes a value in an error message without walking more than a fixed
 number of its items, so a value built from a YAML alias bomb (a billion laughs) is quoted in
@@ -56,49 +57,77 @@ def _numeric_only(annotation: Any) -> bool:
 
 
 @cache
-def _numeric_fields(model: type[BaseModel]) -> frozenset[str]:
+def flag_fields(model: type[BaseModel]) -> frozenset[str]:
+    """Names of the fields of ``model`` declared ``bool`` or ``bool | None``."""
+    none = type(None)
+    return frozenset(name for name, f in model.model_fields.items()
+                     if f.annotation is bool or (typing.get_origin(f.annotation) in (
+                         typing.Union, types.UnionType)
+                         and set(typing.get_args(f.annotation)) == {bool, none}))
+
+
+@cache
+def number_fields(model: type[BaseModel]) -> frozenset[str]:
+    """Names of the fields of ``model`` declared as numbers only (no bool, no Any)."""
     return frozenset(name for name, f in model.model_fields.items()
                      if _numeric_only(f.annotation))
 
 
-class BooleanGiven:
-    """Stands in for a ``true`` / ``false`` given to a number field: no number type accepts
-    it, so pydantic reports the field's own dotted path, and the error formatter says
-    "must be a number, not a boolean". Its repr is the value as a file writes it."""
+class Refused:
+    """Stands in for a value the strictness rules refuse (a boolean given to a number
+    field, anything but a boolean given to a boolean field): no type accepts it, so
+    pydantic reports the field's own dotted path, and the error formatter writes ``why``.
+    Its repr is the value as a file writes it."""
 
-    __slots__ = ("value",)
+    __slots__ = ("value", "why")
 
-    def __init__(self, value: bool) -> None:
+    def __init__(self, value: Any, why: str) -> None:
         self.value = value
+        self.why = why
 
     def __repr__(self) -> str:
-        return "true" if self.value else "false"
+        if isinstance(self.value, bool):
+            return "true" if self.value else "false"
+        return bounded_repr(self.value)
 
 
-def _mark(value: Any) -> Any:
+NOT_A_BOOLEAN = "must be a number, not a boolean (true/false)"
+NOT_TRUE_OR_FALSE = "must be true or false"
+
+
+def _mark_number(value: Any) -> Any:
     if isinstance(value, bool):
-        return BooleanGiven(value)
+        return Refused(value, NOT_A_BOOLEAN)
     if isinstance(value, list | tuple) and any(isinstance(v, bool) for v in value):
-        return [BooleanGiven(v) if isinstance(v, bool) else v for v in value]
+        return [Refused(v, NOT_A_BOOLEAN) if isinstance(v, bool) else v for v in value]
     return value
 
 
+def _mark_flag(value: Any) -> Any:
+    if value is None or isinstance(value, bool):
+        return value
+    return Refused(value, NOT_TRUE_OR_FALSE)
+
+
 class NumbersNotBooleans(BaseModel):
-    """A pydantic model whose number fields refuse booleans (see the module docstring)."""
+    """A pydantic model whose number fields refuse booleans and whose boolean fields refuse
+    anything else, "yes" and 1 included (see the module docstring)."""
 
     @model_validator(mode="before")
     @classmethod
     def _no_booleans_for_numbers(cls, data: Any) -> Any:
         if not isinstance(data, dict):
             return data
-        numeric = _numeric_fields(cls)
-        if not numeric:
+        numeric, flags = number_fields(cls), flag_fields(cls)
+        if not numeric and not flags:
             return data
         keys = {(f.alias or name): name for name, f in cls.model_fields.items()}
         out = None
         for key, value in data.items():
-            if keys.get(key, key) in numeric:
-                marked = _mark(value)
+            field = keys.get(key, key)
+            mark = _mark_number if field in numeric else _mark_flag if field in flags else None
+            if mark is not None:
+                marked = mark(value)
                 if marked is not value:
                     out = dict(data) if out is None else out
                     out[key] = marked
@@ -152,4 +181,5 @@ def _brepr(value: Any, budget: list[int], depth: int) -> str:
     return text
 
 
-__all__ = ["BooleanGiven", "NumbersNotBooleans", "REPR_CHARS", "bounded_repr"]
+__all__ = ["NOT_A_BOOLEAN", "NOT_TRUE_OR_FALSE", "NumbersNotBooleans", "REPR_CHARS", "Refused",
+           "bounded_repr", "flag_fields", "number_fields"]

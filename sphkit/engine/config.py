@@ -25,7 +25,7 @@ from pydantic import (
 
 from sphkit.api.errors import ConfigError, PluginError, did_you_mean
 from sphkit.api.plugins import Options, Plugin
-from sphkit.api.strict import BooleanGiven, NumbersNotBooleans, bounded_repr
+from sphkit.api.strict import NumbersNotBooleans, Refused, bounded_repr
 from sphkit.engine.registry import Registry, get_registry
 
 PositiveFloat = Annotated[float, Field(gt=0, allow_inf_nan=False)]
@@ -507,7 +507,8 @@ def _by_material_name(message: str, raw: dict[str, Any]) -> str:
 
 def _pop_name(section: dict[str, Any], path: str) -> str:
     if "name" not in section:
-        raise ConfigError(f"{path} needs name = <plugin name>")
+        raise ConfigError(f"{path} needs name = <plugin name>; a table that is given replaces "
+                          "the default one, name included")
     name = section.pop("name")
     if not isinstance(name, str):
         raise ConfigError(f"{path}.name = {bounded_repr(name)}: must be a plugin name (a "
@@ -543,33 +544,48 @@ def format_validation_error(exc: ValidationError, prefix: str, model: type[BaseM
     ``model``'s own table that are not its fields, such as a plugin table's ``name``)."""
     owner = f" ({plugin.kind} plugin {plugin.name!r})" if plugin else ""
     lines: list[str] = []
+    merged: dict[str, int] = {}  # dotted path -> index in lines, for union members
+    first: dict[int, str] = {}  # index in lines -> the message written there
     for err in exc.errors():
-        loc = [str(p) for p in err["loc"]]
-        if isinstance(err.get("input"), BooleanGiven):  # one line per field, not per type
-            loc = _field_path(model, loc)
-            line = (f"{'.'.join([prefix, *loc] if prefix else loc)} = {err['input']!r}: must "
-                    f"be a number, not a boolean (true/false)"
-                    f"{_field_description(_table_model(model, loc[:-1]) or model, loc[-1:])}"
-                    f"{owner}.")
-            if line not in lines:
-                lines.append(line)
-            continue
+        loc = _without_union_tags([str(p) for p in err["loc"]])
         dotted = ".".join([prefix, *loc] if prefix else loc) or prefix
         table = _table_model(model, loc[:-1])
         field_desc = _field_description(table or model, loc[-1:] if table else loc)
+        value = err.get("input")
         if err["type"] == "extra_forbidden":
             valid = [f.alias or name for name, f in (table or model).model_fields.items()]
             if table is model or len(loc) <= 1:
                 valid = [*table_keys, *valid]
             lines.append(f"unknown key {dotted!r}{owner}.{did_you_mean(loc[-1], valid)} "
                          f"Valid keys: {', '.join(valid) or '(none)'}.")
-        elif err["type"] == "missing":
+            continue
+        if err["type"] == "missing":
             lines.append(f"{dotted} is required{owner}{field_desc}.")
-        else:
-            msg = err["msg"].removeprefix("Value error, ")
-            lines.append(f"{dotted} = {bounded_repr(err.get('input'))}: {msg}{field_desc}"
-                         f"{owner}.")
+            continue
+        msg = (value.why if isinstance(value, Refused)
+               else err["msg"].removeprefix("Value error, "))
+        shown = repr(value) if isinstance(value, Refused) else bounded_repr(value)
+        if dotted in merged:  # another member of a union: one line, its options joined
+            i = merged[dotted]
+            if msg not in lines[i]:
+                lines[i] = lines[i].replace(f": {first[i]}", f": {first[i]}, or "
+                                            f"{msg[:1].lower()}{msg[1:]}", 1)
+            continue
+        merged[dotted] = len(lines)
+        first[len(lines)] = msg
+        lines.append(f"{dotted} = {shown}: {msg}{field_desc}{owner}.")
     return "\n".join(lines)
+
+
+_UNION_TAG = re.compile(r"^(?:[a-z_-]*\[.*\]|float|int|str|bool|bytes|none|list|dict|tuple|"
+                        r"(?:constrained|function|lax|json|literal|nullable|model)-.*)$")
+
+
+def _without_union_tags(loc: list[str]) -> list[str]:
+    """``loc`` without the union-member tags pydantic inserts (``dict[str,any]``,
+    ``constrained-float``, ``function-after[...]``); discriminator values (a model's
+    tag such as ``rectangle``) and field names stay."""
+    return [p for p in loc if not _UNION_TAG.match(p)] or loc
 
 
 def _table_model(model: type[BaseModel], loc: list[str]) -> type[BaseModel] | None:
@@ -588,23 +604,6 @@ def _table_model(model: type[BaseModel], loc: list[str]) -> type[BaseModel] | No
             return None
         current = sub
     return current
-
-
-def _field_path(model: type[BaseModel], loc: list[str]) -> list[str]:
-    """``loc`` without the union-member tags pydantic appends after a field's own path."""
-    out: list[str] = []
-    current: type[BaseModel] | None = model
-    for part in loc:
-        if part.isdigit():
-            out.append(part)
-            continue
-        fields = ({f.alias or name: f for name, f in current.model_fields.items()}
-                  if current is not None else {})
-        if part not in fields:
-            break
-        out.append(part)
-        current = _model_in(fields[part].annotation)
-    return out or loc
 
 
 def _model_in(annotation: Any, depth: int = 0) -> type[BaseModel] | None:
