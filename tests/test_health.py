@@ -288,8 +288,15 @@ def test_nan_plugin_option_is_refused_before_the_run(examples):
                            overrides={"scheme.background_pressure": float("nan")})
 
 
+def test_nan_gravity_is_refused_before_the_run(examples):
+    """NaN gravity, another of issue 17's NaN routes, is refused by the config: no number
+    of the core tables may be inf or NaN."""
+    with pytest.raises(ConfigError, match=r"gravity.0 = nan: Input should be a finite number"):
+        sphkit.load_config(examples / "dam_break.toml",
+                           overrides={"gravity": [float("nan"), -9.81]})
+
+
 @pytest.mark.parametrize("over, quantity", [
-    ({"gravity": [float("nan"), -9.81]}, None),
     ({"materials.water.density": 1e-300}, None),
 ])
 def test_nan_routes_stop_with_step_particle_quantity(examples, tmp_path, over, quantity):

@@ -41,7 +41,7 @@ class _Strict(NumbersNotBooleans):
 
 HealthMode = Literal["off", "warn", "error"]
 MAX_SPEED = 1e150
-"""Largest run.max_speed accepted, m/s: its square is the largest a float64 holds well."""
+"""Largest run.max_speed accepted, m/s: its square, 1e300, is still a finite float64."""
 
 
 class HealthCheckConfig(_Strict):
@@ -458,9 +458,11 @@ def validate_config(raw: dict[str, Any], registry: Registry | None = None,
     h_over_dx = kernel_raw.pop("h_over_dx", 1.5)
     if (isinstance(h_over_dx, bool) or not isinstance(h_over_dx, int | float)
             or not 0.5 <= float(h_over_dx) <= 4.0):
-        shown = str(h_over_dx).lower() if isinstance(h_over_dx, bool) else bounded_repr(h_over_dx)
-        raise ConfigError(f"kernel.h_over_dx = {shown}: must be a number in [0.5, 4], not a "
-                          "boolean or text (smoothing length over initial particle spacing)")
+        flag = isinstance(h_over_dx, bool)
+        shown = str(h_over_dx).lower() if flag else bounded_repr(h_over_dx)
+        raise ConfigError(f"kernel.h_over_dx = {shown}: must be a number in [0.5, 4]"
+                          + (", not a boolean" if flag else "")
+                          + " (smoothing length over initial particle spacing)")
     kname = _pop_name(kernel_raw, "kernel")
     kchoice = resolve_plugin(reg, "kernel", kname, kernel_raw, "kernel",
                              table_keys=("name", "h_over_dx"))

@@ -37,6 +37,7 @@ from sphkit.api.plugins import (
     Body,
     Boundary,
     Kernel,
+    Options,
     Plugin,
     Rheology,
     Scene,
@@ -266,9 +267,10 @@ def check_plugin_class(cls: type) -> None:
     opts = cls.Options
     if not (isinstance(opts, type) and issubclass(opts, BaseModel)):
         raise PluginError(f"{cls.kind} plugin {cls.name!r}: Options must be a pydantic model")
-    if opts.model_config.get("extra") != "forbid":
+    if opts.model_config.get("extra") != "forbid" or not issubclass(opts, Options):
         raise PluginError(f"{cls.kind} plugin {cls.name!r}: Options must forbid extra keys "
-                          "(subclass sphkit.api.plugins.Options)")
+                          "and refuse booleans for numbers (subclass "
+                          "sphkit.api.plugins.Options)")
     if cls.kind == "kernel":
         for attr in ("f", "df"):
             fn = getattr(cls, attr, None)
