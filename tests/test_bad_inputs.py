@@ -295,6 +295,40 @@ def test_a_bad_override_is_refused(capsys, base, sets, needles):
     assert_refused(sphkit(capsys, "plan", base, *args), *needles)
 
 
+GEOMETRY = """
+[run]
+end_time = 0.1
+output_interval = 0.05
+[scene]
+name = "geometry"
+dx = 0.02
+fluids = [{ shape = "rectangle", x0 = 0, y0 = 0, x1 = 0.2, y1 = 0.2, material = "water" }]
+walls = [{ shape = "box", x0 = 0, y0 = 0, x1 = 1, y1 = 1 }]
+[[materials]]
+name = "water"
+density = 1000.0
+"""
+GEOMETRY_SET = [
+    ("scene.fluids.0.colour=1", "unknown key 'scene.fluids.0.rectangle.colour'",
+     "Valid keys: shape, x0, y0, x1, y1, material."),
+    ("scene.walls.0.sidez=[\"left\"]", "unknown key 'scene.walls.0.box.sidez'",
+     "Did you mean 'sides'?", "Valid keys: shape, x0, y0, x1, y1, sides."),
+    ("scene.fluids.0.x1=true", "scene.fluids.0.rectangle.x1 = true: must be a number"),
+    ("scene.fluids.0.shape=\"circle\"", "scene.fluids.0"),
+    ("scene.walls.0.sides=[\"up\"]", "scene.walls.0.box.sides.0 = 'up'"),
+]
+
+
+@pytest.mark.parametrize("override, needles", [(g[0], g[1:]) for g in GEOMETRY_SET],
+                         ids=[g[0] for g in GEOMETRY_SET])
+def test_a_typo_in_a_nested_union_table_lists_that_tables_keys(capsys, tmp_path, override,
+                                                                needles):
+    p = tmp_path / "geometry.toml"
+    p.write_text(GEOMETRY)
+    assert sphkit(capsys, "plan", p)[0] == 0
+    assert_refused(sphkit(capsys, "plan", p, "--set", override), *needles)
+
+
 # -- the same values written in a file ---------------------------------------------------
 FILE_VALUES = [
     ("run.end_time", True, "run.end_time = true: must be a number, not a boolean"),
@@ -456,6 +490,23 @@ def test_a_bad_study_is_refused_and_imports_nothing(capsys, tmp_path, base, monk
     vary = "" if "vary" in body else '\n[vary]\n"scene.dx" = [0.02, 0.01]\n'
     assert_refused(sphkit(capsys, "compare", _study(tmp_path, body + vary)), *needles)
     assert not (tmp_path / MARKER).exists() and "evil_mod" not in sys.modules
+
+
+CSVS = [
+    ("latin1.csv", "# caf\u00e9\nt,z\n0,1\n1,2\n".encode("latin-1"), "cannot read"),
+    ("binary.csv", b"\x89PNG\r\n\x1a\n\x00\x00\x00\rIHDR", "cannot read"),
+    ("text.csv", b"t,z\n0,1\n1,two\n", "data row 3 is not all numbers: '1,two'"),
+    ("ragged.csv", b"t,z\n0,1\n1\n", "data row 3 has 1 fields, the header 2"),
+    ("short.csv", b"t,z\n0,1\n", "needs a header row and at least two data rows"),
+]
+
+
+@pytest.mark.parametrize("name, content, needle", CSVS, ids=[c[0] for c in CSVS])
+def test_bad_reference_data_is_refused(capsys, tmp_path, base, name, content, needle):
+    (tmp_path / name).write_bytes(content)
+    body = f'reference = {{ data = "{name}", probe = "front" }}\n[vary]\n"scene.dx" = [0.02]\n'
+    assert_refused(sphkit(capsys, "compare", _study(tmp_path, body)),
+                   f"reference.data = {name!r}: cannot read", needle)
 
 
 def test_the_study_vary_values_are_checked_like_a_config(capsys, tmp_path, base):

@@ -591,34 +591,50 @@ def _without_union_tags(loc: list[str]) -> list[str]:
 
 
 def _table_model(model: type[BaseModel], loc: list[str]) -> type[BaseModel] | None:
-    """The pydantic model of the table at ``loc`` inside ``model`` (list indices and
-    optional wrappers skipped), or None when ``loc`` leaves the models (a free dict)."""
-    current: type[BaseModel] = model
+    """The pydantic model of the table at ``loc`` inside ``model`` (list indices skipped; in
+    a union of models, the member a discriminator tag in ``loc`` names, else the first that
+    has the key), or None when ``loc`` leaves the models (a free dict)."""
+    candidates: list[type[BaseModel]] = [model]
     for part in loc:
         if part.isdigit():
             continue
-        by_key = {f.alias or name: f for name, f in current.model_fields.items()}
-        info = by_key.get(part)
+        tagged = [m for m in candidates if _tag_of(m) == part]
+        if tagged:
+            candidates = tagged
+            continue
+        info = next((f for m in candidates for name, f in m.model_fields.items()
+                     if (f.alias or name) == part), None)
         if info is None:
             return None
-        sub = _model_in(info.annotation)
-        if sub is None:
+        candidates = _models_in(info.annotation)
+        if not candidates:
             return None
-        current = sub
-    return current
+    return candidates[0]
 
 
-def _model_in(annotation: Any, depth: int = 0) -> type[BaseModel] | None:
-    """The first pydantic model class inside an annotation (``X | None``, ``list[X]``)."""
-    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
-        return annotation
-    if depth > 4:
-        return None
-    for arg in getattr(annotation, "__args__", ()) or ():
-        found = _model_in(arg, depth + 1)
-        if found is not None:
-            return found
+def _tag_of(model: type[BaseModel]) -> str | None:
+    """The value of a single-valued Literal field (a discriminator), if the model has one."""
+    for f in model.model_fields.values():
+        args = getattr(f.annotation, "__args__", ())
+        if getattr(f.annotation, "__origin__", None) is Literal and len(args) == 1:
+            return str(args[0])
     return None
+
+
+def _models_in(annotation: Any, depth: int = 0) -> list[type[BaseModel]]:
+    """The pydantic model classes inside an annotation (``X | None``, ``list[X | Y]``)."""
+    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+        return [annotation]
+    if depth > 4:
+        return []
+    return [m for arg in getattr(annotation, "__args__", ()) or ()
+            for m in _models_in(arg, depth + 1)]
+
+
+def _model_in(annotation: Any) -> type[BaseModel] | None:
+    """The first pydantic model class inside an annotation."""
+    found = _models_in(annotation)
+    return found[0] if found else None
 
 
 def _field_description(model: type[BaseModel], loc: list[str]) -> str:
