@@ -4,7 +4,7 @@ error messages are bounded.
 :class:`NumbersNotBooleans` is the base of the core's config tables, the study tables and
 every plugin's :class:`~sphkit.api.plugins.Options`: a field declared as a number (``float``,
 ``int``, or a tuple, list or optional of them) refuses ``true`` / ``false``, which pydantic's
-lax mode would otherwise take as 1 / 0 (``end_time = true`` ran for one second). A field that
+lax mode would otherwise take as 1 / 0 (``end_time = true`` was read as 1 s). A field that
 admits a boolean and a number (``bool | float``) is left alone. A field declared ``bool``
 takes only ``true`` / ``false`` (pydantic's lax mode took "yes", "off", 1 and 0).
 
