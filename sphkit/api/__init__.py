@@ -28,6 +28,7 @@ from sphkit.api.plugins import (
     Block,
     Body,
     Boundary,
+    CaseInfo,
     Kernel,
     MaterialNeeds,
     Needs,
@@ -42,6 +43,7 @@ from sphkit.api.plugins import (
     Scheme,
     ShearRateOptions,
     Stage,
+    Transform,
     model_rate,
     wall_requirements,
 )
@@ -50,10 +52,9 @@ from sphkit.api.state import Simulation
 
 __all__ = [
     "BODY", "BODY_PARTICLES", "FLUID", "KINDS", "WALL", "WALL_CONTINUITY", "WALL_EXTRAPOLATED",
-    "WALL_STAGE", "WALL_VELOCITY", "VISCOSITY_STAGE", "Block", "Body", "Boundary", "ConfigError",
-    "InstabilityError", "Kernel", "MaterialNeeds", "Needs", "NoOptions", "Options", "ParticleSet",
-    "Plugin", "PluginError", "Probe",
-    "Requirement", "Rheology", "Scene", "SceneContext", "SceneSetup", "Scheme",
-    "ShearRateOptions", "Simulation", "SolverError", "SphkitError", "Stage", "hookimpl",
-    "model_rate", "wall_requirements",
+    "WALL_STAGE", "WALL_VELOCITY", "VISCOSITY_STAGE", "Block", "Body", "Boundary", "CaseInfo",
+    "ConfigError", "InstabilityError", "Kernel", "MaterialNeeds", "Needs", "NoOptions", "Options",
+    "ParticleSet", "Plugin", "PluginError", "Probe", "Requirement", "Rheology", "Scene",
+    "SceneContext", "SceneSetup", "Scheme", "ShearRateOptions", "Simulation", "SolverError",
+    "SphkitError", "Stage", "Transform", "hookimpl", "model_rate", "wall_requirements",
 ]
