@@ -41,11 +41,12 @@ from sphkit.api.plugins import (
     Stage,
     model_rate,
 )
-from sphkit.api.probes import Probe
+from sphkit.api.probes import PROBE_FIELDS, Probe, ProbeContext, ProbePlugin, Snapshot
 from sphkit.api.state import Simulation
 
 __all__ = [
-    "BODY", "BODY_PARTICLES", "FLUID", "KINDS", "WALL", "WALL_CONTINUITY", "WALL_EXTRAPOLATED",
+    "BODY", "BODY_PARTICLES", "FLUID", "KINDS", "PROBE_FIELDS", "ProbeContext", "ProbePlugin",
+    "Snapshot", "WALL", "WALL_CONTINUITY", "WALL_EXTRAPOLATED",
     "Block", "Body", "Boundary", "ConfigError", "InstabilityError", "Kernel", "MaterialNeeds",
     "Needs", "NoOptions", "Options", "ParticleSet", "Plugin", "PluginError", "Probe",
     "Requirement", "Rheology", "Scene", "SceneContext", "SceneSetup", "Scheme",

@@ -29,7 +29,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from sphkit.api.probes import Probe
     from sphkit.api.state import Simulation
 
-KINDS = ("kernel", "rheology", "scheme", "boundary", "body", "scene")
+KINDS = ("kernel", "rheology", "scheme", "boundary", "body", "scene", "probe")
 
 
 class Options(BaseModel):

@@ -61,7 +61,8 @@ def scene_context(config: Config, registry: Registry | None = None) -> SceneCont
 
 
 def build_scene(config: Config) -> SceneSetup:
-    """Run the scene plugin and check that every material it uses is defined."""
+    """Run the scene plugin and check that every material it uses is defined; the config's
+    ``[[probes]]`` are checked against the scene and appended to its probes."""
     setup = config.scene.cls.build(config.scene.options, scene_context(config))
     known = config.material_names
     for block in setup.blocks:
@@ -73,6 +74,11 @@ def build_scene(config: Config) -> SceneSetup:
     if not any(b.kind == "fluid" and len(b.pos) for b in setup.blocks):
         raise ConfigError(f"scene {config.scene.name!r} produced no fluid particles; "
                           "check its dimensions against dx")
+    if config.probes:  # [[probes]]: checked against the scene, recorded like its probes
+        from sphkit.engine.probes import config_probes
+
+        fields = fields_of(config, derive_needs(config, setup))
+        setup.probes = [*setup.probes, *config_probes(config, setup, fields)]
     return setup
 
 

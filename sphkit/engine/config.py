@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import copy
 import json
+import re
 import tomllib
 from pathlib import Path
 from typing import Annotated, Any, Literal
@@ -147,6 +148,17 @@ class KernelChoice(PluginChoice):
         return {**super().dump(), "h_over_dx": self.h_over_dx}
 
 
+class ProbeChoice(PluginChoice):
+    """A resolved ``[[probes]]`` table: ``variable`` is the output variable it records,
+    ``name`` the probe plugin (its ``type`` in the file)."""
+
+    variable: str
+
+    def dump(self) -> dict[str, Any]:
+        return {"name": self.variable, "type": self.name,
+                **self.options.model_dump(mode="json")}
+
+
 class Material(BaseModel):
     """A fluid material: its name, reference density and rheology."""
 
@@ -183,6 +195,9 @@ class _RawConfig(_Strict):
     materials: list[_RawMaterial] = Field(min_length=1, description="[[materials]] tables")
     bodies: list[dict[str, Any]] = Field(default_factory=list, description="[[bodies]] tables")
     gravity: tuple[float, float] = Field((0.0, -9.81), description="body force, m/s^2")
+    probes: list[dict[str, Any]] = Field(
+        default_factory=list, description="[[probes]] tables: name = <output variable>, "
+        "type = <probe plugin> and its options (docs/probes.md)")
 
     @field_validator("materials")
     @classmethod
@@ -208,10 +223,11 @@ class Config(BaseModel):
     bodies: tuple[PluginChoice, ...] = ()
     gravity: tuple[float, float]
     source: str | None = None
+    probes: tuple[ProbeChoice, ...] = ()
 
     def to_dict(self) -> dict[str, Any]:
         """The resolved config (defaults filled in) as plain data; loads back to an equal Config."""
-        return {
+        out = {
             "run": self.run.model_dump(mode="json"),
             "scene": self.scene.dump(),
             "scheme": self.scheme.dump(),
@@ -221,6 +237,9 @@ class Config(BaseModel):
             "bodies": [b.dump() for b in self.bodies],
             "gravity": list(self.gravity),
         }
+        if self.probes:  # only when set, so configs without probes keep their old form
+            out["probes"] = [p.dump() for p in self.probes]
+        return out
 
     def to_json(self) -> str:
         return json.dumps(self.to_dict(), sort_keys=True)
@@ -393,7 +412,44 @@ def validate_config(raw: dict[str, Any], registry: Registry | None = None,
         bodies=tuple(bodies),
         gravity=base.gravity,
         source=source,
+        probes=resolve_probes(reg, base.probes),
     )
+
+
+#: output variable names of a run that a [[probes]] name may not take
+RESERVED_NAMES = ("time", "particle", "kind", "material", "mass", "probe_time", "step",
+                  "step_time", "x", "y", "u", "v", "p", "rho", "mu", "shear_rate")
+_VARIABLE = re.compile(r"^[A-Za-z][A-Za-z0-9_]*$")
+
+
+def resolve_probes(reg: Registry, tables: list[dict[str, Any]]) -> tuple[ProbeChoice, ...]:
+    """Validate ``[[probes]]`` tables: each needs ``name`` (the output variable: a letter,
+    then letters, digits, _; unique, not a core variable) and ``type`` (a probe plugin), the
+    rest validated by that plugin's options. Errors are addressed ``probes.<name>``."""
+    out: list[ProbeChoice] = []
+    seen: dict[str, int] = {}
+    for j, table in enumerate(tables):
+        table = dict(table)
+        var = table.pop("name", None)
+        where = f"probes.{var}" if isinstance(var, str) and var else f"probes.{j}"
+        if not isinstance(var, str) or not _VARIABLE.match(var):
+            raise ConfigError(f"{where}.name = {var!r}: each [[probes]] table needs name = "
+                              "<output variable>, a letter then letters, digits or _")
+        if var in RESERVED_NAMES:
+            raise ConfigError(f"{where}.name = {var!r}: taken by a variable of every run "
+                              f"({', '.join(RESERVED_NAMES)}); choose another name")
+        if var in seen:
+            raise ConfigError(f"{where}.name = {var!r}: repeated (probes {seen[var]} and {j}); "
+                              "probe names must be unique")
+        seen[var] = j
+        if "type" not in table:
+            raise ConfigError(f"{where} needs type = <probe plugin>; registered: "
+                              f"{', '.join(reg.names('probe')) or '(none)'}")
+        kind = table.pop("type")
+        choice = resolve_plugin(reg, "probe", kind, table, where, name_key="type")
+        out.append(ProbeChoice(name=choice.name, cls=choice.cls, options=choice.options,
+                               variable=var))
+    return tuple(out)
 
 
 def _pop_name(section: dict[str, Any], path: str) -> str:
@@ -451,5 +507,5 @@ def _field_description(model: type[BaseModel], loc: list[str]) -> str:
 
 
 __all__ = ["Config", "HealthCheckConfig", "HealthConfig", "Material", "Options", "PluginChoice",
-           "RunConfig", "load_config", "validate_config", "read_file", "set_dotted",
+           "ProbeChoice", "RunConfig", "load_config", "validate_config", "read_file", "set_dotted",
            "parse_overrides"]

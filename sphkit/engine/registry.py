@@ -42,6 +42,7 @@ from sphkit.api.plugins import (
     Scene,
     Scheme,
 )
+from sphkit.api.probes import ProbePlugin
 
 GROUP = "sphkit"
 BASES: dict[str, type[Plugin]] = {
@@ -51,6 +52,7 @@ BASES: dict[str, type[Plugin]] = {
     "boundary": Boundary,
     "body": Body,
     "scene": Scene,
+    "probe": ProbePlugin,
 }
 _NAME = re.compile(r"^[a-z][a-z0-9_]*$")
 
