@@ -1,4 +1,4 @@
-"""The ``sphkit`` command: run, plan, plugins, compare, plot."""
+"""The ``sphkit`` command: run, plan, plugins, compare, plot, probe."""
 
 from __future__ import annotations
 
@@ -96,6 +96,32 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_probe(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from sphkit.api.errors import ConfigError
+    from sphkit.engine.config import parse_overrides
+    from sphkit.engine.probe_replay import probe_tables, replay, to_csv
+
+    if args.set and not args.probe:
+        raise ConfigError("--set gives options of the probe named by --probe TYPE; "
+                          "pass --probe")
+    tables = probe_tables(args.probe, parse_overrides(args.set or []), args.name, args.probes)
+    if args.output and Path(args.output).suffix.lower() not in (".nc", ".csv"):
+        raise ConfigError(f"--output {args.output!r}: must end in .nc (netCDF) or .csv")
+    ds = replay(args.run, tables)
+    if args.output and args.output.lower().endswith(".nc"):
+        ds.to_netcdf(args.output)
+        print(f"wrote {args.output} ({ds.sizes['probe_time']} frames, probes "
+              f"{', '.join(ds.data_vars)})")
+    elif args.output:
+        Path(args.output).write_text(to_csv(ds))
+        print(f"wrote {args.output} ({ds.sizes['probe_time']} frames)")
+    else:
+        sys.stdout.write(to_csv(ds))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="sphkit", description=__doc__)
     sub = p.add_subparsers(dest="command", required=True)
@@ -135,6 +161,19 @@ def build_parser() -> argparse.ArgumentParser:
                     help="draw only this probe variable (repeatable)")
     pt.add_argument("-d", "--output-dir", help="directory of the PNGs (default: the dataset's)")
     pt.set_defaults(func=_cmd_plot)
+    pr = sub.add_parser("probe", help="sample probes after a run from its saved frames "
+                                      "(CSV on stdout, or -o FILE.nc / FILE.csv)")
+    pr.add_argument("run", help="the run's netCDF file (written by sphkit run)")
+    pr.add_argument("--probe", metavar="TYPE",
+                    help="probe plugin: point, line, elevation, wall_force (sphkit plugins)")
+    pr.add_argument("--name", help="output variable of --probe (default: its type)")
+    pr.add_argument("--set", action="append", metavar="KEY=VALUE",
+                    help="an option of --probe, e.g. --set 'points=[[0.5, 0.1]]' (repeatable)")
+    pr.add_argument("--probes", metavar="FILE",
+                    help="a TOML/YAML/JSON file of [[probes]] tables, as in a config")
+    pr.add_argument("-o", "--output", help="write FILE.nc (netCDF) or FILE.csv instead of "
+                                           "printing CSV")
+    pr.set_defaults(func=_cmd_probe)
     return p
 
 

@@ -83,7 +83,8 @@ class ProbeContext:
     ``domain`` ((xmin, xmax), (ymin, ymax)) m and ``periodic`` (per axis the periodic
     interval or None) from the scene; ``dx`` the initial spacing (m); ``h`` the smoothing
     length (m); ``kernel`` the kernel plugin class; ``fields`` the output names of the
-    particle fields this run has (what :meth:`ProbePlugin.reads` may ask for).
+    particle fields this run has (what :meth:`ProbePlugin.reads` may ask for); ``source``
+    names where they come from in messages.
     """
 
     domain: tuple[tuple[float, float], tuple[float, float]]
@@ -92,6 +93,8 @@ class ProbeContext:
     h: float
     kernel: type
     fields: tuple[str, ...]
+    #: what the fields come from, for messages ("this run", "the frames of run.nc")
+    source: str = "this run"
 
     def inside(self, point: np.ndarray | tuple[float, float]) -> bool:
         """Whether (x, y) (m) lies in the closed domain box."""
@@ -123,7 +126,7 @@ class ProbePlugin(Plugin):
         for name in self.reads():
             if name not in context.fields:
                 raise ConfigError(
-                    f"{where}.field = {name!r}: not a particle field of this run; valid: "
+                    f"{where}.field = {name!r}: not a particle field of {context.source}; valid: "
                     f"{', '.join(f for f in context.fields if f in PROBE_FIELDS)}")
 
     def reads(self) -> tuple[str, ...]:

@@ -27,8 +27,7 @@ def probe_context(config: Config, setup: SceneSetup, fields: Iterable[str]) -> P
     """The context of this config's probes: the scene's domain and periodicity, dx, h, the
     kernel and the output names of ``fields`` (the run's allocated particle fields)."""
     have = set(fields)
-    names = tuple(k for k, (f, _, _, _) in FRAME_VARS.items() if f in have and k in
-                  PROBE_FIELDS)
+    names = tuple(k for k in PROBE_FIELDS if FRAME_VARS[k][0] in have)
     return ProbeContext(domain=setup.domain, periodic=setup.periodic, dx=setup.dx,
                         h=config.kernel.h_over_dx * setup.dx, kernel=config.kernel.cls,
                         fields=names)
