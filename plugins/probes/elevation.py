@@ -29,15 +29,16 @@ class ElevationProbe(ProbePlugin):
 
     Why a kernel-sum threshold rather than the highest particle near the gauge: it is
     continuous in time as particles cross the gauge (the highest particle within a band
-    jumps by up to dx as the band's population changes), a lone splash droplet (S ~ 0.3 at
-    its centre for the built-in kernels at h = 1.3 dx) is not counted as the surface, and at
-    rest S = 1/2 falls on the fill height itself, where the top particle row sits dx/2 lower.
-    Gauges and DualSPHysics' mass threshold work the same way.
+    jumps by up to dx as the band's population changes); a lone splash droplet is not taken
+    for the surface (S is at most V W(0) = 0.27 for the cubic spline, 0.33 for Wendland C2
+    at h = 1.3 dx, less at larger h); and at rest S = 1/2 falls on the fill height itself,
+    where the top particle row sits dx/2 lower (S is the half-space integral of the kernel
+    there).
     """
 
     name = "elevation"
     description = "free-surface elevation at gauges: where the fluid kernel sum is 1/2"
-    citation = "Crespo et al. (2015), Comput. Phys. Commun. 187:204 (DualSPHysics gauges)"
+    citation = "Shepard sum sum_j V_j W = 1/2 on a flat free surface (half-space limit)"
     Options = ElevationOptions
 
     def __init__(self, options: ElevationOptions, context: ProbeContext,
