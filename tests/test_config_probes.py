@@ -329,7 +329,7 @@ def test_probes_round_trip_through_the_resolved_config_and_overrides(examples):
     assert [p.variable for p in again.probes] == [p["name"] for p in TANK_PROBES]
     moved = cfg.with_overrides({"probes.eta.gauges": [0.1]})
     assert moved.probes[4].options.gauges == [0.1]
-    plain = validate_config(read_file(examples / "hydrostatic_tank.toml"))
+    plain = validate_config(read_file(examples / "dam_break.toml"))
     assert "probes" not in plain.to_dict()  # configs without probes keep their old form
 
 
@@ -357,3 +357,15 @@ def test_a_config_probe_is_a_study_probe_and_reference(examples, tmp_path):
     study.write_text(study.read_text().replace('probe = "f_wall"', 'probe = "f_wal"'))
     with pytest.raises(ConfigError, match="f_wal.*Did you mean 'f_wall'"):
         load_study(study)
+
+
+def test_a_probe_plugin_without_sample_is_refused_at_registration():
+    from sphkit.api.errors import PluginError
+    from sphkit.api.probes import ProbePlugin
+    from sphkit.engine.registry import Registry
+
+    class Silent(ProbePlugin):
+        name = "silent"
+
+    with pytest.raises(PluginError, match="probe plugin 'silent': sample"):
+        Registry().add(Silent)

@@ -12,6 +12,7 @@ within a support of each periodic end.
 from __future__ import annotations
 
 import functools
+from collections.abc import Callable
 
 import numpy as np
 from scipy.spatial import cKDTree
@@ -23,7 +24,7 @@ from sphkit.sph.kernel_ops import kernel_ops
 
 
 @functools.cache
-def weight_loop(kernel: type):
+def weight_loop(kernel: type) -> Callable[[np.ndarray, float, np.ndarray], None]:
     """A jitted ``weights(r, h, out)``: out[k] = W(r[k], h) (1/m^2) of ``kernel``."""
     w = kernel_ops(kernel).w
 

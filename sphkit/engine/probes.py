@@ -11,11 +11,10 @@ run, :mod:`sphkit.engine.probe_replay` from a saved frame, so both give the same
 from __future__ import annotations
 
 from collections.abc import Iterable
-from dataclasses import dataclass, field
 
 import numpy as np
 
-from sphkit.api.errors import ConfigError, did_you_mean
+from sphkit.api.errors import ConfigError
 from sphkit.api.plugins import SceneSetup
 from sphkit.api.probes import PROBE_FIELDS, Probe, ProbeContext, ProbePlugin, Snapshot
 from sphkit.api.state import Simulation
@@ -74,11 +73,8 @@ def snapshot_from_sim(sim: Simulation, names: Iterable[str]) -> Snapshot:
                     mass=ps.fields["m"][order], rho=ps.fields["rho"][order], fields=fields)
 
 
-@dataclass
 class ConfigProbe(Probe):
     """A probe plugin instance seen as a run's probe: ``name`` is its output variable."""
-
-    plugin: ProbePlugin | None = field(default=None, kw_only=True)
 
     def __init__(self, plugin: ProbePlugin, name: str) -> None:
         pts = plugin.points
@@ -88,16 +84,9 @@ class ConfigProbe(Probe):
         self.plugin = plugin
 
     def __call__(self, sim: Simulation) -> float | np.ndarray:
-        assert self.plugin is not None
         return self.plugin.sample(snapshot_from_sim(sim, self.plugin.reads()))
 
     def sample(self, snap: Snapshot) -> float | np.ndarray:
         """The value for a snapshot (e.g. of a saved frame)."""
-        assert self.plugin is not None
         return self.plugin.sample(snap)
 
-
-def unknown_probe_field(name: str, have: Iterable[str]) -> str:
-    """A message for a field a file or run lacks."""
-    have = list(have)
-    return f"{name!r}{did_you_mean(name, have)} (available: {', '.join(have) or 'none'})"

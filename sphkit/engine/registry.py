@@ -277,6 +277,9 @@ def check_plugin_class(cls: type) -> None:
                     f"kernel plugin {cls.name!r}: {attr} = {fn!r} must be a numba-jitted "
                     "scalar function (decorate it with sphkit.sph.jit.jit): the pair loops "
                     "inline it into compiled code, where a plain Python function cannot run")
+    if cls.kind == "probe" and cls.sample is ProbePlugin.sample:
+        raise PluginError(f"probe plugin {cls.name!r}: sample(snapshot) must be defined (the "
+                          "value of the probe for one snapshot of the particles)")
     if cls.kind == "rheology":
         sig = inspect.signature(cls.viscosity)
         if any(p.kind is p.VAR_KEYWORD for p in sig.parameters.values()):
