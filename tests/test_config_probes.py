@@ -369,3 +369,29 @@ def test_a_probe_plugin_without_sample_is_refused_at_registration():
 
     with pytest.raises(PluginError, match="probe plugin 'silent': sample"):
         Registry().add(Silent)
+
+
+def test_a_config_probe_is_scored_against_an_exact_solution_and_a_case(examples, tmp_path):
+    """sphkit compare scores config probes as it scores scene probes: the example tank's
+    wall_pressure (a point probe on the wall surface, walls included) against rho g (H - y),
+    and its right_wall_force against case b. Coarse (dx 0.05 m, 0.05 s): eL2 0.013 measured
+    for the pressure (the wall particles' extrapolated pressure at h = 0.075 m), bound 0.03;
+    case b against itself is exactly 0."""
+    from sphkit.study.merge import open_metrics
+
+    base = tmp_path / "tank.toml"
+    base.write_text((examples / "hydrostatic_tank.toml").read_text())
+    study = tmp_path / "study.toml"
+    study.write_text('base = "tank.toml"\nnames = ["a", "b"]\n[overrides]\n'
+                     '"run.end_time" = 0.05\n"run.output_interval" = 0.025\n'
+                     '"scene.dx" = 0.05\n[vary]\n"scheme.artificial_viscosity" = [0.02, 0.05]\n'
+                     '[[reference]]\nexact = "hydrostatic_pressure"\nprobe = "wall_pressure"\n'
+                     'label = "p"\n[[reference]]\ncase = "b"\nprobe = "right_wall_force"\n'
+                     'label = "F"\n')
+    sphkit.compare(study, output=tmp_path / "study.nc", processes=0, progress=False,
+                   plots=False)
+    m = open_metrics(tmp_path / "study.nc")
+    el2 = m["eL2"].sel(reference="p").values
+    assert np.all(el2 < 0.03), el2
+    assert m["eL2"].sel(reference="F", case="b").item() == 0.0
+    assert 0.0 < m["eL2"].sel(reference="F", case="a").item() < 0.05
