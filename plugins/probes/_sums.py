@@ -40,7 +40,9 @@ def pairs(points: np.ndarray, pos: np.ndarray, rc: float,
           periodic: tuple[tuple[float, float] | None, tuple[float, float] | None]
           ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(point index, particle row, distance in m) of every pair closer than ``rc`` (m),
-    through the periodic axes' images."""
+    through the periodic axes' images. Only particles within ``rc`` of the points' bounding
+    box enter the k-d tree, so a probe over a small region costs O(n) masks, not a tree of
+    every particle."""
     rows = np.arange(len(pos))
     src = pos
     for axis, span in enumerate(periodic):
@@ -55,11 +57,15 @@ def pairs(points: np.ndarray, pos: np.ndarray, rc: float,
         down[:, axis] -= length
         rows = np.concatenate([rows, rows[low], rows[high]])
         src = np.concatenate([src, up, down])
+    points = np.asarray(points, dtype=float).reshape(-1, 2)
+    lo, hi = points.min(axis=0) - rc, points.max(axis=0) + rc
+    near = np.flatnonzero((src[:, 0] >= lo[0]) & (src[:, 0] <= hi[0])
+                          & (src[:, 1] >= lo[1]) & (src[:, 1] <= hi[1]))
+    src, rows = src[near], rows[near]  # the tree is built over the points' box only
     if len(src) == 0:
         empty = np.zeros(0, dtype=np.int64)
         return empty, empty, np.zeros(0)
-    found = cKDTree(np.asarray(points, dtype=float).reshape(-1, 2)).sparse_distance_matrix(
-        cKDTree(src), rc, output_type="ndarray")
+    found = cKDTree(points).sparse_distance_matrix(cKDTree(src), rc, output_type="ndarray")
     return (found["i"].astype(np.int64), rows[found["j"]].astype(np.int64),
             found["v"].astype(np.float64))
 

@@ -75,8 +75,8 @@ class ElevationProbe(ProbePlugin):
         hi = min(yhi, float(fy.max()) + rc)
         ny = int(np.floor((hi - lo) / self._dy)) + 2
         y = lo + self._dy * np.arange(ny)
-        grid = np.column_stack([np.repeat(self._x, ny), np.tile(y, len(self._x))])
-        s = kernel_sums(ctx, snap, grid, rows)[0].reshape(len(self._x), ny)
+        s = np.stack([kernel_sums(ctx, snap, np.column_stack([np.full(ny, x), y]), rows)[0]
+                      for x in self._x])  # per gauge: each sees only its strip of particles
         above = s >= self.options.threshold
         has = above.any(axis=1)
         top = ny - 1 - np.argmax(above[:, ::-1], axis=1)  # highest sample at the threshold
