@@ -40,6 +40,10 @@ TANK_PROBES = [
     {"name": "eta", "type": "elevation", "gauges": [0.05, 0.2, 0.35]},
     {"name": "v_line", "type": "line", "field": "v", "start": [0.2, 0.05], "end": [0.2, 0.25],
      "n": 5},
+    # on the right wall's surface and 3.5 dx behind it (beyond the fluid's reach, 2h = 3 dx)
+    {"name": "p_wall", "type": "point", "points": [[W, 0.1], [W + 3.5 * DX, 0.1]],
+     "include_walls": True},
+    {"name": "p_wall_fluid", "type": "point", "points": [[W, 0.1], [W + 3.5 * DX, 0.1]]},
 ]
 
 
@@ -122,6 +126,24 @@ def test_line_probe_is_still_water_and_on_its_points(tank):
     np.testing.assert_allclose(ds["v_line_y"].values, np.linspace(0.05, 0.25, 5))
     assert ds["v_line"].attrs["units"] == "m s-1"
     assert np.abs(ds["v_line"].values).max() < 0.05 * math.sqrt(2 * G * H)
+
+
+def test_include_walls_averages_the_wall_particles_too(tank):
+    """On the wall surface both averages give rho g (H - y) at t = 0 (a vertical wall only
+    shifts the fluid-only centroid sideways; the walls carry dummy_particles' extrapolated
+    pressure): within 1 %. Behind the wall, out of the fluid's reach, only the average with
+    walls has particles to average (the fluid-only one is NaN); its value is whatever the
+    boundary leaves on the outer wall layers (203 Pa measured, against 1962 Pa at the
+    surface: dummy_particles sets wall pressure from the fluid within a support), so only
+    that it exists is asserted."""
+    _, ds = tank
+    exact = RHO * G * (H - 0.1)
+    with_walls = ds["p_wall"].values[0]
+    fluid_only = ds["p_wall_fluid"].values[0]
+    assert abs(with_walls[0] - exact) < 0.01 * exact
+    assert abs(fluid_only[0] - exact) < 0.01 * exact
+    assert np.isnan(fluid_only[1])
+    assert np.isfinite(with_walls[1])
 
 
 @pytest.fixture(scope="module")
