@@ -417,3 +417,37 @@ def test_a_config_probe_is_scored_against_an_exact_solution_and_a_case(examples,
     assert np.all(el2 < 0.03), el2
     assert m["eL2"].sel(reference="F", case="b").item() == 0.0
     assert 0.0 < m["eL2"].sel(reference="F", case="a").item() < 0.05
+
+
+def _builtin_probe_checks():
+    from sphkit.engine.registry import distribution_registry
+    from sphkit.testing import probe_checks
+
+    reg = distribution_registry("sphkit")
+    return [c for name in reg.names("probe") for c in probe_checks(reg.get("probe", name))]
+
+
+@pytest.mark.parametrize("check", _builtin_probe_checks())
+def test_every_builtin_probe_passes_the_probe_kit(check):
+    check()
+
+
+def test_the_probe_kit_catches_an_undeclared_read_and_a_write():
+    from sphkit.testing import probe_checks
+    from sphkit_plugins.probes.point import PointProbe
+
+    class Sneaky(PointProbe):
+        def sample(self, snap):
+            return np.full(len(self.points), float(snap.fields["u"][0]))  # reads only p
+
+    class Scribbler(PointProbe):
+        def sample(self, snap):
+            snap.rho[:] = 1000.0
+            return super().sample(snap)
+
+    checks = {c.id: c.values[0] for c in probe_checks(Sneaky) + probe_checks(Scribbler,
+                                                                            label="scribbler")}
+    with pytest.raises(AssertionError, match="does not declare"):
+        checks["point-reads_declared"]()
+    with pytest.raises(AssertionError, match="writes to the snapshot"):
+        checks["scribbler-snapshot_untouched"]()

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import ClassVar
+
 import numpy as np
 from pydantic import Field
 
@@ -40,6 +42,7 @@ class ElevationProbe(ProbePlugin):
     description = "free-surface elevation at gauges: where the fluid kernel sum is 1/2"
     citation = "Shepard sum sum_j V_j W = 1/2 on a flat free surface (half-space limit)"
     Options = ElevationOptions
+    example_options: ClassVar[dict] = {"gauges": [0.05]}
 
     def __init__(self, options: ElevationOptions, context: ProbeContext,
                  where: str = "probe") -> None:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import ClassVar
+
 import numpy as np
 from pydantic import Field
 
@@ -28,6 +30,7 @@ class LineProbe(ProbePlugin):
     description = "a particle field at n points along a segment: kernel average"
     citation = "Monaghan (2005), Rep. Prog. Phys. 68:1703, sec. 2 (kernel interpolation)"
     Options = LineOptions
+    example_options: ClassVar[dict] = {"start": (0.05, 0.01), "end": (0.05, 0.09), "n": 5}
 
     def __init__(self, options: LineOptions, context: ProbeContext,
                  where: str = "probe") -> None:

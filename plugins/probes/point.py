@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 from pydantic import Field, field_validator
@@ -41,6 +41,7 @@ class PointProbe(ProbePlugin):
     description = "a particle field at points: Shepard-normalised kernel average"
     citation = "Monaghan (2005), Rep. Prog. Phys. 68:1703, sec. 2 (kernel interpolation)"
     Options = PointOptions
+    example_options: ClassVar[dict] = {"points": [[0.05, 0.05]]}
 
     def __init__(self, options: PointOptions, context: ProbeContext,
                  where: str = "probe") -> None:

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import ClassVar, Literal
 
 import numpy as np
 from pydantic import Field
@@ -39,6 +39,7 @@ class WallForceProbe(ProbePlugin):
     description = "pressure force on a wall segment, N/m: p integrated along it"
     citation = "force per unit width F = int p n ds (e.g. Batchelor 1967, sec. 1.3)"
     Options = WallForceOptions
+    example_options: ClassVar[dict] = {"start": (0.1, 0.0), "end": (0.1, 0.12)}
 
     def __init__(self, options: WallForceOptions, context: ProbeContext,
                  where: str = "probe") -> None:

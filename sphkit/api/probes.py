@@ -118,6 +118,9 @@ class ProbePlugin(Plugin):
     kind = "probe"
     #: units of :attr:`points` (m for positions)
     point_units: ClassVar[str] = "m"
+    #: options valid in the conformance kit's tank (water at rest in [0, 0.1] m x [0, 0.1] m,
+    #: :func:`sphkit.testing.probe_checks`), without name and type
+    example_options: ClassVar[dict] = {}
 
     def __init__(self, options: Options, context: ProbeContext, where: str = "probe") -> None:
         self.options = options

@@ -27,6 +27,7 @@ entry point               module
 :func:`scene_checks`      :mod:`sphkit.testing.scene`: geometry, domain, periodicity, probes
 :func:`boundary_checks`   :mod:`sphkit.testing.boundary`: layers, wall pressure, fields
 :func:`body_checks`       :mod:`sphkit.testing.body`: velocity, prescription, rest
+:func:`probe_checks`      :mod:`sphkit.testing.probe`: shape, declared reads, read-only
 ========================  ====================================================================
 
 Importing this package loads numpy and pydantic only (pytest, the engine, numba and scipy
@@ -43,6 +44,7 @@ from ._common import strict_call
 from .body import body_checks
 from .boundary import boundary_checks
 from .kernel import KERNEL_H, kernel_checks
+from .probe import probe_checks
 from .rheology import LARGE_RATE, RATES, Limit, rheology_checks
 from .scene import scene_checks
 from .scheme import scheme_checks
@@ -56,5 +58,5 @@ def check_all(params: Iterable[Any]) -> None:
 
 
 __all__ = ["KERNEL_H", "LARGE_RATE", "Limit", "RATES", "body_checks", "boundary_checks",
-           "check_all", "kernel_checks", "rheology_checks", "scene_checks", "scheme_checks",
-           "strict_call"]
+           "check_all", "kernel_checks", "probe_checks", "rheology_checks", "scene_checks",
+           "scheme_checks", "strict_call"]
