@@ -451,3 +451,14 @@ def test_the_probe_kit_catches_an_undeclared_read_and_a_write():
         checks["point-reads_declared"]()
     with pytest.raises(AssertionError, match="writes to the snapshot"):
         checks["scribbler-snapshot_untouched"]()
+
+
+def test_a_name_clashing_with_a_body_probe_is_refused_at_assembly(examples):
+    """The body stage adds probes (``<body>_displacement_x`` ...) when it is assembled, after
+    the scene's: a [[probes]] name among them is refused before the output is created."""
+    raw = read_file(examples / "heinrich.toml")
+    raw["scene"]["dx"] = 0.04
+    raw["probes"] = [{"name": "prism_force_x", "type": "point", "points": [1.0, 0.5]}]
+    with pytest.raises(ConfigError, match="probes.prism_force_x.name = 'prism_force_x': the "
+                       "run already records a probe of that name"):
+        assemble(validate_config(raw))

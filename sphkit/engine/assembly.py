@@ -361,4 +361,8 @@ def assemble(config: Config, registry: Registry | None = None) -> Simulation:
         sim.body_stage = BodyStage(sim, labels["body"])
     sim.boundary = config.boundary.cls(config.boundary.options, sim)
     sim.scheme = scheme_cls(config.scheme.options, sim)
+    if config.probes:  # the body stage adds probes of its own: a [[probes]] name may clash
+        from sphkit.engine.probes import check_unique_names
+
+        check_unique_names(setup.probes, [p.variable for p in config.probes])
     return sim

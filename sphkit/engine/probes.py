@@ -60,6 +60,18 @@ def config_probes(config: Config, setup: SceneSetup, fields: Iterable[str]) -> l
     return list(make_probes(config.probes, ctx, [p.name for p in setup.probes]))
 
 
+def check_unique_names(probes: Iterable[Probe], mine: Iterable[str]) -> None:
+    """Refuse a ``[[probes]]`` name (among ``mine``) that another probe of the run (the
+    scene's, or one the body stage adds, e.g. ``prism_force_x``) also records."""
+    names = [p.name for p in probes]
+    for name in mine:
+        if names.count(name) > 1:
+            others = [n for n in dict.fromkeys(names) if n not in set(mine)]
+            raise ConfigError(
+                f"probes.{name}.name = {name!r}: the run already records a probe of that name "
+                f"(its scene and bodies record: {', '.join(others)}); choose another name")
+
+
 def snapshot_from_sim(sim: Simulation, names: Iterable[str]) -> Snapshot:
     """The particle state of ``sim`` in id order, with the fields ``names`` (output names)."""
     ps = sim.particles
