@@ -47,14 +47,15 @@ from sphkit.api.plugins import (
     model_rate,
     wall_requirements,
 )
-from sphkit.api.probes import Probe
+from sphkit.api.probes import PROBE_FIELDS, Probe, ProbeContext, ProbePlugin, Snapshot
 from sphkit.api.state import Simulation
 
 __all__ = [
-    "BODY", "BODY_PARTICLES", "FLUID", "KINDS", "WALL", "WALL_CONTINUITY", "WALL_EXTRAPOLATED",
-    "WALL_STAGE", "WALL_VELOCITY", "VISCOSITY_STAGE", "Block", "Body", "Boundary", "CaseInfo",
-    "ConfigError", "InstabilityError", "Kernel", "MaterialNeeds", "Needs", "NoOptions", "Options",
-    "ParticleSet", "Plugin", "PluginError", "Probe", "Requirement", "Rheology", "Scene",
-    "SceneContext", "SceneSetup", "Scheme", "ShearRateOptions", "Simulation", "SolverError",
-    "SphkitError", "Stage", "Transform", "hookimpl", "model_rate", "wall_requirements",
+    "BODY", "BODY_PARTICLES", "FLUID", "KINDS", "PROBE_FIELDS", "ProbeContext", "ProbePlugin",
+    "Snapshot", "WALL", "WALL_CONTINUITY", "WALL_EXTRAPOLATED", "WALL_STAGE", "WALL_VELOCITY",
+    "VISCOSITY_STAGE", "Block", "Body", "Boundary", "CaseInfo", "ConfigError", "InstabilityError",
+    "Kernel", "MaterialNeeds", "Needs", "NoOptions", "Options", "ParticleSet", "Plugin",
+    "PluginError", "Probe", "Requirement", "Rheology", "Scene", "SceneContext", "SceneSetup",
+    "Scheme", "ShearRateOptions", "Simulation", "SolverError", "SphkitError", "Stage",
+    "Transform", "hookimpl", "model_rate", "wall_requirements",
 ]

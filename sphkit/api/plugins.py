@@ -30,7 +30,8 @@ if TYPE_CHECKING:  # pragma: no cover
     from sphkit.api.probes import Probe
     from sphkit.api.state import Simulation
 
-KINDS = ("kernel", "rheology", "scheme", "boundary", "body", "scene", "transform")
+KINDS = ("kernel", "rheology", "scheme", "boundary", "body", "scene", "transform",
+         "probe")
 
 
 class Options(NumbersNotBooleans):
