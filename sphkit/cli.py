@@ -1,4 +1,4 @@
-"""The ``sphkit`` command: run, plan, plugins, compare, plot."""
+"""The ``sphkit`` command: run, plan, plugins, compare, plot, export."""
 
 from __future__ import annotations
 
@@ -60,7 +60,88 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     return 0 if completed_mask(ds).all() else 1
 
 
+def _dataset_kind(path: str) -> str:
+    """What ``sphkit plot`` was handed: ``"study"`` (a ``case`` dimension, from sphkit
+    compare) or ``"run"`` (dims ``time`` and ``particle`` and the resolved config, from sphkit
+    run); anything else is a ConfigError."""
+    from pathlib import Path
+
+    import netCDF4
+
+    from sphkit.api.errors import ConfigError
+
+    if not Path(path).is_file():
+        raise ConfigError(f"dataset {path!r} does not exist")
+    try:
+        with netCDF4.Dataset(path) as nc:
+            dims, attrs = set(nc.dimensions), set(nc.ncattrs())
+    except OSError as exc:
+        raise ConfigError(f"{path!r} is not a netCDF file of sphkit ({exc})") from None
+    if "case" in dims:
+        return "study"
+    if {"time", "particle"} <= dims and "config" in attrs:
+        return "run"
+    raise ConfigError(f"{path!r} is neither a study dataset (no case dimension) nor a run "
+                      "file (no time and particle dimensions and config attribute); sphkit "
+                      "plot draws the output of sphkit compare or sphkit run")
+
+
 def _cmd_plot(args: argparse.Namespace) -> int:
+    kind = _dataset_kind(args.dataset)
+    return {"study": _plot_study, "run": _plot_run}[kind](args)
+
+
+def _plot_run(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    path = Path(args.dataset)
+    out_dir = Path(args.output_dir) if args.output_dir else path.parent
+    if args.animate is not None:
+        from sphkit.post.animation import animate, default_animation
+
+        target = Path(args.animate) if args.animate else default_animation(path)
+        if not target.is_absolute() and args.output_dir:
+            target = out_dir / target.name
+        out = animate(path, field=args.field, output=target, times=args.times, fps=args.fps,
+                      dpi=args.dpi, progress=True)
+        print(f"wrote {out}")
+        return 0
+    from sphkit.post.snapshots import plot_snapshots
+
+    files = plot_snapshots(path, field=args.field, times=args.times, directory=out_dir,
+                           dpi=args.dpi)
+    print(f"wrote {len(files)} snapshots: " + ", ".join(str(f) for f in files))
+    return 0
+
+
+def _cmd_export(args: argparse.Namespace) -> int:
+    from sphkit.api.errors import ConfigError
+
+    if not args.vtk:
+        raise ConfigError("sphkit export needs a format: --vtk (a .vtu per frame and a .pvd "
+                          "collection for ParaView)")
+    from sphkit.post.animation import progress_bar
+    from sphkit.post.vtk import export_vtk
+
+    bar = None
+
+    def progress(done: int, total: int) -> None:
+        nonlocal bar
+        if bar is None:
+            bar = progress_bar(total, "exporting", enabled=not args.no_progress)
+        bar.update(1)
+
+    try:
+        pvd = export_vtk(args.run, directory=args.output_dir, times=args.times,
+                         fields=args.fields, progress=progress)
+    finally:
+        if bar is not None:
+            bar.close()
+    print(f"wrote {pvd} (open it in ParaView)")
+    return 0
+
+
+def _plot_study(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from sphkit.api.errors import ConfigError
@@ -126,15 +207,39 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("-q", "--quiet", action="store_true",
                    help="print only the summary line (no per-case lines or tables)")
     c.set_defaults(func=_cmd_compare)
-    pt = sub.add_parser("plot", help="redraw the plots of a saved study dataset, reprint its "
-                                     "tables and the trade's answer line")
-    pt.add_argument("dataset", help="the study's netCDF file (written by sphkit compare)")
+    pt = sub.add_parser("plot", help="a run file: particle snapshots or an animation; a study "
+                                     "dataset: redraw its plots, reprint its tables and the "
+                                     "trade's answer line")
+    pt.add_argument("dataset", help="a run's netCDF file (sphkit run) or a study's (sphkit "
+                                    "compare)")
     pt.add_argument("--times", type=float, nargs="+", metavar="T",
-                    help="probe times (s) at which vector probes are drawn")
+                    help="a run: times (s) of the snapshots, nearest frame (default: first, "
+                         "middle and last; with --animate: every frame); a study: probe times "
+                         "(s) at which vector probes are drawn")
     pt.add_argument("--probe", action="append",
-                    help="draw only this probe variable (repeatable)")
+                    help="a study: draw only this probe variable (repeatable)")
+    pt.add_argument("--field", default="speed",
+                    help="a run: colour particles by this field (default speed, the velocity "
+                         "magnitude; e.g. p, rho, mu)")
+    pt.add_argument("--animate", nargs="?", const="", default=None, metavar="FILE",
+                    help="a run: write an animation instead of snapshots (.mp4 through ffmpeg "
+                         "if found, else .gif; default <run>.mp4 or <run>.gif)")
+    pt.add_argument("--fps", type=float, default=10.0, help="animation frames per second")
+    pt.add_argument("--dpi", type=float, default=100.0, help="a run: dots per inch of images")
     pt.add_argument("-d", "--output-dir", help="directory of the PNGs (default: the dataset's)")
     pt.set_defaults(func=_cmd_plot)
+    ex = sub.add_parser("export", help="export a run file for other tools (ParaView)")
+    ex.add_argument("run", help="a run's netCDF file (written by sphkit run)")
+    ex.add_argument("--vtk", action="store_true",
+                    help="a .vtu per frame and a .pvd collection with the frame times")
+    ex.add_argument("-d", "--output-dir",
+                    help="directory of the files (default: <run>_vtk beside the run)")
+    ex.add_argument("--times", type=float, nargs="+", metavar="T",
+                    help="export only the frames nearest to these times (s)")
+    ex.add_argument("--fields", nargs="+", metavar="NAME",
+                    help="point data to write (default: every particle field)")
+    ex.add_argument("--no-progress", action="store_true", help="no progress bar")
+    ex.set_defaults(func=_cmd_export)
     return p
 
 

@@ -11,7 +11,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1] / "sphkit"
 # rank of each subpackage; a module may import its own subpackage and lower ranks only
-RANK = {"api": 0, "sph": 1, "engine": 2, "scenes": 3, "reference": 3, "study": 4}
+RANK = {"api": 0, "sph": 1, "engine": 2, "scenes": 3, "reference": 3, "study": 4, "post": 4}
 TOP = 5  # sphkit/__init__.py, cli.py, testing.py
 
 

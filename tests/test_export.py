@@ -1,0 +1,154 @@
+"""sphkit export --vtk: a .vtu per frame and a .pvd collection that VTK's own reader opens,
+with the run's fields and times read back unchanged; bad input refused before any file."""
+
+from __future__ import annotations
+
+import sys
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from sphkit.cli import main
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from run_files import write_run_file  # noqa: E402
+
+pytest.importorskip("meshio")
+
+FRAMES = 5
+
+
+@pytest.fixture(scope="module")
+def run_file(tmp_path_factory) -> Path:
+    return write_run_file(tmp_path_factory.mktemp("run") / "tank.nc", frames=FRAMES)
+
+
+@pytest.fixture(scope="module")
+def exported(run_file, tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("vtk")
+    assert main(["export", str(run_file), "--vtk", "-d", str(out), "--no-progress"]) == 0
+    return out / "tank.pvd"
+
+
+def _pvd(path: Path) -> list[tuple[float, str]]:
+    root = ET.parse(path).getroot()
+    assert root.get("type") == "Collection"
+    return [(float(d.get("timestep")), d.get("file")) for d in root.iter("DataSet")]
+
+
+def test_pvd_lists_every_frame_with_its_time(run_file, exported):
+    entries = _pvd(exported)
+    with xr.open_dataset(run_file) as ds:
+        times = ds["time"].values
+    assert len(entries) == FRAMES
+    np.testing.assert_array_equal([t for t, _ in entries], times)  # repr round-trips exactly
+    for _, name in entries:
+        assert (exported.parent / name).is_file()
+
+
+def test_vtu_declares_every_particle_field(run_file, exported):
+    """Parsed with the standard library: one point per particle, one array per field."""
+    with xr.open_dataset(run_file) as ds:
+        n = ds.sizes["particle"]
+        fields = {v for v in ds.data_vars if ds[v].dims in (("time", "particle"), ("particle",))}
+    root = ET.parse(exported.parent / _pvd(exported)[0][1]).getroot()
+    piece = root.find("UnstructuredGrid/Piece")
+    assert int(piece.get("NumberOfPoints")) == n
+    names = {a.get("Name") for a in piece.find("PointData")}
+    assert names == (fields - {"x", "y"}) | {"velocity", "kind", "material"}
+
+
+def test_vtk_reader_reads_back_fields_points_and_codes(run_file, exported):
+    """VTK's own XML reader (the one ParaView uses) returns the run's values bit for bit."""
+    vtk = pytest.importorskip("vtk")
+    from vtk.util.numpy_support import vtk_to_numpy
+
+    with xr.open_dataset(run_file) as ds:
+        for k, (_, name) in enumerate(_pvd(exported)):
+            r = vtk.vtkXMLUnstructuredGridReader()
+            r.SetFileName(str(exported.parent / name))
+            r.Update()
+            grid = r.GetOutput()
+            pts = vtk_to_numpy(grid.GetPoints().GetData())
+            np.testing.assert_array_equal(pts[:, 0], ds["x"].values[k])
+            np.testing.assert_array_equal(pts[:, 1], ds["y"].values[k])
+            np.testing.assert_array_equal(pts[:, 2], 0.0)
+            pd = grid.GetPointData()
+            for f in ("u", "v", "p", "rho", "mu"):
+                np.testing.assert_array_equal(vtk_to_numpy(pd.GetArray(f)), ds[f].values[k])
+            np.testing.assert_array_equal(vtk_to_numpy(pd.GetArray("mass")), ds["mass"].values)
+            vel = vtk_to_numpy(pd.GetArray("velocity"))
+            np.testing.assert_array_equal(vel[:, :2].T, [ds["u"].values[k], ds["v"].values[k]])
+            kind = vtk_to_numpy(pd.GetArray("kind"))
+            names = np.array(["fluid", "wall", "body"])[kind]
+            np.testing.assert_array_equal(names, ds["kind"].values.astype(str))
+            assert grid.GetNumberOfCells() == ds.sizes["particle"]  # a vertex per particle
+
+
+def test_times_and_fields_select_what_is_written(run_file, tmp_path):
+    assert main(["export", str(run_file), "--vtk", "-d", str(tmp_path), "--times", "0.1",
+                 "0.38", "--fields", "pressure", "rho", "--no-progress"]) == 0
+    entries = _pvd(tmp_path / "tank.pvd")
+    assert [t for t, _ in entries] == [0.1, 0.4]  # the nearest frames
+    assert sorted(p.name for p in tmp_path.glob("*.vtu")) == ["tank_0001.vtu", "tank_0004.vtu"]
+    piece = ET.parse(tmp_path / "tank_0004.vtu").getroot().find("UnstructuredGrid/Piece")
+    assert {a.get("Name") for a in piece.find("PointData")} == {
+        "p", "rho", "velocity", "kind", "material"}
+
+
+def test_unknown_field_refused_naming_the_valid_ones(run_file, tmp_path, capsys):
+    out = tmp_path / "vtk"
+    assert main(["export", str(run_file), "--vtk", "-d", str(out), "--fields", "presure"]) == 2
+    err = capsys.readouterr().err
+    assert "sphkit: error: --fields 'presure'" in err
+    assert "valid fields: mass, x, y, u, v, p, rho, mu" in err
+    assert "Did you mean 'pressure'?" in err
+    assert not out.exists()  # refused before anything was written
+
+
+def test_time_outside_the_run_refused(run_file, tmp_path, capsys):
+    assert main(["export", str(run_file), "--vtk", "-d", str(tmp_path), "--times", "2"]) == 2
+    assert "--times 2: outside the run's frames, which span t = 0 to 0.4 s" in (
+        capsys.readouterr().err)
+    assert not list(tmp_path.iterdir())
+
+
+def test_non_sphkit_netcdf_refused(tmp_path, capsys):
+    """A netCDF file with the right dims and variables but none of sphkit's attributes."""
+    path = tmp_path / "other.nc"
+    xr.Dataset({"x": (("time", "particle"), np.zeros((2, 3))),
+                "y": (("time", "particle"), np.zeros((2, 3)))},
+               coords={"time": [0.0, 1.0]}).to_netcdf(path)
+    assert main(["export", str(path), "--vtk", "-d", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert "is not a run file written by sphkit run" in err
+    assert "no attribute 'config'" in err and "no variable 'kind'" in err
+
+
+def test_non_netcdf_file_refused(tmp_path, capsys):
+    path = tmp_path / "notes.nc"
+    path.write_text("not a netCDF file\n")
+    assert main(["export", str(path), "--vtk"]) == 2
+    assert "is not a netCDF run file written by sphkit run" in capsys.readouterr().err
+
+
+def test_export_needs_a_format(run_file, capsys):
+    assert main(["export", str(run_file)]) == 2
+    assert "sphkit export needs a format: --vtk" in capsys.readouterr().err
+
+
+def test_unwritten_last_frame_is_left_out(run_file, tmp_path):
+    """A run killed while writing a frame leaves its time but no positions: not exported."""
+    import shutil
+
+    import netCDF4
+
+    cut = tmp_path / "cut.nc"
+    shutil.copy(run_file, cut)
+    with netCDF4.Dataset(cut, "a") as nc:
+        nc["time"][FRAMES] = 0.5
+    assert main(["export", str(cut), "--vtk", "-d", str(tmp_path / "o"), "--no-progress"]) == 0
+    assert len(_pvd(tmp_path / "o" / "cut.pvd")) == FRAMES
