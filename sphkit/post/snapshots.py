@@ -33,8 +33,9 @@ from sphkit.post.reader import (
 )
 
 WALL_GREY = "0.62"
-#: figure width in inches; the height follows the domain's aspect ratio
-WIDTH_IN = 6.4
+#: figure width in inches (WIDE_IN for domains more than about three times wider than
+#: tall); the height follows the domain's aspect ratio
+WIDTH_IN, WIDE_IN = 6.4, 9.6
 
 
 def colour_fields(ds: xr.Dataset) -> list[str]:
@@ -100,12 +101,14 @@ class ParticleFigure:
         self.wall = kind_codes(ds) == KIND_NAMES.index("wall")
         (x0, x1), (y0, y1) = extent.xlim, extent.ylim
         aspect = (y1 - y0) / max(x1 - x0, 1e-300)
-        height = float(np.clip(0.8 * WIDTH_IN * aspect + 0.9, 2.2, 9.0))
-        self.fig = fig = _figure(figsize=(WIDTH_IN, height), dpi=dpi, layout="constrained")
+        width = WIDTH_IN if aspect >= 0.35 else WIDE_IN
+        height = float(np.clip(0.8 * width * aspect + 0.9, 2.2, 9.0))
+        self.fig = fig = _figure(figsize=(width, height), dpi=dpi, layout="constrained")
         ax = self.ax = fig.add_subplot()
         ax.set_xlim(x0, x1)
         ax.set_ylim(y0, y1)
         ax.set_aspect("equal")
+        ax.ticklabel_format(style="sci", scilimits=(-2, 3), useMathText=True)
         ax.set_xlabel("x (m)")
         ax.set_ylabel("y (m)")
         self.walls = ax.scatter([], [], s=1, c=WALL_GREY, linewidths=0, label="wall")
