@@ -90,9 +90,9 @@ def test_vtk_reader_reads_back_fields_points_and_codes(run_file, exported):
 
 def test_times_and_fields_select_what_is_written(run_file, tmp_path):
     assert main(["export", str(run_file), "--vtk", "-d", str(tmp_path), "--times", "0.1",
-                 "0.38", "--fields", "pressure", "rho", "--no-progress"]) == 0
+                 "0.38", "0.4", "--fields", "pressure", "rho", "--no-progress"]) == 0
     entries = _pvd(tmp_path / "tank.pvd")
-    assert [t for t, _ in entries] == [0.1, 0.4]  # the nearest frames
+    assert [t for t, _ in entries] == [0.1, 0.4]  # the nearest frames, each once
     assert sorted(p.name for p in tmp_path.glob("*.vtu")) == ["tank_0001.vtu", "tank_0004.vtu"]
     piece = ET.parse(tmp_path / "tank_0004.vtu").getroot().find("UnstructuredGrid/Piece")
     assert {a.get("Name") for a in piece.find("PointData")} == {

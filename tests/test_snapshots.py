@@ -75,6 +75,12 @@ def test_unknown_field_refused_naming_the_valid_ones(run_file, tmp_path, capsys)
     assert not list(tmp_path.glob("*.png"))
 
 
+def test_bad_dpi_refused(run_file, tmp_path, capsys):
+    assert main(["plot", str(run_file), "-d", str(tmp_path), "--dpi", "0"]) == 2
+    assert "--dpi 0.0: must be a positive number of dots per inch" in capsys.readouterr().err
+    assert not list(tmp_path.glob("*.png"))
+
+
 def test_gif_animation_has_one_image_per_frame(run_file, tmp_path, monkeypatch):
     monkeypatch.setattr("shutil.which", lambda _name: None)  # no ffmpeg: gif
     from sphkit.post.animation import animate

@@ -17,7 +17,14 @@ from pathlib import Path
 from typing import Any
 
 from sphkit.api.errors import ConfigError, SphkitError
-from sphkit.post.reader import SPEED, check_fields, frame_indices, iter_frames, open_run_lazy
+from sphkit.post.reader import (
+    SPEED,
+    check_dpi,
+    check_fields,
+    frame_indices,
+    iter_frames,
+    open_run_lazy,
+)
 from sphkit.post.snapshots import ParticleFigure, scan
 
 FORMATS = (".mp4", ".gif")
@@ -97,6 +104,7 @@ def animate(run: str | Path, field: str = SPEED, output: str | Path | None = Non
     ds = open_run_lazy(run)
     try:
         (field,) = check_fields(ds, [field], "--field", derived=[SPEED])
+        dpi = check_dpi(dpi)
         frames = frame_indices(ds, times)
         writer = _writer(out.suffix, fps)
         pic = ParticleFigure(ds, field, scan(ds, frames, field), dpi=dpi)

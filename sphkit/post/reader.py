@@ -51,7 +51,9 @@ def open_run_lazy(path: str | Path) -> xr.Dataset:
                            + " (sphkit export and sphkit plot read the netCDF of sphkit run)")
     n = ds.sizes["time"]
     if n and _unwritten(ds["x"].isel(time=n - 1).values):
-        ds = ds.isel(time=slice(0, n - 1))
+        trimmed = ds.isel(time=slice(0, n - 1))
+        trimmed.set_close(ds.close)
+        return trimmed
     return ds
 
 
@@ -101,8 +103,8 @@ def check_fields(ds: xr.Dataset, fields: Sequence[str], option: str,
 def frame_indices(ds: xr.Dataset, times: Sequence[float] | None, option: str = "--times"
                   ) -> list[int]:
     """Frame index nearest to each of ``times`` (s), in the order given; all frames when
-    ``times`` is None.  A time more than half a frame interval outside the run's frames is a
-    :class:`ConfigError` naming the range."""
+    ``times`` is None; a frame asked for twice is listed once.  A time more than half a
+    frame interval outside the run's frames is a :class:`ConfigError` naming the range."""
     t = np.asarray(ds["time"].values, dtype=float)
     if t.size == 0:
         raise ConfigError("the run file holds no complete frame")
@@ -115,7 +117,7 @@ def frame_indices(ds: xr.Dataset, times: Sequence[float] | None, option: str = "
             raise ConfigError(f"{option} {want:g}: outside the run's frames, which span "
                               f"t = {t[0]:g} to {t[-1]:g} s ({t.size} frames)")
         out.append(int(np.argmin(np.abs(t - want))))
-    return out
+    return list(dict.fromkeys(out))
 
 
 def default_frames(ds: xr.Dataset) -> list[int]:
@@ -169,6 +171,13 @@ def material_codes(ds: xr.Dataset) -> tuple[np.ndarray, list[str]]:
     rank = np.empty_like(order)
     rank[order] = np.arange(order.size)
     return rank[inverse].astype(np.int32), [str(u) for u in uniq[order]]
+
+
+def check_dpi(dpi: float) -> float:
+    """``dpi`` (dots per inch of images) if it is a positive number; else a ConfigError."""
+    if not (isinstance(dpi, int | float) and np.isfinite(dpi) and dpi > 0):
+        raise ConfigError(f"--dpi {dpi!r}: must be a positive number of dots per inch")
+    return float(dpi)
 
 
 def field_units(ds: xr.Dataset, field: str) -> str:

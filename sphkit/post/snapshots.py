@@ -22,6 +22,7 @@ from sphkit.api.errors import SphkitError
 from sphkit.api.particles import KIND_NAMES
 from sphkit.post.reader import (
     SPEED,
+    check_dpi,
     check_fields,
     default_frames,
     field_label,
@@ -160,6 +161,7 @@ def plot_snapshots(run: str | Path, field: str = SPEED, times: Sequence[float] |
     ds = open_run_lazy(run)
     try:
         (field,) = check_fields(ds, [field], "--field", derived=[SPEED])
+        dpi = check_dpi(dpi)
         frames = default_frames(ds) if times is None else frame_indices(ds, times)
         out = Path(directory) if directory is not None else run.parent
         out.mkdir(parents=True, exist_ok=True)

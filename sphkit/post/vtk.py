@@ -16,6 +16,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import numpy as np
+import xarray as xr
 
 from sphkit.api.errors import SphkitError
 from sphkit.api.particles import KIND_NAMES
@@ -42,7 +43,7 @@ def _meshio():
     return meshio
 
 
-def exportable_fields(ds) -> list[str]:
+def exportable_fields(ds: xr.Dataset) -> list[str]:
     """Fields written as point data by default: every particle field but the positions."""
     return [f for f in particle_fields(ds) if f not in ("x", "y")]
 
