@@ -3,6 +3,8 @@ with the run's fields and times read back unchanged; bad input refused before an
 
 from __future__ import annotations
 
+import os
+import subprocess
 import sys
 import xml.etree.ElementTree as ET
 from pathlib import Path
@@ -152,3 +154,44 @@ def test_unwritten_last_frame_is_left_out(run_file, tmp_path):
         nc["time"][FRAMES] = 0.5
     assert main(["export", str(cut), "--vtk", "-d", str(tmp_path / "o"), "--no-progress"]) == 0
     assert len(_pvd(tmp_path / "o" / "cut.pvd")) == FRAMES
+
+
+@pytest.mark.skipif(not Path("/proc/self/statm").is_file(), reason="reads Linux's statm")
+def test_reading_every_frame_keeps_memory_bounded(tmp_path):
+    """Reading 40 frames of 20k particles (7 fields, 45 MB) one at a time: the process grows
+    by less than a quarter of the data (netCDF-C's default chunk cache of 64 MiB a variable
+    kept every frame read: +43.8 MB measured)."""
+    import netCDF4
+
+    n, frames, fields = 20_000, 40, ["x", "y", "u", "v", "p", "rho", "mu"]
+    path = tmp_path / "big.nc"
+    with netCDF4.Dataset(path, "w") as nc:
+        nc.createDimension("time", None)
+        nc.createDimension("particle", n)
+        t = nc.createVariable("time", "f8", ("time",))
+        nc.createVariable("kind", str, ("particle",))[:] = np.full(n, "fluid", dtype=object)
+        for f in fields:  # laid out as sphkit.engine.output.RunWriter does
+            nc.createVariable(f, "f8", ("time", "particle"), chunksizes=(1, n)).units = "1"
+        nc.config, nc.sphkit_version, nc.status = "{}", "test", "completed"
+        rng = np.random.default_rng(1)
+        for k in range(frames):  # a frame at a time, as a run writes them
+            t[k] = 0.1 * k
+            for f in fields:
+                nc[f][k, :] = rng.random(n)
+
+    # read in a fresh process: one that wrote the file shares HDF5 state that hides the growth
+    code = (
+        "import sys; from pathlib import Path\n"
+        "from sphkit.post.reader import open_run_lazy, read_frame\n"
+        "rss = lambda: int(Path('/proc/self/statm').read_text().split()[1]) * 4096 / 1e6\n"
+        f"fields = {fields!r}\n"
+        "with open_run_lazy(sys.argv[1]) as ds:\n"
+        "    read_frame(ds, 0, fields); start = rss()\n"
+        "    for k in range(1, ds.sizes['time']): read_frame(ds, k, fields)\n"
+        "    print(rss() - start)\n")
+    out = subprocess.run([sys.executable, "-c", code, str(path)], capture_output=True,
+                         text=True, check=True, env={**os.environ,
+                                                     "HDF5_USE_FILE_LOCKING": "FALSE"})
+    grown = float(out.stdout.split()[-1])
+    data = frames * n * len(fields) * 8 / 1e6
+    assert grown < 0.25 * data, f"grew {grown:.1f} MB reading {data:.0f} MB of frames"

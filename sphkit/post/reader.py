@@ -8,6 +8,7 @@ long run must not, so this module opens it lazily and selects frames with ``isel
 from __future__ import annotations
 
 from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -37,7 +38,8 @@ def open_run_lazy(path: str | Path) -> xr.Dataset:
     if not p.is_file():
         raise ConfigError(f"run file {str(p)!r} does not exist")
     try:
-        ds = xr.open_dataset(p, engine="netcdf4")
+        with _small_chunk_cache():
+            ds = xr.open_dataset(p, engine="netcdf4")
     except (OSError, ValueError) as exc:
         raise NotARunError(f"{str(p)!r} is not a netCDF run file written by sphkit run "
                            f"(it does not open as netCDF4: {exc})") from None
@@ -55,6 +57,26 @@ def open_run_lazy(path: str | Path) -> xr.Dataset:
         trimmed.set_close(ds.close)
         return trimmed
     return ds
+
+
+#: HDF5 chunk cache per variable (bytes) while a run is read frame by frame
+CHUNK_CACHE_BYTES = 1 << 20
+
+
+@contextmanager
+def _small_chunk_cache() -> Iterator[None]:
+    """Open files with a 1 MiB chunk cache per variable: netCDF-C's default (64 MiB per
+    variable) keeps every frame read, so reading all frames of a 50k-particle run once grew
+    the process by 2.8 MB a frame (7 fields x 400 kB chunks) up to 7 x 64 MiB. The setting
+    is taken when a file's variables are opened; the previous default is restored."""
+    import netCDF4
+
+    old = netCDF4.get_chunk_cache()
+    netCDF4.set_chunk_cache(CHUNK_CACHE_BYTES, old[1], old[2])
+    try:
+        yield
+    finally:
+        netCDF4.set_chunk_cache(*old)
 
 
 def _unwritten(x: np.ndarray) -> bool:
