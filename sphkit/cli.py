@@ -86,8 +86,20 @@ def _dataset_kind(path: str) -> str:
                       "plot draws the output of sphkit compare or sphkit run")
 
 
+#: options of ``sphkit plot`` that only one kind of file takes, and their defaults
+_PLOT_ONLY = {"run": {"field": "speed", "animate": None, "fps": 10.0, "dpi": 100.0},
+              "study": {"probe": None}}
+
+
 def _cmd_plot(args: argparse.Namespace) -> int:
+    from sphkit.api.errors import ConfigError
+
     kind = _dataset_kind(args.dataset)
+    for other, options in _PLOT_ONLY.items():
+        given = [o for o, default in options.items() if getattr(args, o) != default]
+        if other != kind and given:
+            raise ConfigError(f"--{given[0]} applies to a {other} file; {args.dataset!r} "
+                              f"is a {kind} file")
     return {"study": _plot_study, "run": _plot_run}[kind](args)
 
 

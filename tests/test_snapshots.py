@@ -112,6 +112,12 @@ def test_plain_counter_without_tqdm(monkeypatch, capsys):
     assert "animating: frame 3/3" in capsys.readouterr().err
 
 
+def test_an_option_of_the_other_kind_of_file_is_refused(run_file, capsys):
+    assert main(["plot", str(run_file), "--probe", "front"]) == 2
+    assert f"--probe applies to a study file; {str(run_file)!r} is a run file" in (
+        capsys.readouterr().err)
+
+
 def test_plot_dispatches_on_the_file_kind(run_file, tmp_path):
     study = tmp_path / "study.nc"
     xr.Dataset({"front": (("case", "probe_time"), np.zeros((2, 3)))}).to_netcdf(study)
