@@ -6,18 +6,21 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from sphkit.api.errors import SphkitError
+from sphkit.api.errors import RunInterruptedError, SphkitError
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
     from sphkit.engine.assembly import assemble
     from sphkit.engine.config import load_config
-    from sphkit.engine.runner import default_output, run_simulation
+    from sphkit.engine.runner import check_run_output, default_output, run_simulation
 
     cfg = load_config(args.config, overrides=args.set or None)
     out = args.output or default_output(cfg)
+    overwrite = True if args.overwrite else None
+    check_run_output(cfg, out, overwrite)  # before compiling anything
     sim = assemble(cfg)
-    path = run_simulation(sim, out, progress=False if args.no_progress else None)
+    path = run_simulation(sim, out, progress=False if args.no_progress else None,
+                          overwrite=overwrite)
     print(f"wrote {path} ({sim.step} steps to t = {sim.t:.6g} s, "
           f"{len(sim.particles)} particles)")
     return 0
@@ -54,7 +57,8 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     study = load_study(args.study, overrides=args.set or None, output=args.output,
                        processes=args.processes, scheduler=args.scheduler)
     ds = compare(study, plots=False if args.no_plots else None,
-                 progress=(lambda _line: None) if args.quiet else print)
+                 progress=(lambda _line: None) if args.quiet else print,
+                 overwrite=args.overwrite)
     if args.quiet:
         print(ds.attrs["summary"])
     return 0 if completed_mask(ds).all() else 1
@@ -105,6 +109,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--set", action="append", metavar="KEY=VALUE",
                    help="override a config field, e.g. --set scene.dx=0.01 (repeatable)")
     r.add_argument("--no-progress", action="store_true", help="no progress bar")
+    r.add_argument("--overwrite", action="store_true",
+                   help="write over an existing sphkit run file at the output path "
+                        "(as run.overwrite = true; never the config or a non-sphkit file)")
     r.set_defaults(func=_cmd_run)
     pl = sub.add_parser("plan", help="print the stages, terms and fields a config needs")
     pl.add_argument("config")
@@ -123,6 +130,9 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--scheduler", metavar="ADDRESS",
                    help="run on a dask.distributed cluster, e.g. tcp://host:8786")
     c.add_argument("--no-plots", action="store_true", help="write no PNG plots")
+    c.add_argument("--overwrite", action="store_true",
+                   help="write over an existing study dataset and case files written by "
+                        "sphkit (never the study file, the base config or other files)")
     c.add_argument("-q", "--quiet", action="store_true",
                    help="print only the summary line (no per-case lines or tables)")
     c.set_defaults(func=_cmd_compare)
@@ -139,10 +149,14 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point; a SphkitError prints one paragraph and exits with status 2."""
+    """Entry point; a SphkitError prints one paragraph and exits with status 2; a run ended
+    by SIGINT or SIGTERM exits with 130 or 143 (128 + the signal number)."""
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
+    except RunInterruptedError as exc:
+        print(f"sphkit: {exc}", file=sys.stderr)
+        return exc.exit_code
     except SphkitError as exc:
         print(f"sphkit: error: {exc}", file=sys.stderr)
         return 2

@@ -46,7 +46,7 @@ def fmt(stats: dict[str, float]) -> str:
 
 def run(example: Path, out: Path, **over):
     t0 = time.perf_counter()
-    ds = sphkit.run(example, output=out, progress=False,
+    ds = sphkit.run(example, output=out, progress=False, overwrite=True,  # scratch files
                     overrides={"run.progress": False, **over})
     return ds, time.perf_counter() - t0
 

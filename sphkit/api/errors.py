@@ -37,6 +37,31 @@ class SolverError(SphkitError):
     """A linear solver (e.g. the pressure Poisson equation) failed to converge."""
 
 
+class OutputError(ConfigError):
+    """An output path is refused: an existing result (without overwrite), the run's own
+    config, a file sphkit did not write, or a path another run holds."""
+
+
+class OutputWriteError(SphkitError):
+    """Writing the output failed (full disk, file-size limit): the file keeps every frame
+    completed before the failure."""
+
+
+class RunInterruptedError(SphkitError):
+    """A run was ended by SIGINT or SIGTERM at a frame boundary.
+
+    ``signal_name`` is e.g. ``"SIGINT"``, ``time`` the simulated time reached (s) and
+    ``exit_code`` the shell convention 128 + signal number (130, 143).
+    """
+
+    def __init__(self, message: str, *, signal_name: str, signum: int, time: float) -> None:
+        super().__init__(message)
+        self.signal_name = signal_name
+        self.signum = signum
+        self.time = time
+        self.exit_code = 128 + signum
+
+
 def did_you_mean(value: str, choices: Iterable[str]) -> str:
     """Return ' Did you mean 'x'?' for the closest choice, or an empty string."""
     close = difflib.get_close_matches(str(value), list(choices), n=1, cutoff=0.6)

@@ -115,6 +115,9 @@ class RunConfig(_Strict):
     max_speed: PositiveFloat | None = Field(
         None, description="blow-up bound on particle speed, m/s (default: the scheme's)")
     output: str | None = Field(None, description="netCDF path (default: <config stem>.nc)")
+    overwrite: bool = Field(
+        False, description="write over an existing sphkit run file at the output path (never "
+        "over the config itself or a file sphkit did not write)")
     progress: bool = Field(True, description="show a progress bar")
     neighbor_skin: float | None = Field(
         None, ge=0.0, le=1.0,

@@ -8,11 +8,23 @@ Layout: dims ``time`` (frames) and ``particle``; coords ``time`` (s), ``particle
 :mod:`sphkit.engine.health`); probe series on their own dim ``probe_time`` (vector probes
 add a point dim named ``<probe>_point``). Attributes: CF units, the resolved config as JSON,
 versions, status.
+
+Complete frames: ``frames_complete`` (and ``probe_samples_complete``, ``steps_complete``)
+count what was written and synced to disk; each is raised only after the data it counts are
+synced, so a frame cut short by a kill, a full disk or a file-size limit is never counted,
+and :func:`complete_part` (used by ``open_run`` and the study merge) presents only complete
+frames. Before each frame the writer checks there is room for it (the file-size limit of
+the process and the free space of the disk) and stops with OutputWriteError if not.
+
+Memory: each variable's HDF5 chunk cache is sized to one chunk (a frame of a per-particle
+field), so the resident memory of a long run stays flat instead of growing with netCDF's
+default per-variable cache.
 """
 
 from __future__ import annotations
 
 import json
+import os
 import time as _time
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
@@ -21,9 +33,12 @@ from typing import TYPE_CHECKING
 import netCDF4
 import numpy as np
 
+from sphkit.api.errors import OutputWriteError
 from sphkit.engine.health import Variable
 
 if TYPE_CHECKING:  # pragma: no cover
+    import xarray as xr
+
     from sphkit.api.state import Simulation
 
 FRAME_VARS = {
@@ -63,6 +78,55 @@ def plugin_versions(sim: Simulation) -> dict[str, str]:
 #: a killed run loses at most this much of them, never a frame
 HEALTH_FLUSH_SECONDS = 1.0
 
+#: the counters of complete records per dimension (global attributes)
+COMPLETE = {"time": "frames_complete", "probe_time": "probe_samples_complete",
+            "step": "steps_complete"}
+
+#: bytes kept free beyond twice the next frame's size (HDF5 metadata, the closing attributes)
+ROOM_MARGIN = 1 << 20
+
+
+def complete_part(ds: xr.Dataset) -> xr.Dataset:
+    """The part of a run dataset that was completely written: each dimension of
+    :data:`COMPLETE` cut to its counter (a file without counters, from an older sphkit, is
+    returned whole)."""
+    cut = {}
+    for dim, attr in COMPLETE.items():
+        if attr in ds.attrs and dim in ds.dims and ds.sizes[dim] > int(ds.attrs[attr]):
+            cut[dim] = slice(0, int(ds.attrs[attr]))
+    return ds.isel(cut) if cut else ds
+
+
+def _size_chunk_cache(var: netCDF4.Variable) -> None:
+    """Size ``var``'s chunk cache to one of its chunks (at least 64 KiB)."""
+    chunks = var.chunking()
+    if not isinstance(chunks, list):
+        return
+    size = int(np.prod(chunks)) * var.dtype.itemsize if var.dtype != str else 1 << 16
+    var.set_var_chunk_cache(size=max(size, 1 << 16), nelems=7, preemption=1.0)
+
+
+def room_left(path: Path) -> tuple[float, str]:
+    """Bytes that may still be written to ``path`` and what bounds them: the process's
+    file-size limit (RLIMIT_FSIZE) or the free space of its file system."""
+    room, why = float("inf"), ""
+    try:
+        import resource
+
+        soft = resource.getrlimit(resource.RLIMIT_FSIZE)[0]
+        if soft != resource.RLIM_INFINITY:
+            room, why = soft - path.stat().st_size, f"the file-size limit ({soft} bytes)"
+    except (ImportError, OSError):
+        pass
+    try:
+        st = os.statvfs(path.parent)
+        free = st.f_bavail * st.f_frsize
+        if free < room:
+            room, why = free, f"the free space of the disk ({free} bytes)"
+    except (AttributeError, OSError):
+        pass
+    return room, why
+
 
 class RunWriter:
     """Creates the file, appends frames and probe samples, records the run's status."""
@@ -72,7 +136,13 @@ class RunWriter:
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self.sim = sim
         self._t0 = _time.perf_counter()
-        ds = netCDF4.Dataset(self.path, "w", format="NETCDF4")
+        self.frames = 0  # complete frames
+        self.last_frame_time: float | None = None
+        try:
+            ds = netCDF4.Dataset(self.path, "w", format="NETCDF4")
+        except OSError as exc:
+            raise OutputWriteError(f"cannot create the output {str(self.path)!r}: {exc}"
+                                   ) from None
         self.ds = ds
         ps = sim.particles
         n = len(ps)
@@ -94,6 +164,7 @@ class RunWriter:
         for k in self.frame_vars:
             _, _, units, long = FRAME_VARS[k]
             var = ds.createVariable(k, "f8", ("time", "particle"), chunksizes=(1, n))
+            _size_chunk_cache(var)
             var.units, var.long_name = units, long
             var.coordinates = "kind material"
         pt = ds.createVariable("probe_time", "f8", ("probe_time",))
@@ -116,6 +187,7 @@ class RunWriter:
                         c[:] = pts[:, ax]
                         c.units = pr.point_units
             var = ds.createVariable(pr.name, "f8", dims, fill_value=np.nan)
+            _size_chunk_cache(var)
             var.units, var.long_name = pr.units, pr.long_name
         self.diag_names: list[str] | None = None
         self.step_names: list[str] | None = None
@@ -134,7 +206,12 @@ class RunWriter:
         ds.dx = sim.dx
         ds.status = "running"
         ds.scene_attrs = json.dumps(sim.setup.attrs, sort_keys=True, default=float)
+        for attr in COMPLETE.values():
+            setattr(ds, attr, 0)
+        for var in (t, pt):
+            _size_chunk_cache(var)
         ds.sync()
+        self._frame_bytes = 8 * n * len(self.frame_vars) + 4096
 
     def define_health(self, variables: list[Variable]) -> None:
         """Create the per-frame variables of the health checks (on ``time``)."""
@@ -145,6 +222,7 @@ class RunWriter:
 
     def _define_health(self, v: Variable) -> None:
         var = self.ds.createVariable(v.name, "f8", ("time",), fill_value=np.nan)
+        _size_chunk_cache(var)
         var.units, var.long_name = v.units, v.long_name
         if v.check is not None:
             var.health_check = v.check
@@ -153,7 +231,42 @@ class RunWriter:
     def write_frame(self, sim: Simulation, diagnostics: dict[str, float],
                     health: dict[str, float] | None = None) -> None:
         """Append one frame (all particles in id order, the scheme's diagnostics and the
-        health values of :mod:`sphkit.engine.health`) and flush it to disk."""
+        health values of :mod:`sphkit.engine.health`), flush it to disk, then count it in
+        ``frames_complete``. OutputWriteError if there is no room for it or the write fails
+        (the file keeps the frames before it)."""
+        room, why = room_left(self.path)
+        need = 2 * self._frame_bytes + ROOM_MARGIN
+        if room < need:
+            raise OutputWriteError(
+                f"no room for frame {self.frames} (t = {sim.t:.6g} s) in {str(self.path)!r}: "
+                f"it needs about {need} bytes and {why} leaves {int(room)}; the file keeps "
+                f"{self._kept()}")
+        try:
+            self._write_frame(sim, diagnostics, health)
+            self.ds.sync()
+            self._commit()
+            self.ds.sync()
+        except (OSError, RuntimeError) as exc:
+            raise OutputWriteError(
+                f"writing frame {self.frames} (t = {sim.t:.6g} s) to {str(self.path)!r} "
+                f"failed ({exc}); the file keeps {self._kept()}") from None
+        self.frames += 1
+        self.last_frame_time = float(sim.t)
+
+    def _kept(self) -> str:
+        if not self.frames:
+            return "no complete frame"
+        return f"{self.frames} complete frames (to t = {self.last_frame_time:.6g} s)"
+
+    def _commit(self) -> None:
+        """Count every record written so far as complete (after a sync)."""
+        ds = self.ds
+        for dim, attr in COMPLETE.items():
+            if dim in ds.dimensions:
+                setattr(ds, attr, len(ds.dimensions[dim]))
+
+    def _write_frame(self, sim: Simulation, diagnostics: dict[str, float],
+                     health: dict[str, float] | None) -> None:
         ds = self.ds
         k = len(ds.dimensions["time"])
         ps = sim.particles
@@ -167,6 +280,7 @@ class RunWriter:
             self.diag_names = sorted(diagnostics)
             for d in self.diag_names:
                 var = ds.createVariable(d, "f8", ("time",), fill_value=np.nan)
+                _size_chunk_cache(var)
                 var.long_name = f"scheme diagnostic {d}"
         for d in self.diag_names:
             ds[d][k] = diagnostics.get(d, np.nan)
@@ -179,7 +293,6 @@ class RunWriter:
             if _time.perf_counter() - self._health_written >= HEALTH_FLUSH_SECONDS:
                 self._flush_health()
         self._flush_steps()
-        ds.sync()
 
     def _flush_health(self) -> None:
         """Write the buffered health values, one slice per variable (a scalar write into
@@ -210,9 +323,11 @@ class RunWriter:
             self.step_names = sorted(self._steps[0][1])
             ds.createDimension("step", None)
             st = ds.createVariable("step_time", "f8", ("step",))
+            _size_chunk_cache(st)
             st.units, st.long_name = "s", "simulated time at the end of each step"
             for d in self.step_names:
                 var = ds.createVariable(f"step_{d}", "f8", ("step",), fill_value=np.nan)
+                _size_chunk_cache(var)
                 var.long_name = f"scheme diagnostic {d} of every step"
                 var.coordinates = "step_time"
         k = len(ds.dimensions["step"])
@@ -230,18 +345,39 @@ class RunWriter:
         """Append one probe sample at time ``t`` (s): ``values`` in the order of the
         scene's probes."""
         ds = self.ds
-        k = len(ds.dimensions["probe_time"])
-        ds["probe_time"][k] = t
-        for pr, v in zip(self.probes, values, strict=True):
-            ds[pr.name][k, ...] = v
+        try:
+            k = len(ds.dimensions["probe_time"])
+            ds["probe_time"][k] = t
+            for pr, v in zip(self.probes, values, strict=True):
+                ds[pr.name][k, ...] = v
+        except (OSError, RuntimeError) as exc:
+            raise OutputWriteError(
+                f"writing a probe sample (t = {t:.6g} s) to {str(self.path)!r} failed ({exc}); "
+                f"the file keeps {self._kept()}") from None
 
-    def close(self, status: str, **attrs: float | int | str) -> None:
-        """Record the final status and run statistics, then close the file."""
+    def close(self, status: str, *, complete: bool = True, **attrs: float | int | str) -> None:
+        """Record the final status and run statistics, then close the file.
+
+        ``complete`` (the run ended between writes: finished, interrupted at a frame
+        boundary, unstable) counts every record written as complete; after a failed write it
+        is False, the counters keep the last complete frame and the close is best effort."""
         ds = self.ds
-        self._flush_steps()
-        self._flush_health()
-        ds.status = status
-        ds.wall_time = _time.perf_counter() - self._t0
-        for k, v in attrs.items():
-            setattr(ds, k, v)
-        ds.close()
+        try:
+            if complete:
+                self._flush_steps()
+                self._flush_health()
+                ds.sync()
+                self._commit()
+            ds.status = status
+            ds.wall_time = _time.perf_counter() - self._t0
+            for k, v in attrs.items():
+                setattr(ds, k, v)
+        except (OSError, RuntimeError):
+            if complete:
+                raise
+        finally:
+            try:
+                ds.close()
+            except (OSError, RuntimeError):
+                if complete:
+                    raise

@@ -10,13 +10,15 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-from sphkit.api.errors import InstabilityError
+from sphkit.api.errors import InstabilityError, OutputWriteError, RunInterruptedError
 from sphkit.api.particles import FLUID
 from sphkit.api.state import Simulation
 from sphkit.engine.assembly import assemble
 from sphkit.engine.config import Config
 from sphkit.engine.health import HealthMonitor
-from sphkit.engine.output import RunWriter
+from sphkit.engine.interrupts import StopFlag
+from sphkit.engine.output import RunWriter, complete_part
+from sphkit.engine.output_policy import OutputLock, check_output
 from sphkit.engine.registry import Registry
 from sphkit.sph.jit import jit
 
@@ -30,6 +32,15 @@ def default_output(config: Config) -> Path:
     if config.source:
         return Path(Path(config.source).stem + ".nc")
     return Path(f"{config.scene.name}.nc")
+
+
+def check_run_output(config: Config, output: str | Path, overwrite: bool | None = None
+                     ) -> Path:
+    """Refuse ``output`` before anything runs if the overwrite policy forbids it
+    (:func:`sphkit.engine.output_policy.check_output`; ``overwrite`` defaults to
+    ``run.overwrite``)."""
+    ow = config.run.overwrite if overwrite is None else overwrite
+    return check_output(output, kind="run", overwrite=ow, protect=(config.source,))
 
 
 _EXP = 0x7FF0000000000000  # exponent bits of a float64; all set: inf or nan
@@ -191,15 +202,31 @@ class _ProbeSchedule:
             self.k += 1
 
 
-def run_simulation(sim: Simulation, output: str | Path, progress: bool | None = None
-                   ) -> Path:
+def run_simulation(sim: Simulation, output: str | Path, progress: bool | None = None,
+                   overwrite: bool | None = None) -> Path:
     """Step ``sim`` to ``run.end_time``, writing frames and probes to ``output``.
 
     The schedule: frames land on multiples of ``run.output_interval`` (only the step that
     crosses a frame time is shortened to end on it); probe samples are interpolated between
     steps (:class:`_ProbeSchedule`) and change no step. The health checks
     (:mod:`sphkit.engine.health`) run on every frame.
+
+    The output follows the overwrite policy (``overwrite`` defaults to ``run.overwrite``) and
+    is locked while the run writes it (:mod:`sphkit.engine.output_policy`). SIGINT or SIGTERM
+    end the run after the step in progress (RunInterruptedError, status ``interrupted at t = ...
+    s (SIGINT)``); a failed write ends it with OutputWriteError, the file keeping its complete
+    frames.
     """
+    lock = OutputLock(output).acquire()
+    try:
+        check_run_output(sim.config, output, overwrite)
+        with StopFlag() as stop:
+            return _run_locked(sim, Path(output), progress, stop)
+    finally:
+        lock.release()
+
+
+def _run_locked(sim: Simulation, output: Path, progress: bool | None, stop: StopFlag) -> Path:
     cfg = sim.config.run
     end = cfg.end_time
     eps = 1e-9 * end
@@ -226,7 +253,11 @@ def run_simulation(sim: Simulation, output: str | Path, progress: bool | None = 
         per_step = health.needs_steps
         n_frame = 1
         dt_sum = 0.0
+        interrupted = False
         while sim.t < end - eps:
+            if stop:  # a signal arrived: end here, at the last frame written
+                interrupted = True
+                break
             if cfg.max_steps is not None and sim.step >= cfg.max_steps:
                 status = f"stopped after max_steps = {cfg.max_steps}"
                 break
@@ -260,10 +291,24 @@ def run_simulation(sim: Simulation, output: str | Path, progress: bool | None = 
         writer.close(f"unstable: {exc}", steps=sim.step)
         bar.close(sim.t, sim.step)
         raise
-    except BaseException as exc:
-        writer.close(f"aborted: {type(exc).__name__}: {exc}", steps=sim.step)
+    except OutputWriteError as exc:
         bar.close(sim.t, sim.step)
+        writer.close(f"aborted: {exc}", complete=False, steps=sim.step)
         raise
+    except BaseException as exc:
+        bar.close(sim.t, sim.step)
+        writer.close(f"aborted: {type(exc).__name__}: {exc}", complete=False, steps=sim.step)
+        raise
+    if interrupted:
+        bar.close(sim.t, sim.step)
+        last = writer.last_frame_time if writer.last_frame_time is not None else float("nan")
+        status = (f"interrupted at t = {sim.t:.6g} s ({stop.signal_name}) after {sim.step} "
+                  f"steps; {writer.frames} complete frames, the last at t = {last:.6g} s")
+        writer.close(status, steps=sim.step, mean_dt=dt_sum / max(sim.step, 1))
+        raise RunInterruptedError(f"run interrupted by {stop.signal_name} at t = {sim.t:.6g} s; "
+                             f"{output} keeps {writer.frames} complete frames (to t = "
+                             f"{last:.6g} s)", signal_name=stop.signal_name or "",
+                             signum=stop.signum, time=sim.t)
     bar.close(sim.t, sim.step)
     wall = _time.perf_counter() - wall0
     summary = health.summary()
@@ -281,10 +326,12 @@ def run_simulation(sim: Simulation, output: str | Path, progress: bool | None = 
 
 def run(config: Config | str | Path, output: str | Path | None = None,
         overrides: list[str] | dict | None = None, progress: bool | None = None,
-        registry: Registry | None = None) -> xr.Dataset:
+        registry: Registry | None = None, overwrite: bool | None = None) -> xr.Dataset:
     """Run a simulation and return its output as an xarray Dataset (also on disk).
 
     ``config`` is a :class:`sphkit.engine.config.Config` or a path to a config file.
+    An existing output is refused (OutputError) unless ``overwrite`` (default
+    ``run.overwrite``) is set and it is an sphkit run file.
     """
     from sphkit.engine.config import load_config
 
@@ -293,12 +340,15 @@ def run(config: Config | str | Path, output: str | Path | None = None,
     elif overrides:
         config = config.with_overrides(overrides, registry=registry)
     out = Path(output) if output is not None else default_output(config)
+    check_run_output(config, out, overwrite)
     sim = assemble(config, registry=registry)
-    run_simulation(sim, out, progress=progress)
+    run_simulation(sim, out, progress=progress, overwrite=overwrite)
     return open_run(out)
 
 
 def open_run(path: str | Path) -> xr.Dataset:
-    """Load a run's netCDF file fully into memory (and close the file)."""
+    """Load a run's netCDF file fully into memory (and close the file): only its complete
+    frames, probe samples and steps (:func:`sphkit.engine.output.complete_part`), so a frame
+    cut short by a kill is never presented as data."""
     with xr.open_dataset(path) as ds:
-        return ds.load()
+        return complete_part(ds).load()

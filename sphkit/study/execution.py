@@ -3,7 +3,8 @@ cluster), and the :func:`compare` entry point that runs, merges, scores, trades 
 
 Each case writes its own netCDF file under ``<study>_cases/`` (the ordinary run layout of
 :mod:`sphkit.engine.output`); a case that fails is recorded with its status and the others
-finish.
+finish. The study dataset and the case files follow the run's overwrite policy
+(:mod:`sphkit.engine.output_policy`), checked before any case runs.
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ from typing import Any
 
 import xarray as xr
 
-from sphkit.api.errors import InstabilityError, SphkitError
+from sphkit.api.errors import InstabilityError, OutputError, RunInterruptedError, SphkitError
 from sphkit.study.merge import merge_cases, open_study, write_study
 from sphkit.study.result import CaseResult, summary
 from sphkit.study.scoring import format_costs, format_metrics, metrics_frame, study_metrics
@@ -30,7 +31,7 @@ from sphkit.study.trade import format_trade, study_trade
 
 # -- one case ------------------------------------------------------------------------------
 def run_case(name: str, raw: dict[str, Any], source: str, output: str,
-             threads: int | None = None) -> CaseResult:
+             threads: int | None = None, overwrite: bool = False) -> CaseResult:
     """Validate and run one case config (plain data) to ``output``; never raises for a
     failing run: the failure is the returned status. The top-level function every executor
     (local process pool, dask) calls.
@@ -39,7 +40,8 @@ def run_case(name: str, raw: dict[str, Any], source: str, output: str,
     numba's event API (the time its compiler lock is held: compiling, or loading a compiled
     loop from the cache), separately during assembly and during the run, so the stepping
     cost is the run's wall time minus the compilation inside it. The peak memory is the
-    process's peak resident set while it ran this case."""
+    process's peak resident set while it ran this case. ``overwrite`` lets the run replace
+    an existing sphkit run file at ``output``."""
     t0 = _time.perf_counter()
     steps = None
     watermark = _reset_peak_memory()
@@ -57,9 +59,11 @@ def run_case(name: str, raw: dict[str, Any], source: str, output: str,
         with setup:
             sim = assemble(cfg)
         with loop:
-            run_simulation(sim, output, progress=False)
+            run_simulation(sim, output, progress=False, overwrite=overwrite or None)
         steps = sim.step
         status = _file_attrs(output).get("status", "completed")
+    except RunInterruptedError as exc:
+        status = f"interrupted: {exc}"
     except InstabilityError as exc:
         status = str(exc) if str(exc).startswith("unstable") else f"unstable: {exc}"
         steps = exc.step
@@ -145,9 +149,30 @@ class _Job:
         return CaseResult(self.name, self.args[3], f"failed: {why}")
 
 
-def _jobs(study: Study, threads: int | None) -> list[_Job]:
-    return [_Job(c.index, c.name, (c.name, c.raw, str(study.base), str(c.output), threads))
+def _jobs(study: Study, threads: int | None, overwrite: bool = False) -> list[_Job]:
+    return [_Job(c.index, c.name, (c.name, c.raw, str(study.base), str(c.output), threads,
+                                   overwrite))
             for c in study.cases]
+
+
+def check_study_outputs(study: Study, overwrite: bool = False) -> None:
+    """Refuse the study before any case runs if its dataset or a case file may not be
+    written (the overwrite policy of :func:`sphkit.engine.output_policy.check_output`): one
+    OutputError naming every refused file."""
+    from sphkit.engine.output_policy import check_output
+
+    protect = (study.path, study.base)
+    check_output(study.output, kind="study", overwrite=overwrite, protect=protect)
+    refused = []
+    for c in study.cases:
+        try:
+            check_output(c.output, kind="run", overwrite=overwrite, protect=protect)
+        except OutputError as exc:
+            refused.append(str(exc))
+    if refused:
+        more = f" (and {len(refused) - 3} more)" if len(refused) > 3 else ""
+        raise OutputError(f"{len(refused)} case files of study {str(study.output)!r} may not "
+                          "be written: " + "; ".join(refused[:3]) + more)
 
 
 Report = Callable[[str], None]
@@ -162,9 +187,11 @@ def _case_line(res: CaseResult, done: int, total: int) -> str:
 
 
 def run_cases(study: Study, report: Report | None = None,
-              scheduler: str | Any | None = None) -> list[CaseResult]:
+              scheduler: str | Any | None = None, overwrite: bool = False
+              ) -> list[CaseResult]:
     """Run every case; results in case order. ``scheduler`` (an address or a
-    ``distributed.Client``) overrides the study's; otherwise local processes."""
+    ``distributed.Client``) overrides the study's; otherwise local processes.
+    ``overwrite`` lets each case replace its existing run file."""
     report = report or (lambda _line: None)
     sched = scheduler if scheduler is not None else study.scheduler
     total = len(study.cases)
@@ -175,14 +202,14 @@ def run_cases(study: Study, report: Report | None = None,
         report(_case_line(res, len(results), total))
 
     if sched is not None:
-        _run_dask(_jobs(study, None), sched, done)
+        _run_dask(_jobs(study, None, overwrite), sched, done)
     elif study.processes == 0:
-        for job in _jobs(study, None):
+        for job in _jobs(study, None, overwrite):
             done(job, run_case(*job.args))
     else:
         procs = min(study.processes, total)
         threads = max(1, available_cores() // procs)
-        _run_local(_jobs(study, threads), procs, done)
+        _run_local(_jobs(study, threads, overwrite), procs, done)
     return [results[c.index] for c in study.cases]
 
 
@@ -257,7 +284,7 @@ def _reporter(progress: bool | Report) -> Report:
 def compare(study: str | Path | Study, *, overrides: dict[str, Any] | list[str] | None = None,
             output: str | Path | None = None, processes: int | None = None,
             scheduler: str | Any | None = None, plots: bool | None = None,
-            progress: bool | Report = True) -> xr.Dataset:
+            progress: bool | Report = True, overwrite: bool = False) -> xr.Dataset:
     """Run a study: every case, merged along ``case``, scored and plotted.
 
     Writes ``<output>`` (netCDF; default ``<study stem>.nc`` in the working directory) with
@@ -266,6 +293,10 @@ def compare(study: str | Path | Study, *, overrides: dict[str, Any] | list[str] 
     saved. ``progress`` prints a line per case and a summary (or is called with each line);
     ``scheduler`` is a dask.distributed address (or Client); ``plots`` defaults to the
     study's ``plot.enabled``, and is skipped with a note if matplotlib is missing.
+
+    An existing study dataset or case file is refused before any case runs (OutputError)
+    unless ``overwrite`` is set and it is an sphkit file of that kind; the study file and the
+    base config are never written over. The dataset is locked while the study runs.
     """
     report = _reporter(progress)
     if not isinstance(study, Study):
@@ -274,13 +305,23 @@ def compare(study: str | Path | Study, *, overrides: dict[str, Any] | list[str] 
     elif overrides or output is not None or processes is not None:
         raise SphkitError("compare(): overrides, output and processes apply when loading; "
                           "pass them to load_study()")
+    from sphkit.engine.output_policy import OutputLock
+
+    check_study_outputs(study, overwrite)
+    with OutputLock(study.output, what="sphkit compare"):
+        check_study_outputs(study, overwrite)  # as it is now that the path is ours
+        return _compare_locked(study, scheduler, plots, report, overwrite)
+
+
+def _compare_locked(study: Study, scheduler: str | Any | None, plots: bool | None,
+                    report: Report, overwrite: bool) -> xr.Dataset:
     sched = scheduler if scheduler is not None else study.scheduler
     report(study.describe(sched))
-    results = run_cases(study, report, scheduler=sched)
+    results = run_cases(study, report, scheduler=sched, overwrite=overwrite)
     ds = merge_cases(study, results)
     met = study_metrics(ds, study.references)
     trade = study_trade(ds, met, study.trade) if study.trade is not None else None
-    write_study(ds, study.output, met, trade)
+    write_study(ds, study.output, met, trade, overwrite=overwrite)
     report(ds.attrs["summary"])
     report(f"wrote {study.output}")
     if met is not None:
@@ -306,4 +347,4 @@ def compare(study: str | Path | Study, *, overrides: dict[str, Any] | list[str] 
     return open_study(study.output)
 
 
-__all__ = ["CaseResult", "compare", "run_case", "run_cases", "summary"]
+__all__ = ["CaseResult", "check_study_outputs", "compare", "run_case", "run_cases", "summary"]

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import contextlib
 import json
+import os
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -19,6 +20,7 @@ import numpy as np
 import xarray as xr
 
 from sphkit.api.errors import SphkitError
+from sphkit.engine.output import complete_part
 from sphkit.study.quantities import COSTS
 from sphkit.study.result import CaseResult, summary
 from sphkit.study.spec import Study, value_label
@@ -84,8 +86,9 @@ def merge_cases(study: Study, results: Sequence[CaseResult]) -> xr.Dataset:
     with contextlib.ExitStack() as stack:
         runs: dict[int, xr.Dataset] = {}
         for i, res in enumerate(results):
-            if res.ok:  # opened lazily: only what the study keeps is read
-                runs[i] = stack.enter_context(xr.open_dataset(res.path, engine="netcdf4"))
+            if res.ok:  # opened lazily: only what the study keeps is read; complete frames
+                runs[i] = complete_part(
+                    stack.enter_context(xr.open_dataset(res.path, engine="netcdf4")))
         return _merge(study, results, runs)
 
 
@@ -262,16 +265,29 @@ def _sphkit_version() -> str:
 
 # -- the study file ------------------------------------------------------------------------
 def write_study(ds: xr.Dataset, path: str | Path, metrics: xr.Dataset | None = None,
-                trade: xr.Dataset | None = None) -> Path:
+                trade: xr.Dataset | None = None, overwrite: bool = False) -> Path:
     """Write the study dataset to netCDF4, the metrics (if any) as group ``metrics`` and the
-    trade (if any) as group ``trade``."""
+    trade (if any) as group ``trade``.
+
+    An existing file at ``path`` is replaced only if ``overwrite`` is set and it is an sphkit
+    study file (else OutputError, :func:`sphkit.engine.output_policy.check_output`). The file
+    is written beside ``path`` under a temporary name and renamed into place, so a failure
+    while writing leaves any previous study file whole."""
+    from sphkit.engine.output_policy import check_output
+
     path = Path(path)
+    check_output(path, kind="study", overwrite=overwrite)
     path.parent.mkdir(parents=True, exist_ok=True)
-    ds.to_netcdf(path, engine="netcdf4")
-    if metrics is not None:
-        metrics.to_netcdf(path, mode="a", group="metrics", engine="netcdf4")
-    if trade is not None:
-        trade.to_netcdf(path, mode="a", group="trade", engine="netcdf4")
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.part")
+    try:
+        ds.to_netcdf(tmp, engine="netcdf4")
+        if metrics is not None:
+            metrics.to_netcdf(tmp, mode="a", group="metrics", engine="netcdf4")
+        if trade is not None:
+            trade.to_netcdf(tmp, mode="a", group="trade", engine="netcdf4")
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
     return path
 
 
