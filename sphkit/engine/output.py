@@ -83,7 +83,7 @@ COMPLETE = {"time": "frames_complete", "probe_time": "probe_samples_complete",
             "step": "steps_complete"}
 
 #: bytes kept free beyond twice the next frame's size (HDF5 metadata, the closing attributes)
-ROOM_MARGIN = 1 << 20
+ROOM_MARGIN = 1 << 18
 
 
 def complete_part(ds: xr.Dataset) -> xr.Dataset:
@@ -104,6 +104,37 @@ def _size_chunk_cache(var: netCDF4.Variable) -> None:
         return
     size = int(np.prod(chunks)) * var.dtype.itemsize if var.dtype != str else 1 << 16
     var.set_var_chunk_cache(size=max(size, 1 << 16), nelems=7, preemption=1.0)
+
+
+#: bytes of an HDF5 superblock of version 2 or 3 (the versions netCDF4 writes), with checksum
+_SUPERBLOCK = 48
+
+
+def _read_superblock(path: Path) -> bytes:
+    """The file's HDF5 superblock (b"" if it is not of version 2 or 3)."""
+    with open(path, "rb") as f:
+        head = f.read(_SUPERBLOCK)
+    return head if len(head) == _SUPERBLOCK and head[8] in (2, 3) else b""
+
+
+def _restore_superblock(path: Path, block: bytes) -> None:
+    """Write back the superblock of the last complete frame (it holds the end-of-file
+    address; a write cut short by a full disk or a size limit leaves one that points past
+    the end of the file, and HDF5 then refuses to open it). The superblock is rewritten in
+    place, so this needs no room on the disk."""
+    if not block:
+        return
+    try:
+        fd = os.open(path, os.O_WRONLY)
+    except OSError:
+        return
+    try:
+        os.pwrite(fd, block, 0)
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
 
 
 def room_left(path: Path) -> tuple[float, str]:
@@ -137,6 +168,8 @@ class RunWriter:
         self.sim = sim
         self._t0 = _time.perf_counter()
         self.frames = 0  # complete frames
+        self._failed = False  # a write failed: nothing more may reach the file
+        self._superblock = b""  # the HDF5 superblock as of the last complete frame
         self.last_frame_time: float | None = None
         try:
             ds = netCDF4.Dataset(self.path, "w", format="NETCDF4")
@@ -246,7 +279,9 @@ class RunWriter:
             self.ds.sync()
             self._commit()
             self.ds.sync()
+            self._superblock = _read_superblock(self.path)
         except (OSError, RuntimeError) as exc:
+            self._failed = True
             raise OutputWriteError(
                 f"writing frame {self.frames} (t = {sim.t:.6g} s) to {str(self.path)!r} "
                 f"failed ({exc}); the file keeps {self._kept()}") from None
@@ -351,17 +386,43 @@ class RunWriter:
             for pr, v in zip(self.probes, values, strict=True):
                 ds[pr.name][k, ...] = v
         except (OSError, RuntimeError) as exc:
+            self._failed = True
             raise OutputWriteError(
                 f"writing a probe sample (t = {t:.6g} s) to {str(self.path)!r} failed ({exc}); "
                 f"the file keeps {self._kept()}") from None
+
+    def _detach(self) -> None:
+        """After a failed write: point every descriptor the process holds on the file at
+        /dev/null, so that closing the netCDF file writes nothing more into it (HDF5 would
+        otherwise rewrite its superblock with an end of file past what the disk took, and
+        the file would no longer open). The file keeps its state as of the last sync."""
+        target = str(self.path.resolve())
+        try:
+            fds = [int(fd) for fd in os.listdir("/proc/self/fd")]
+        except OSError:  # not Linux: nothing to do but close
+            return
+        null = os.open(os.devnull, os.O_WRONLY)
+        try:
+            for fd in fds:
+                try:
+                    if fd != null and os.readlink(f"/proc/self/fd/{fd}") == target:
+                        os.dup2(null, fd)
+                except OSError:
+                    continue
+        finally:
+            os.close(null)
 
     def close(self, status: str, *, complete: bool = True, **attrs: float | int | str) -> None:
         """Record the final status and run statistics, then close the file.
 
         ``complete`` (the run ended between writes: finished, interrupted at a frame
         boundary, unstable) counts every record written as complete; after a failed write it
-        is False, the counters keep the last complete frame and the close is best effort."""
+        is False, the counters keep the last complete frame and the close is best effort;
+        if a write failed, nothing more is written (the status stays 'running')."""
         ds = self.ds
+        if self._failed:
+            self._detach()
+            _restore_superblock(self.path, self._superblock)
         try:
             if complete:
                 self._flush_steps()
