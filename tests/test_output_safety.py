@@ -196,3 +196,17 @@ def test_study_dataset_refused_before_any_case_runs_and_overwritten_on_request(e
         sphkit.compare(study, output=out, progress=False, overwrite=True)
     assert cases[0].stat().st_mtime_ns == kept and cases[1].read_text() == "not a run"
     assert not lock_path(out).exists()
+
+
+def test_open_run_of_a_file_held_by_a_run_says_how_to_read_it(tmp_path):
+    """A file that HDF5 will not open while its lock file says a run writes it: the error
+    names the run and HDF5_USE_FILE_LOCKING (the bare netCDF error says neither)."""
+    out = tmp_path / "busy.nc"
+    out.write_bytes(b"\x89HDF\r\n\x1a\n" + bytes(100))  # as unreadable as a locked file
+    with OutputLock(out):
+        with pytest.raises(OutputError) as info:
+            sphkit.open_run(out)
+        assert "HDF5_USE_FILE_LOCKING=FALSE" in str(info.value)
+        assert f'"pid": {os.getpid()}' in str(info.value)
+    with pytest.raises(OSError):  # no lock: the error is netCDF's own
+        sphkit.open_run(out)

@@ -10,7 +10,12 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-from sphkit.api.errors import InstabilityError, OutputWriteError, RunInterruptedError
+from sphkit.api.errors import (
+    InstabilityError,
+    OutputError,
+    OutputWriteError,
+    RunInterruptedError,
+)
 from sphkit.api.particles import FLUID
 from sphkit.api.state import Simulation
 from sphkit.engine.assembly import assemble
@@ -18,7 +23,7 @@ from sphkit.engine.config import Config
 from sphkit.engine.health import HealthMonitor
 from sphkit.engine.interrupts import StopFlag
 from sphkit.engine.output import RunWriter, complete_part
-from sphkit.engine.output_policy import OutputLock, check_output
+from sphkit.engine.output_policy import OutputLock, check_output, lock_path
 from sphkit.engine.registry import Registry
 from sphkit.sph.jit import jit
 
@@ -349,6 +354,19 @@ def run(config: Config | str | Path, output: str | Path | None = None,
 def open_run(path: str | Path) -> xr.Dataset:
     """Load a run's netCDF file fully into memory (and close the file): only its complete
     frames, probe samples and steps (:func:`sphkit.engine.output.complete_part`), so a frame
-    cut short by a kill is never presented as data."""
-    with xr.open_dataset(path) as ds:
+    cut short by a kill is never presented as data.
+
+    A file that a run is writing (its lock file exists) and that HDF5's file locking keeps
+    closed raises OutputError saying to set ``HDF5_USE_FILE_LOCKING=FALSE``."""
+    try:
+        ds = xr.open_dataset(path)
+    except OSError as exc:
+        lock = lock_path(path)
+        if not lock.exists():
+            raise
+        raise OutputError(
+            f"cannot open {str(path)!r} while a run writes it ({lock.read_text().strip()}): "
+            "HDF5 locks a file it writes; set HDF5_USE_FILE_LOCKING=FALSE in the reader's "
+            f"environment before Python starts to read its complete frames ({exc})") from None
+    with ds:
         return complete_part(ds).load()
