@@ -16,7 +16,7 @@ import pytest
 
 import sphkit
 from sphkit.engine.output import COMPLETE
-from sphkit.engine.output_policy import lock_path
+from sphkit.engine.output_policy import OutputLock, lock_path
 from sphkit.engine.runner import open_run
 
 ENV = {**os.environ, "HDF5_USE_FILE_LOCKING": "FALSE"}
@@ -58,8 +58,10 @@ def assert_complete_frames_sound(out: Path) -> int:
     with netCDF4.Dataset(out) as nc:
         assert n == int(nc.frames_complete) <= len(nc.dimensions["time"])
     assert n >= 1
-    for name in FIELDS:
-        assert np.isfinite(ds[name].values).all(), name
+    for name in FIELDS:  # an unwritten value reads as NaN or netCDF's fill value 9.97e36
+        values = ds[name].values
+        assert np.isfinite(values).all() and (np.abs(values) < 1e30).all(), name
+    assert (ds.rho.values > 0).all()
     assert np.all(np.diff(ds.time.values) > 0)
     if "probe_time" in ds.dims:
         assert np.isfinite(ds.probe_time.values).all()
@@ -133,3 +135,74 @@ def test_a_file_size_limit_leaves_a_readable_file_and_a_clear_error(examples, tm
     assert n >= 5
     assert f"keeps {n} complete frames" in res.stderr
     assert not lock_path(out).exists()
+
+
+@pytest.mark.slow
+def test_fifty_random_kills_never_present_a_half_frame(examples, tmp_path):
+    """SIGKILL, SIGINT, SIGTERM or a file-size limit, at a random time, 50 times: every
+    time the file opens, every complete frame reads whole, and no half frame is data."""
+    rng = random.Random(int.from_bytes(os.urandom(4), "little"))
+    modes = ["SIGKILL", "SIGINT", "SIGTERM", "size limit"]
+    seen: dict[str, int] = dict.fromkeys(modes, 0)
+    for i in range(50):
+        mode = modes[i % 4] if i < 4 else rng.choice(modes)
+        seen[mode] += 1
+        out = tmp_path / f"run{i:02d}.nc"
+        where = f"repeat {i}, {mode}"
+        if mode == "size limit":
+            limit = rng.randrange(400_000, 1_500_000)
+            margin = rng.random() < 0.5  # half the time the room check is defeated
+            python = (("-m", "sphkit.cli") if margin else
+                      ("-c", "import sys, sphkit.engine.output as o; o.ROOM_MARGIN = "
+                             "-(1 << 40); from sphkit.cli import main; "
+                             "sys.exit(main(sys.argv[1:]))"))
+
+            def cap(limit=limit):
+                resource.setrlimit(resource.RLIMIT_FSIZE, (limit, resource.RLIM_INFINITY))
+
+            res = subprocess.run(_cmd(examples, out, python=python), env=ENV, timeout=600,
+                                 capture_output=True, text=True, preexec_fn=cap)
+            assert res.returncode == 2, (where, res.stderr)
+            assert "complete frames" in res.stderr, where
+        else:
+            proc = _start(_cmd(examples, out), out)
+            time.sleep(rng.uniform(0.0, 1.5))
+            proc.send_signal(getattr(signal, mode))
+            code = proc.wait(120)
+            want = {"SIGKILL": -signal.SIGKILL, "SIGINT": 130, "SIGTERM": 143}[mode]
+            assert code == want, (where, proc.stderr.read().decode())
+        n = assert_complete_frames_sound(out)
+        with netCDF4.Dataset(out) as nc:
+            status = nc.status
+        if mode in ("SIGINT", "SIGTERM"):
+            assert status.startswith("interrupted at t = ") and f"({mode})" in status, where
+            assert f"{n} complete frames" in status, where
+        if mode == "SIGKILL":
+            assert status == "running", where
+            assert lock_path(out).exists(), where  # left behind; the next run takes it over
+            with pytest.warns(RuntimeWarning, match="stale lock"):
+                OutputLock(out).acquire().release()
+        assert not lock_path(out).exists(), where
+        out.unlink()
+    assert all(seen.values()), seen
+
+
+def test_sigint_stops_a_study_without_writing_its_dataset(examples, tmp_path):
+    """A study run in this process (processes = 0): the interrupted case ends at a frame
+    boundary, the study stops (exit 130), no dataset is written and no lock is left."""
+    study = tmp_path / "s.toml"
+    study.write_text(f'base = "{(examples / "dam_break.toml").as_posix()}"\n'
+                     'processes = 0\nnames = ["a", "b"]\n[plot]\nenabled = false\n'
+                     '[overrides]\n"scene.dx" = 0.02\n"run.end_time" = 50.0\n'
+                     '"run.output_interval" = 0.005\n'
+                     '[vary]\n"scheme.artificial_viscosity" = [0.1, 0.2]\n')
+    out = tmp_path / "s.nc"
+    case = tmp_path / "s_cases" / "000_a.nc"
+    cmd = [sys.executable, "-m", "sphkit.cli", "compare", str(study), "-o", str(out), "-q"]
+    proc = _start(cmd, case)
+    proc.send_signal(signal.SIGINT)
+    assert proc.wait(60) == 130
+    assert "run interrupted by SIGINT" in proc.stderr.read().decode()
+    assert not out.exists() and not lock_path(out).exists() and not lock_path(case).exists()
+    assert assert_complete_frames_sound(case) >= 1
+    assert not (tmp_path / "s_cases" / "001_b.nc").exists()

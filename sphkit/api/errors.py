@@ -61,6 +61,14 @@ class RunInterruptedError(SphkitError):
         self.time = time
         self.exit_code = 128 + signum
 
+    def __reduce__(self) -> tuple:  # picklable across a process pool (keyword-only init)
+        return (_interrupted, (str(self), self.signal_name, self.signum, self.time))
+
+
+def _interrupted(message: str, signal_name: str, signum: int, time: float
+                 ) -> RunInterruptedError:
+    return RunInterruptedError(message, signal_name=signal_name, signum=signum, time=time)
+
 
 def did_you_mean(value: str, choices: Iterable[str]) -> str:
     """Return ' Did you mean 'x'?' for the closest choice, or an empty string."""

@@ -62,8 +62,8 @@ def run_case(name: str, raw: dict[str, Any], source: str, output: str,
             run_simulation(sim, output, progress=False, overwrite=overwrite or None)
         steps = sim.step
         status = _file_attrs(output).get("status", "completed")
-    except RunInterruptedError as exc:
-        status = f"interrupted: {exc}"
+    except RunInterruptedError:
+        raise  # a signal stops the study, not only this case
     except InstabilityError as exc:
         status = str(exc) if str(exc).startswith("unstable") else f"unstable: {exc}"
         steps = exc.step
