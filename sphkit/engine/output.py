@@ -110,10 +110,9 @@ def _size_chunk_cache(var: netCDF4.Variable) -> None:
 _SUPERBLOCK = 48
 
 
-def _read_superblock(path: Path) -> bytes:
-    """The file's HDF5 superblock (b"" if it is not of version 2 or 3)."""
-    with open(path, "rb") as f:
-        head = f.read(_SUPERBLOCK)
+def _read_superblock(fd: int) -> bytes:
+    """The HDF5 superblock of the file open as ``fd`` (b"" if not of version 2 or 3)."""
+    head = os.pread(fd, _SUPERBLOCK, 0)
     return head if len(head) == _SUPERBLOCK and head[8] in (2, 3) else b""
 
 
@@ -177,6 +176,8 @@ class RunWriter:
             raise OutputWriteError(f"cannot create the output {str(self.path)!r}: {exc}"
                                    ) from None
         self.ds = ds
+        self._fd = os.open(self.path, os.O_RDONLY)  # to read the superblock after each frame
+        self._counted: dict[str, int] = {}
         ps = sim.particles
         n = len(ps)
         ds.createDimension("time", None)
@@ -279,7 +280,7 @@ class RunWriter:
             self.ds.sync()
             self._commit()
             self.ds.sync()
-            self._superblock = _read_superblock(self.path)
+            self._superblock = _read_superblock(self._fd)
         except (OSError, RuntimeError) as exc:
             self._failed = True
             raise OutputWriteError(
@@ -298,7 +299,10 @@ class RunWriter:
         ds = self.ds
         for dim, attr in COMPLETE.items():
             if dim in ds.dimensions:
-                setattr(ds, attr, len(ds.dimensions[dim]))
+                n = len(ds.dimensions[dim])
+                if self._counted.get(attr) != n:
+                    setattr(ds, attr, n)
+                    self._counted[attr] = n
 
     def _write_frame(self, sim: Simulation, diagnostics: dict[str, float],
                      health: dict[str, float] | None) -> None:
@@ -437,6 +441,7 @@ class RunWriter:
             if complete:
                 raise
         finally:
+            os.close(self._fd)
             try:
                 ds.close()
             except (OSError, RuntimeError):
