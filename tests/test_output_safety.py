@@ -210,3 +210,12 @@ def test_open_run_of_a_file_held_by_a_run_says_how_to_read_it(tmp_path):
         assert f'"pid": {os.getpid()}' in str(info.value)
     with pytest.raises(OSError):  # no lock: the error is netCDF's own
         sphkit.open_run(out)
+
+
+def test_an_unwritable_location_is_a_clear_error(examples, tmp_path):
+    """The output's directory cannot be made (a file stands in its place): an OutputError,
+    not a traceback, and the file in the way is untouched."""
+    (tmp_path / "notes").write_text("keep me")
+    with pytest.raises(OutputError, match="cannot be written: its directory cannot be made"):
+        sphkit.run(quick(examples), output=tmp_path / "notes" / "db.nc")
+    assert (tmp_path / "notes").read_text() == "keep me"

@@ -71,6 +71,7 @@ def check_output(path: str | Path, *, kind: Kind = "run", overwrite: bool = Fals
                               "sphkit never writes over it (give a .nc path with -o or "
                               "run.output)")
     if not p.exists() and not p.is_symlink():
+        _check_directory(p)
         return p
     if p.is_dir():
         raise OutputError(f"output {str(p)!r} is a directory; give a file path ending in .nc")
@@ -85,6 +86,19 @@ def check_output(path: str | Path, *, kind: Kind = "run", overwrite: bool = Fals
         raise OutputError(f"output {str(p)!r} exists (an sphkit {kind} file): to replace it, "
                           f"{_HINT[kind]}; or choose another path")
     return p
+
+
+def _check_directory(p: Path) -> None:
+    """OutputError if the directory of a new output cannot be made or written."""
+    anc = p.absolute().parent
+    while not anc.exists() and anc != anc.parent:
+        anc = anc.parent
+    if not anc.is_dir():
+        raise OutputError(f"output {str(p)!r} cannot be written: its directory cannot be made "
+                          f"({str(anc)!r} is a file)")
+    if not os.access(anc, os.W_OK | os.X_OK):
+        raise OutputError(f"output {str(p)!r} cannot be written: directory {str(anc)!r} is "
+                          "not writable")
 
 
 def _alive(pid: int) -> bool:
@@ -115,6 +129,9 @@ class OutputLock:
             fd = os.open(self.path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
         except FileExistsError:
             return False
+        except OSError as exc:  # a read-only directory, a missing permission
+            raise OutputError(f"output {str(self.output)!r} cannot be written: creating its "
+                              f"lock file {str(self.path)!r} failed ({exc.strerror})") from None
         info = {"pid": os.getpid(), "host": socket.gethostname(),
                 "start": datetime.now(UTC).isoformat(timespec="seconds"),
                 "what": self.what, "output": str(self.output.resolve())}
@@ -132,7 +149,11 @@ class OutputLock:
     def acquire(self) -> OutputLock:
         """Take the lock (a stale one of a dead pid on this host is taken over with a
         RuntimeWarning); OutputError if another live run holds it."""
-        self.output.parent.mkdir(parents=True, exist_ok=True)
+        try:
+            self.output.parent.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise OutputError(f"output {str(self.output)!r} cannot be written: its directory "
+                              f"cannot be made ({exc.strerror})") from None
         for _ in range(2):
             if self._create():
                 self.held = True
