@@ -18,7 +18,7 @@ import xarray as xr
 import sphkit
 from sphkit.api.errors import InstabilityError, OutputError
 from sphkit.cli import main
-from sphkit.engine.output_policy import OutputLock, lock_path
+from sphkit.engine.output_policy import OutputLock, check_output, lock_path
 
 QUICK = {"run.end_time": 0.02, "run.output_interval": 0.01, "scene.dx": 0.02,
          "run.progress": False}
@@ -219,3 +219,16 @@ def test_an_unwritable_location_is_a_clear_error(examples, tmp_path):
     with pytest.raises(OutputError, match="cannot be written: its directory cannot be made"):
         sphkit.run(quick(examples), output=tmp_path / "notes" / "db.nc")
     assert (tmp_path / "notes").read_text() == "keep me"
+
+
+def test_a_file_still_being_created_under_a_lock_is_refused_for_the_lock(tmp_path):
+    """The first run has created its file but not yet its attributes: the second is told
+    about the run holding the path, not that the file is not sphkit's."""
+    out = tmp_path / "db.nc"
+    out.write_bytes(b"\x89HDF\r\n\x1a\n")  # half-made
+    lock_path(out).write_text(json.dumps({"pid": os.getppid(), "host": socket.gethostname(),
+                                          "start": "2026-01-01T00:00:00+00:00",
+                                          "what": "sphkit run"}))
+    with pytest.raises(OutputError, match=f"being written by another sphkit run .pid "
+                                          f"{os.getppid()}"):
+        check_output(out, overwrite=True)

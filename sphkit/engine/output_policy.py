@@ -62,6 +62,7 @@ def check_output(path: str | Path, *, kind: Kind = "run", overwrite: bool = Fals
     never written over (the config or study file). Raises OutputError naming the file, why
     and how to proceed; returns the path."""
     p = Path(path)
+    OutputLock(p).check()
     for keep in protect:
         if keep is None:
             continue
@@ -146,6 +147,36 @@ class OutputLock:
         except (OSError, ValueError):
             return None
 
+    def _refusal(self, info: dict | None) -> OutputError:
+        if info is None:
+            return OutputError(
+                f"output {str(self.output)!r} is locked by {str(self.path)!r}, which cannot "
+                "be read; if no sphkit run is writing this path, delete the lock file")
+        return OutputError(
+            f"output {str(self.output)!r} is being written by another {info.get('what', 'run')}"
+            f" (pid {info.get('pid')} on host {info.get('host')}, started {info.get('start')}; "
+            f"lock file {str(self.path)!r}): wait for it to finish or choose another path; if "
+            "that run is gone, delete the lock file")
+
+    def _stale(self, info: dict) -> bool:
+        """A lock of a process that no longer exists on this host."""
+        pid = info.get("pid")
+        return (info.get("host") == socket.gethostname() and isinstance(pid, int) and pid > 0
+                and not _alive(pid))
+
+    def check(self) -> None:
+        """OutputError if another live run holds the lock (without taking it): a lock of
+        this process or a stale one passes (``acquire`` takes a stale one over)."""
+        if not self.path.exists():
+            return
+        info = self._holder()
+        if info is not None and (self._stale(info) or (
+                info.get("pid") == os.getpid() and info.get("host") == socket.gethostname())):
+            return
+        if info is None and not self.path.exists():
+            return
+        raise self._refusal(info)
+
     def acquire(self) -> OutputLock:
         """Take the lock (a stale one of a dead pid on this host is taken over with a
         RuntimeWarning); OutputError if another live run holds it."""
@@ -159,24 +190,15 @@ class OutputLock:
                 self.held = True
                 return self
             info = self._holder()
-            if info is None:
-                raise OutputError(
-                    f"output {str(self.output)!r} is locked by {str(self.path)!r}, which cannot "
-                    "be read; if no sphkit run is writing this path, delete the lock file")
-            host, pid = info.get("host"), int(info.get("pid", -1))
-            if host == socket.gethostname() and pid > 0 and not _alive(pid):
+            if info is not None and self._stale(info):
                 warnings.warn(f"taking over the stale lock {str(self.path)!r} of a run that "
-                              f"no longer exists (pid {pid}, started {info.get('start')}); "
-                              f"its file {str(self.output)!r} keeps its complete frames",
-                              RuntimeWarning, stacklevel=3)
+                              f"no longer exists (pid {info['pid']}, started "
+                              f"{info.get('start')}); its file {str(self.output)!r} keeps its "
+                              "complete frames", RuntimeWarning, stacklevel=3)
                 with contextlib.suppress(FileNotFoundError):
                     self.path.unlink()
                 continue
-            raise OutputError(
-                f"output {str(self.output)!r} is being written by another {info.get('what', 'run')}"
-                f" (pid {pid} on host {host}, started {info.get('start')}; lock file "
-                f"{str(self.path)!r}): wait for it to finish or choose another path; if that "
-                "run is gone, delete the lock file")
+            raise self._refusal(info)
         raise OutputError(f"could not take the lock {str(self.path)!r} of {str(self.output)!r}"
                           " (another run took it at the same time)")
 
