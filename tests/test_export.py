@@ -156,6 +156,21 @@ def test_unwritten_last_frame_is_left_out(run_file, tmp_path):
     assert len(_pvd(tmp_path / "o" / "cut.pvd")) == FRAMES
 
 
+def test_frames_past_the_complete_counter_are_left_out(run_file, tmp_path):
+    """Frames the writer did not mark complete (its frames_complete counter) are not
+    exported, even when their positions were written: the rule open_run applies."""
+    import shutil
+
+    import netCDF4
+
+    cut = tmp_path / "counted.nc"
+    shutil.copy(run_file, cut)
+    with netCDF4.Dataset(cut, "a") as nc:
+        nc.setncattr("frames_complete", FRAMES - 2)
+    assert main(["export", str(cut), "--vtk", "-d", str(tmp_path / "o"), "--no-progress"]) == 0
+    assert len(_pvd(tmp_path / "o" / "counted.pvd")) == FRAMES - 2
+
+
 @pytest.mark.skipif(not Path("/proc/self/statm").is_file(), reason="reads Linux's statm")
 def test_reading_every_frame_keeps_memory_bounded(tmp_path):
     """Reading 40 frames of 20k particles (7 fields, 45 MB) one at a time: the process grows

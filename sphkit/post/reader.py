@@ -16,6 +16,7 @@ import xarray as xr
 
 from sphkit.api.errors import ConfigError, did_you_mean
 from sphkit.api.particles import KIND_NAMES
+from sphkit.engine.output import complete_part
 
 #: global attributes every run file of sphkit.engine.output carries
 RUN_ATTRS = ("config", "sphkit_version", "status")
@@ -30,8 +31,10 @@ class NotARunError(ConfigError):
 def open_run_lazy(path: str | Path) -> xr.Dataset:
     """Open a run file lazily (no particle field is read) after checking that sphkit wrote
     it: global attributes ``config``, ``sphkit_version`` and ``status``, dims ``time`` and
-    ``particle``, variables ``x`` and ``y``.  A last frame whose positions were never written
-    (the run was killed while writing it) is left out.
+    ``particle``, variables ``x`` and ``y``.  Only complete frames are shown: those the
+    writer's counters mark complete (:func:`sphkit.engine.output.complete_part`, as
+    :func:`sphkit.engine.runner.open_run` reads them), and in a file without counters a
+    last frame whose positions were never written is left out.
 
     Raises :class:`NotARunError` naming what is missing."""
     p = Path(path)
@@ -51,12 +54,15 @@ def open_run_lazy(path: str | Path) -> xr.Dataset:
         raise NotARunError(f"{str(p)!r} is not a run file written by sphkit run: it has no "
                            + ", no ".join(missing)
                            + " (sphkit export and sphkit plot read the netCDF of sphkit run)")
-    n = ds.sizes["time"]
-    if n and _unwritten(ds["x"].isel(time=n - 1).values):
-        trimmed = ds.isel(time=slice(0, n - 1))
+    # the writer's complete-frame counters first (the rule open_run applies), then, for a
+    # file without them, a last frame whose positions were never written
+    trimmed = complete_part(ds)
+    n = trimmed.sizes["time"]
+    if n and _unwritten(trimmed["x"].isel(time=n - 1).values):
+        trimmed = trimmed.isel(time=slice(0, n - 1))
+    if trimmed is not ds:
         trimmed.set_close(ds.close)
-        return trimmed
-    return ds
+    return trimmed
 
 
 #: HDF5 chunk cache per variable (bytes) while a run is read frame by frame
