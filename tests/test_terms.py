@@ -168,6 +168,76 @@ def test_shifting_weight():
     assert terms.shifting_weight(w_dx, w_dx) == approx(1.2)
 
 
+def test_transport_background(rng):
+    """Adami et al. (2013) eq. (13): C = pb (V_a^2 + V_b^2) / m_a, positive (the particle is
+    pushed away from its neighbour, -C grad_a W_ab points along r_ab) and m_a C_ab = m_b C_ba."""
+    pb = 2.5e5
+    for _ in range(20):
+        v = pair_values(rng)
+        vol_a, vol_b = v["m_a"] / v["rho_a"], v["m_b"] / v["rho_b"]
+        c = terms.transport_background(v["m_a"], vol_a, vol_b, pb)
+        assert c == approx(pb * (vol_a**2 + vol_b**2) / v["m_a"])
+        push = -c * v["fr"] * np.array([v["dx"], v["dy"]])
+        assert push @ [v["dx"], v["dy"]] > 0.0
+        assert v["m_a"] * c == approx(v["m_b"] * terms.transport_background(v["m_b"], vol_b,
+                                                                            vol_a, pb))
+
+
+def test_transport_stress_is_the_tensor_formula(rng):
+    """Adami et al. (2013) eq. (8): (V_a^2 + V_b^2) / m_a (A_a + A_b) / 2 . grad_a W_ab with
+    the tensor A = rho u (x) (u~ - u) built by numpy, and the pair's momentum conserved:
+    m_a a_ab = -m_b a_ba."""
+    for _ in range(20):
+        v = pair_values(rng)
+        vol_a, vol_b = v["m_a"] / v["rho_a"], v["m_b"] / v["rho_b"]
+        u_a, u_b, w_a, w_b = rng.normal(size=(4, 2))
+        g = v["fr"] * np.array([v["dx"], v["dy"]])
+        a_t = v["rho_a"] * np.outer(u_a, w_a)
+        b_t = v["rho_b"] * np.outer(u_b, w_b)
+        want = (vol_a**2 + vol_b**2) / v["m_a"] * 0.5 * (a_t + b_t) @ g
+        got = terms.transport_stress(v["m_a"], vol_a, vol_b, v["rho_a"], v["rho_b"], *u_a,
+                                     *w_a, *u_b, *w_b, *g)
+        np.testing.assert_allclose(got, want, rtol=1e-13, atol=1e-13 * np.abs(want).max())
+        back = terms.transport_stress(v["m_b"], vol_b, vol_a, v["rho_b"], v["rho_a"], *u_b,
+                                      *w_b, *u_a, *w_a, *(-g))
+        np.testing.assert_allclose(v["m_a"] * np.array(got), -v["m_b"] * np.array(back),
+                                   rtol=1e-13, atol=1e-13 * v["m_a"] * np.abs(want).max())
+        # no transport correction, no stress
+        assert terms.transport_stress(v["m_a"], vol_a, vol_b, v["rho_a"], v["rho_b"], *u_a,
+                                      0.0, 0.0, *u_b, 0.0, 0.0, *g) == (0.0, 0.0)
+
+
+@jit
+def _inlined_transport(x):
+    out = np.empty(3)
+    out[0] = terms.transport_background(x[0], x[1], x[2], x[3])
+    out[1], out[2] = terms.transport_stress(x[0], x[1], x[2], x[4], x[5], x[6], x[7], x[8],
+                                            x[9], x[10], x[11], x[12], x[13], x[14], x[15])
+    return out
+
+
+def test_compiled_transport_terms_equal_the_python_ones(rng):
+    x = rng.uniform(0.5, 2.0, 16)
+    np.testing.assert_allclose(_inlined_transport(x), _inlined_transport.py_func(x),
+                               rtol=1e-14)
+
+
+def test_renormalised_gradient_and_inverse(rng):
+    """Bonet & Lok (1999): L^-1 g as a matrix product, the inverse against numpy's, and the
+    identity where L is near singular (det < tr^2 / 16)."""
+    for _ in range(20):
+        lm = np.eye(2) + 0.3 * rng.normal(size=(2, 2))
+        g = rng.normal(size=2)
+        inv = terms.inverse_renormalisation(*lm.ravel())
+        if np.linalg.det(lm) > np.trace(lm) ** 2 / 16:
+            np.testing.assert_allclose(np.reshape(inv, (2, 2)), np.linalg.inv(lm), rtol=1e-12,
+                                       atol=1e-12)
+            np.testing.assert_allclose(terms.renormalised_gradient(*inv, *g),
+                                       np.linalg.solve(lm, g), rtol=1e-12, atol=1e-12)
+    assert terms.inverse_renormalisation(1.0, 0.0, 0.0, 0.01) == (1.0, 0.0, 0.0, 1.0)
+    assert terms.inverse_renormalisation(0.0, 0.0, 0.0, 0.0) == (1.0, 0.0, 0.0, 1.0)
+
+
 def test_laplacian_terms(rng):
     for _ in range(20):
         v = pair_values(rng)
@@ -312,12 +382,68 @@ def test_wcsph_force_loop(viscous, alpha, delta, cont):
     acc, drho = np.zeros((len(ps), 2)), np.zeros(len(ps))
     loop = _wcsph_loops.force_loop(KERNEL, viscous, alpha > 0, delta > 0, cont)
     loop(ps.pos, ps.vel, vwall, ps.rho, ps.p, ps.m, mu, ps.kind, material, nl.start, nl.index,
-         H, 0.0, 0.0, ETA2, alpha, 20.0, delta, 0.0, -9.81, acc, drho)
+         H, 0.0, 0.0, ETA2, alpha, 20.0, delta, 0.0, -9.81, acc, drho, np.zeros((1, 4)))
     a_ref, d_ref = wcsph_forces(KERNEL, ps.pos, ps.vel, vwall, ps.rho, ps.p, ps.m, mu,
                                 ps.kind, H, alpha, 20.0, delta, np.array([0.0, -9.81]),
                                 viscous, cont, material)
     close(acc, a_ref)
     close(drho, d_ref)
+
+
+def test_wcsph_transport_loop():
+    """The transport-velocity pass against its formulas summed by numpy over the pairs
+    (walls: w = 0, no rows written but acc_bg = 0)."""
+    ps, nl = lattice(seed=4)
+    rng = np.random.default_rng(5)
+    n = len(ps)
+    fluid = ps.kind == 0
+    dvel = rng.normal(size=(n, 2)) * 0.01 * fluid[:, None]
+    acc0, drho0 = rng.normal(size=(n, 2)), rng.normal(size=n)
+    acc, drho, acc_bg = acc0.copy(), drho0.copy(), np.full((n, 2), np.nan)
+    pb = 3e4
+    _wcsph_loops.transport_loop(KERNEL)(ps.pos, ps.vel, dvel, ps.rho, ps.m, ps.kind,
+                                        nl.start, nl.index, H, 0.0, 0.0, pb, acc, drho, acc_bg)
+    i, j, d, r2, r, dw = naive_pairs(ps)
+    gw = (dw / r)[:, None] * d
+    vol = ps.m / ps.rho
+    s = (vol[i] ** 2 + vol[j] ** 2) / ps.m[i]
+    w = dvel[i] - dvel[j]
+    d_ref = ps.rho * np.bincount(i, vol[j] * np.sum(w * gw, axis=1), n)
+    a_pair = (0.5 * s)[:, None] * (
+        (ps.rho[i] * np.sum(dvel[i] * gw, axis=1))[:, None] * ps.vel[i]
+        + (ps.rho[j] * np.sum(dvel[j] * gw, axis=1))[:, None] * ps.vel[j])
+    a_ref = bincount2(i, a_pair, n)
+    bg_ref = bincount2(i, -(pb * s)[:, None] * gw, n)
+    for ref in (d_ref, a_ref, bg_ref):
+        ref[~fluid] = 0.0
+    close(acc - acc0, a_ref, 1e-10)
+    close(drho - drho0, d_ref, 1e-10)
+    close(acc_bg, bg_ref)
+
+
+def test_corrected_continuity_is_exact_for_a_linear_velocity():
+    """With the kernel-gradient correction the continuity term of the force loop gives
+    drho_a/dt = -rho_a div u exactly (to rounding) for a linear velocity field on a jittered
+    lattice, at fluid particles whose support is full; uncorrected it is off by percents."""
+    ps, nl = lattice(n=24, seed=7)
+    ps.kind[:] = 0
+    grad_u = np.array([[0.7, -1.3], [0.4, 0.2]])  # div u = 0.9 1/s
+    ps.vel[:] = ps.pos @ grad_u.T
+    n = len(ps)
+    kinv = np.zeros((n, 4))
+    _wcsph_loops.renormalisation_loop(KERNEL)(ps.pos, ps.rho, ps.m, ps.kind, nl.start,
+                                              nl.index, H, 0.0, 0.0, kinv)
+    inner = np.all((ps.pos > 0.06) & (ps.pos < 0.18), axis=1)
+    out = {}
+    for corrected in (False, True):
+        acc, drho = np.zeros((n, 2)), np.zeros(n)
+        _wcsph_loops.force_loop(KERNEL, False, False, False, False, corrected=corrected)(
+            ps.pos, ps.vel, ps.vel, ps.rho, ps.p, ps.m, np.zeros(1), ps.kind,
+            np.zeros(n, dtype=np.int16), nl.start, nl.index, H, 0.0, 0.0, ETA2, 0.0, 20.0, 0.0,
+            0.0, 0.0, acc, drho, kinv)
+        out[corrected] = np.abs(drho / (-ps.rho * 0.9) - 1.0)[inner].max()
+    assert out[True] < 1e-10
+    assert out[False] > 1e-2
 
 
 def test_tait_loops():
@@ -501,7 +627,7 @@ def test_body_reaction_balances_the_fluid_loops():
                 _wcsph_loops.force_loop(KERNEL, True, False, False, False)(
                     sub.pos, sub.vel, vw, sub.rho, sub.p, sub.m, mu, sub.kind,
                     np.zeros(len(sub), dtype=np.int16), nl.start, nl.index, H, 0.0, 0.0,
-                    ETA2, 0.0, 20.0, 0.0, 0.0, 0.0, acc, np.zeros(len(sub)))
+                    ETA2, 0.0, 20.0, 0.0, 0.0, 0.0, acc, np.zeros(len(sub)), np.zeros((1, 4)))
             else:
                 grad = np.zeros_like(acc)
                 _isph_loops.viscous_loop(KERNEL, True, False, True)(

@@ -22,7 +22,7 @@ MOMENTUM_TERMS = terms.MASS_FORMS
 
 @functools.cache
 def force_loop(kernel, viscous, artificial, delta_sph, wall_continuity,
-               momentum=MOMENTUM_TERMS):
+               momentum=MOMENTUM_TERMS, corrected=False):
     """Continuity, pressure gradient, gravity and the optional terms in one pass, with the
     pressure and viscous terms ``momentum`` (:class:`sphkit.sph.terms.MomentumTerms`; by
     default the mass forms written here):
@@ -34,6 +34,13 @@ def force_loop(kernel, viscous, artificial, delta_sph, wall_continuity,
               [+ sum_b 4 m_b (mu_a + mu_b) r_ab . grad_a W_ab u_ab
                  / ((rho_a + rho_b)^2 (r_ab^2 + eta^2))]   (eq. 21, Shao & Lo 2003)
     Walls take mu_b = mu_a and their extrapolated velocity ``vwall`` in the viscous term.
+
+    ``corrected``: the kernel-gradient correction of Bonet & Lok (1999) with the inverse
+    renormalisation matrices ``kinv`` (n, 4) of :func:`renormalisation_loop`: the continuity
+    term takes L_a^-1 grad_a W_ab (the divergence of a linear velocity field exact on any
+    arrangement) and the pressure (and artificial viscosity) term the pair average
+    (L_a^-1 + L_b^-1) grad_a W_ab / 2, antisymmetric in a, b so that momentum is still
+    conserved pairwise. The viscous term is not corrected.
     """
     ops = kernel_ops(kernel)
     dwdr = ops.dwdr
@@ -44,10 +51,11 @@ def force_loop(kernel, viscous, artificial, delta_sph, wall_continuity,
     artificial_term = terms.artificial_viscosity
     pressure = momentum.pressure
     viscous_term = momentum.viscous
+    renormalised = terms.renormalised_gradient
 
     @jit(parallel=True)
     def forces(pos, vel, vwall, rho, p, m, mu, kind, material, start, index, h, px, py, eta2,
-               alpha, c0, delta, gx, gy, acc, drho):
+               alpha, c0, delta, gx, gy, acc, drho, kinv):
         rc = support * h
         n = pos.shape[0]
         # per-particle volumes once, not once per pair
@@ -79,7 +87,18 @@ def force_loop(kernel, viscous, artificial, delta_sph, wall_continuity,
                 uyij = vel[i, 1] - vel[j, 1]
                 rhoj = rho[j]
                 volj = vol[j]
-                dr += continuity(volj, uxij, uyij, gwx, gwy)
+                if corrected:
+                    cix, ciy = renormalised(kinv[i, 0], kinv[i, 1], kinv[i, 2], kinv[i, 3],
+                                            gwx, gwy)
+                    cjx, cjy = renormalised(kinv[j, 0], kinv[j, 1], kinv[j, 2], kinv[j, 3],
+                                            gwx, gwy)
+                    dr += continuity(volj, uxij, uyij, cix, ciy)
+                    pgx = 0.5 * (cix + cjx)
+                    pgy = 0.5 * (ciy + cjy)
+                else:
+                    dr += continuity(volj, uxij, uyij, gwx, gwy)
+                    pgx = gwx
+                    pgy = gwy
                 if delta_sph and ki == 0 and kind[j] == 0 and material[j] == material[i]:
                     dr += diffusion(volj, rhoi, rhoj, fr, h, c0, delta)
                 if ki != 0:
@@ -88,8 +107,8 @@ def force_loop(kernel, viscous, artificial, delta_sph, wall_continuity,
                 if artificial:
                     coef += artificial_term(m[j], rhoi, rhoj, uxij * dx + uyij * dy, r2, h,
                                             alpha, c0, eta2)
-                ax -= coef * gwx
-                ay -= coef * gwy
+                ax -= coef * pgx
+                ay -= coef * pgy
                 if viscous:
                     if kind[j] == 0:
                         vjx = vel[j, 0]
@@ -108,6 +127,117 @@ def force_loop(kernel, viscous, artificial, delta_sph, wall_continuity,
             drho[i] = rhoi * dr
 
     return forces
+
+
+@functools.cache
+def renormalisation_loop(kernel):
+    """``renormalisation(pos, rho, m, kind, start, index, h, px, py, kinv)``: per particle,
+    the inverse of L_a = sum_b V_b (r_b - r_a) (x) grad_a W_ab (Bonet & Lok 1999; neighbours
+    of every kind) as rows (i00, i01, i10, i11) of ``kinv`` (n, 4), the identity for wall
+    particles and where L is near singular
+    (:func:`sphkit.sph.terms.inverse_renormalisation`)."""
+    ops = kernel_ops(kernel)
+    dwdr = ops.dwdr
+    support = ops.support
+    geometry = terms.pair_geometry
+    inverse = terms.inverse_renormalisation
+
+    @jit(parallel=True)
+    def renormalisation(pos, rho, m, kind, start, index, h, px, py, kinv):
+        rc2 = (support * h) ** 2
+        for i in prange(pos.shape[0]):
+            l00 = 0.0
+            l01 = 0.0
+            l10 = 0.0
+            l11 = 0.0
+            if kind[i] == 0:
+                for k in range(start[i], start[i + 1]):
+                    j = index[k]
+                    dx, dy, r2 = geometry(pos, i, j, px, py)
+                    if r2 >= rc2 or r2 == 0.0:
+                        continue
+                    r = math.sqrt(r2)
+                    f = m[j] / rho[j] * dwdr(r, h) / r
+                    l00 -= dx * f * dx
+                    l01 -= dx * f * dy
+                    l10 -= dy * f * dx
+                    l11 -= dy * f * dy
+            i00, i01, i10, i11 = inverse(l00, l01, l10, l11)
+            kinv[i, 0] = i00
+            kinv[i, 1] = i01
+            kinv[i, 2] = i10
+            kinv[i, 3] = i11
+
+    return renormalisation
+
+
+@functools.cache
+def transport_loop(kernel):
+    """The transport-velocity formulation of Adami, Hu & Adams (2013), one pass for fluid
+    rows a, added to the force loop's results: the particles move with u~ = u + w, w = u~ - u
+    (``dvel``, m/s), so
+
+    drho_a/dt += rho_a sum_b V_b w_ab . grad_a W_ab   (continuity along u~)
+    du_a/dt   += sum_b (V_a^2 + V_b^2) / m_a (A_a + A_b)/2 . grad_a W_ab,  A = rho u (x) w
+    dw_a/dt    = -sum_b pb (V_a^2 + V_b^2) / m_a grad_a W_ab   (written to ``acc_bg``)
+
+    (:func:`sphkit.sph.terms.transport_stress`, :func:`sphkit.sph.terms.transport_background`);
+    neighbours of every kind count, walls with w = 0 and their own velocity."""
+    ops = kernel_ops(kernel)
+    dwdr = ops.dwdr
+    support = ops.support
+    geometry = terms.pair_geometry
+    continuity = terms.continuity
+    background = terms.transport_background
+    stress = terms.transport_stress
+
+    @jit(parallel=True)
+    def transport(pos, vel, dvel, rho, m, kind, start, index, h, px, py, pb, acc, drho,
+                  acc_bg):
+        rc2 = (support * h) ** 2
+        for i in prange(pos.shape[0]):
+            acc_bg[i, 0] = 0.0
+            acc_bg[i, 1] = 0.0
+            if kind[i] != 0:
+                continue
+            vol_i = m[i] / rho[i]
+            ax = 0.0
+            ay = 0.0
+            bx = 0.0
+            by = 0.0
+            dr = 0.0
+            for k in range(start[i], start[i + 1]):
+                j = index[k]
+                dx, dy, r2 = geometry(pos, i, j, px, py)
+                if r2 >= rc2 or r2 == 0.0:
+                    continue
+                r = math.sqrt(r2)
+                fr = dwdr(r, h) / r
+                gwx = fr * dx
+                gwy = fr * dy
+                vol_j = m[j] / rho[j]
+                if kind[j] == 0:
+                    wjx = dvel[j, 0]
+                    wjy = dvel[j, 1]
+                else:
+                    wjx = 0.0
+                    wjy = 0.0
+                dr += continuity(vol_j, dvel[i, 0] - wjx, dvel[i, 1] - wjy, gwx, gwy)
+                sx, sy = stress(m[i], vol_i, vol_j, rho[i], rho[j], vel[i, 0], vel[i, 1],
+                                dvel[i, 0], dvel[i, 1], vel[j, 0], vel[j, 1], wjx, wjy, gwx,
+                                gwy)
+                ax += sx
+                ay += sy
+                c = background(m[i], vol_i, vol_j, pb)
+                bx -= c * gwx
+                by -= c * gwy
+            acc[i, 0] += ax
+            acc[i, 1] += ay
+            drho[i] += rho[i] * dr
+            acc_bg[i, 0] = bx
+            acc_bg[i, 1] = by
+
+    return transport
 
 
 @functools.cache

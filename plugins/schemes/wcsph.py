@@ -8,7 +8,7 @@ import math
 from typing import Literal
 
 import numpy as np
-from pydantic import Field
+from pydantic import Field, model_validator
 
 from sphkit.api.particles import FLUID
 from sphkit.api.plugins import (
@@ -21,13 +21,16 @@ from sphkit.api.plugins import (
     Stage,
 )
 from sphkit.sph.terms import MomentumTerms
+from sphkit_plugins.schemes._isph_shift import shift_loop
 from sphkit_plugins.schemes._wcsph_loops import (
     MOMENTUM_TERMS,
     force_loop,
     max_speed_and_acceleration,
+    renormalisation_loop,
     shift_gradient_loop,
     tait_density_loop,
     tait_pressure_loop,
+    transport_loop,
 )
 
 #: the stages of a step, as the plan prints them and ``step`` asks for them
@@ -39,6 +42,8 @@ STRAIN_RATE = "strain rate and viscosity"
 FORCES = "forces"
 INTEGRATE = "integrate"
 SHIFTING = "particle shifting"
+TRANSPORT = "transport velocity"
+CORRECTION = "kernel-gradient correction"
 #: the field a boundary may provide for the velocity walls show the viscous terms
 WALL_VELOCITY = "vel_wall"
 
@@ -65,9 +70,34 @@ class WCSPHOptions(Options):
         0.0, ge=0.0, le=10.0,
         description="particle shifting coefficient A of Lind et al. (2012), 0: off, 2: usual; "
         "for flows without a free surface (it pushes surface particles outward)")
+    shifting_velocity: bool = Field(
+        False, description="carry the velocity to the shifted position, u += (dr . grad) u "
+        "with the renormalised gradient (as isph_three_step does)")
+    transport_velocity: float = Field(
+        0.0, ge=0.0, le=10.0,
+        description="background pressure of the transport velocity (Adami, Hu & Adams 2013) "
+        "in units of rho0 c0^2, 0: off, 1: Adami's; for flows without a free surface, "
+        "kick-drift-kick only")
+    gradient_correction: bool = Field(
+        False, description="kernel-gradient correction (Bonet & Lok 1999) of the continuity "
+        "and pressure terms; not summed in the reaction on rigid bodies")
+    viscous_eta: float = Field(
+        0.1, gt=0.0, le=0.5,
+        description="eta / h of the r^2 + eta^2 that keeps the viscous and artificial-"
+        "viscosity pairs finite (0.1: Morris et al. 1997); it biases the viscous term by "
+        "about (eta / r)^2 at every resolution")
     integrator: Literal["kdk", "symplectic"] = Field(
         "kdk", description="kdk: kick-drift-kick, one force evaluation per step; "
         "symplectic: two-stage position-Verlet with two evaluations per step")
+
+    @model_validator(mode="after")
+    def _transport_needs_kdk(self) -> WCSPHOptions:
+        if self.transport_velocity > 0 and self.integrator != "kdk":
+            raise ValueError(
+                f"transport_velocity = {self.transport_velocity} needs integrator = 'kdk' "
+                f"(the transport velocity is built into the kick-drift-kick step); got "
+                f"integrator = '{self.integrator}'")
+        return self
 
 
 class WCSPH(Scheme):
@@ -102,10 +132,15 @@ class WCSPH(Scheme):
             st.append(Stage(WALLS, ("boundary plugin",)))
         if needs.strain_rate:
             st.append(Stage(STRAIN_RATE, ("velocity_gradient", "rheology")))
+        if options.gradient_correction:
+            st.append(Stage(CORRECTION, ("renormalisation_matrix",)))
         st.append(Stage(FORCES, cls._terms(options, needs), f"{evals} evaluation(s) per step"))
+        if options.transport_velocity > 0:
+            st.append(Stage(TRANSPORT, ("transport_stress", "transport_background")))
         st.append(Stage(INTEGRATE, (options.integrator,)))
         if options.shifting > 0:
-            st.append(Stage(SHIFTING, ("lind_2012",)))
+            st.append(Stage(SHIFTING, ("lind_2012", "velocity_taylor")
+                            if options.shifting_velocity else ("lind_2012",)))
         return st
 
     @classmethod
@@ -134,6 +169,10 @@ class WCSPH(Scheme):
     def fields(cls, options: WCSPHOptions, needs: Needs) -> tuple[str, ...]:
         extra = ("vel_half", "rho_half") if options.integrator == "kdk" else (
             "pos_start", "vel_start", "rho_start")
+        if options.transport_velocity > 0:
+            extra = (*extra, "dvel", "acc_bg")
+        if options.gradient_correction:
+            extra = (*extra, "kinv")
         return ("acc", "drho", *extra)
 
     def __init__(self, options: WCSPHOptions, sim) -> None:
@@ -151,14 +190,28 @@ class WCSPH(Scheme):
         self._walls = self.runs(WALLS)
         self._strain = self.runs(STRAIN_RATE)
         for name in self.fields(options, needs):
-            shape = (2,) if name in ("acc", "vel_half", "pos_start", "vel_start") else ()
+            shape = (2,) if name in ("acc", "vel_half", "pos_start", "vel_start", "dvel",
+                                     "acc_bg") else (4,) if name == "kinv" else ()
             ps.add_field(name, shape)
         self._forces = force_loop(sim.kernel, needs.viscous, options.artificial_viscosity > 0,
                                   options.delta > 0, self.wall_continuity,
-                                  self.body_terms(options, needs))
+                                  self.body_terms(options, needs),
+                                  corrected=options.gradient_correction)
+        self._renormalise = (renormalisation_loop(sim.kernel) if self.runs(CORRECTION)
+                             else None)
+        self._kinv_dummy = np.zeros((1, 4))
         self._mu_dummy = np.zeros(1)
-        self.eta2 = (0.1 * sim.h) ** 2
-        self._shift = shift_gradient_loop(sim.kernel) if self.runs(SHIFTING) else None
+        self.eta2 = (options.viscous_eta * sim.h) ** 2
+        self._shift = None
+        self._shift_velocity = None
+        if self.runs(SHIFTING):
+            if options.shifting_velocity:
+                self._shift_velocity = shift_loop(sim.kernel)
+            else:
+                self._shift = shift_gradient_loop(sim.kernel)
+        self._transport = transport_loop(sim.kernel) if self.runs(TRANSPORT) else None
+        #: background pressure of the transport velocity, Pa
+        self.pb_transport = options.transport_velocity * float(np.max(sim.rho0)) * self.c0**2
         self.evaluations = 0
 
     # -- pieces ------------------------------------------------------------------------------
@@ -184,13 +237,23 @@ class WCSPH(Scheme):
         if self._strain:
             self.ran(STRAIN_RATE)
             sim.viscosity.update(vwall)
+        nb = sim.neighbors
+        kinv = self._kinv_dummy
+        if self._renormalise is not None:
+            self.ran(CORRECTION)
+            self._renormalise(ps.pos, ps.rho, ps.m, ps.kind, nb.start, nb.index, sim.h, nb.px,
+                              nb.py, ps.kinv)
+            kinv = ps.kinv
         self.ran(FORCES)
         mu = ps.mu if sim.needs.viscous else self._mu_dummy
-        nb = sim.neighbors
         self._forces(ps.pos, ps.vel, vwall, ps.rho, ps.p, ps.m, mu, ps.kind, ps.material,
                      nb.start, nb.index,
                      sim.h, nb.px, nb.py, self.eta2, self.options.artificial_viscosity, self.c0,
-                     self.options.delta, sim.gravity[0], sim.gravity[1], ps.acc, ps.drho)
+                     self.options.delta, sim.gravity[0], sim.gravity[1], ps.acc, ps.drho, kinv)
+        if self._transport is not None:
+            self.ran(TRANSPORT)
+            self._transport(ps.pos, ps.vel, ps.dvel, ps.rho, ps.m, ps.kind, nb.start, nb.index,
+                            sim.h, nb.px, nb.py, self.pb_transport, ps.acc, ps.drho, ps.acc_bg)
         if self._bodies:
             self.ran(BODIES)
             sim.body_stage.forces(vwall, self.eta2)
@@ -199,12 +262,18 @@ class WCSPH(Scheme):
     # -- Scheme API --------------------------------------------------------------------------
     def initialise(self) -> None:
         """Densities from the scene's initial (gauge) pressure, then the first forces; the
-        background pressure is added on top by the equation of state."""
+        background pressure is added on top by the equation of state. With the transport
+        velocity the masses follow the densities (m = rho V, the scene's volumes V kept): the
+        background-pressure push acts on the volumes m / rho, and a lattice of unequal
+        volumes would be pushed about from the first step."""
         sim = self.sim
         ps = sim.particles
         fluid = ps.indices(FLUID)
+        before = ps.rho[fluid].copy()
         tait_density_loop(fluid, ps.rho, ps.p, ps.material, sim.rho0, self.B, self.options.gamma,
                           0.0)
+        if self._transport is not None:
+            ps.m[fluid] *= ps.rho[fluid] / before
         self._evaluate()
 
     def time_step(self) -> float:
@@ -231,16 +300,27 @@ class WCSPH(Scheme):
             self._step_kdk(dt)
         else:
             self._step_symplectic(dt)
-        if self._shift is not None:
+        if self._shift is not None or self._shift_velocity is not None:
             self.ran(SHIFTING)
             self._apply_shifting(dt)
 
     def _apply_shifting(self, dt: float) -> None:
-        """dr = -A h |u| dt grad C (Lind et al. 2012), capped at 0.1 h per step."""
+        """dr = -A h |u| dt grad C (Lind et al. 2012), capped at 0.1 h per step; with
+        ``shifting_velocity`` also u += (dr . grad) u (the loop of isph_three_step)."""
         sim = self.sim
         ps = sim.particles
         nb = sim.neighbors
         fluid = ps.indices(FLUID)
+        if self._shift_velocity is not None:
+            dr = np.empty((len(fluid), 2))
+            du = np.empty((len(fluid), 2))
+            self._shift_velocity(fluid, ps.pos, ps.vel, ps.rho, ps.m, nb.start, nb.index,
+                                 sim.h, nb.px, nb.py, sim.dx, self.options.shifting, dt,
+                                 math.inf, 0.1 * sim.h, dr, du)
+            ps.pos[fluid] += dr
+            ps.vel[fluid] += du
+            nb.wrap(ps.pos)
+            return
         grad = np.empty((len(fluid), 2))
         self._shift(fluid, ps.pos, ps.rho, ps.m, nb.start, nb.index, sim.h, nb.px, nb.py,
                     sim.dx, grad)
@@ -260,6 +340,9 @@ class WCSPH(Scheme):
         ps.vel_half += ps.vel
         np.multiply(ps.drho, half, out=ps.rho_half)
         ps.rho_half += ps.rho
+        if self._transport is not None:  # u~ - u over the half step (Adami et al. 2013)
+            np.multiply(ps.acc_bg, half, out=ps.dvel)
+            ps.pos += dt * ps.dvel
         ps.pos += dt * ps.vel_half  # walls: vel = acc = 0, so they stay
         ps.vel += dt * ps.acc  # predicted v_{n+1} for the velocity-dependent terms
         ps.rho += dt * ps.drho

@@ -166,6 +166,54 @@ def shifting_weight(w_ab, w_dx):
     return 1.0 + 0.2 * q * q * q * q
 
 
+# -- kernel-gradient correction ----------------------------------------------------------------
+@register_jitable
+def renormalised_gradient(i00, i01, i10, i11, gwx, gwy):
+    """(L_a^-1 grad_a W_ab): the kernel gradient corrected by the inverse ``(i00, i01; i10,
+    i11)`` of the renormalisation matrix L_a = sum_b V_b (r_b - r_a) (x) grad_a W_ab of Bonet &
+    Lok (1999), Comput. Methods Appl. Mech. Engrg. 180:97-115, eq. (37), so that
+    sum_b V_b (f_b - f_a) L_a^-1 grad_a W_ab is exact for a linear f on any particle
+    arrangement (1/m^3)."""
+    return i00 * gwx + i01 * gwy, i10 * gwx + i11 * gwy
+
+
+@register_jitable
+def inverse_renormalisation(l00, l01, l10, l11):
+    """The inverse of the renormalisation matrix L (Bonet & Lok 1999) as (i00, i01, i10,
+    i11), or the identity where L is near singular (det L < (tr L)^2 / 16: a support too thin,
+    as at a free surface, to invert it), which leaves the gradient uncorrected there."""
+    det = l00 * l11 - l01 * l10
+    tr = l00 + l11
+    if det > 0.0625 * tr * tr:
+        return l11 / det, -l01 / det, -l10 / det, l00 / det
+    return 1.0, 0.0, 0.0, 1.0
+
+
+# -- transport velocity ------------------------------------------------------------------------
+@register_jitable
+def transport_background(m_a, vol_a, vol_b, pb):
+    """C = pb (V_a^2 + V_b^2) / m_a (m^4 s^-2 per m^3): the background-pressure acceleration
+    of the transport velocity of Adami, Hu & Adams (2013), J. Comput. Phys. 241:292-307,
+    eq. (13): d(u~ - u)_a/dt = -sum_b C grad_a W_ab, which moves particles from crowded to
+    sparse places. ``pb`` the background pressure (Pa), ``vol_a``, ``vol_b`` = m / rho
+    (m^2 per m of width), ``m_a`` kg/m. Pairwise conservative: m_a C_ab = m_b C_ba."""
+    return pb * (vol_a * vol_a + vol_b * vol_b) / m_a
+
+
+@register_jitable
+def transport_stress(m_a, vol_a, vol_b, rho_a, rho_b, ux_a, uy_a, wx_a, wy_a, ux_b, uy_b,
+                     wx_b, wy_b, gwx, gwy):
+    """(ax, ay), the share of b in the acceleration of a (m/s^2) from the extra stress
+    A = rho u (x) (u~ - u) of the transport-velocity formulation (Adami, Hu & Adams 2013,
+    eq. 8): (1/m_a) (V_a^2 + V_b^2) (A_a + A_b)/2 . grad_a W_ab, with
+    (A . grad W)_k = rho u_k (u~ - u) . grad W. ``(wx, wy)`` = u~ - u (m/s) of each particle,
+    ``(ux, uy)`` its velocity (m/s), ``(gwx, gwy)`` = grad_a W_ab (1/m^3)."""
+    s = 0.5 * (vol_a * vol_a + vol_b * vol_b) / m_a
+    ca = s * rho_a * (wx_a * gwx + wy_a * gwy)
+    cb = s * rho_b * (wx_b * gwx + wy_b * gwy)
+    return ca * ux_a + cb * ux_b, ca * uy_a + cb * uy_b
+
+
 # -- pressure Poisson equation -----------------------------------------------------------------
 @register_jitable
 def laplacian_mass(m_b, rho_a, rho_b, rdw, r2, eta2):

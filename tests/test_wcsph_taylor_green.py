@@ -1,0 +1,96 @@
+"""wcsph on the Taylor-Green vortex (issue 13, target 1): the options that make the decay
+converge (transport velocity, viscous eta, velocity-carrying shifting), their errors and the
+convergence itself (docs/validation/taylor_green.md, docs/scripts/taylor_green_convergence.py).
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+import sphkit
+from sphkit.api.errors import ConfigError
+from sphkit.engine.assembly import assemble, plan
+from sphkit.engine.config import load_config
+from sphkit.reference.analytic import taylor_green_kinetic_energy
+
+
+def decay_time(re: float) -> float:
+    """One e-folding time Re / (16 pi^2) of the mean kinetic energy (U = L = 1), s."""
+    return re / (16.0 * math.pi**2)
+
+
+def tg_overrides(n: int, re: float, decays: float, **over) -> dict:
+    end = decays * decay_time(re)
+    return {"scene.dx": 1.0 / n, "run.end_time": end, "run.output_interval": end,
+            "run.probe_interval": end / 40, "run.progress": False,
+            "materials": [{"name": "fluid", "density": 1.0,
+                           "rheology": {"model": "newtonian", "mu": 1.0 / re}}], **over}
+
+
+def energy_error(ds, re: float) -> float:
+    """Largest |E / E_exact - 1| over the probe samples after t = 0 (as the docs script)."""
+    t = ds.probe_time.values
+    exact = taylor_green_kinetic_energy(t, re)
+    return float(np.max(np.abs(ds.kinetic_energy.values[1:] / exact[1:] - 1.0)))
+
+
+def run_tg(examples, tmp_path, n, re, decays=2.0, **over):
+    return sphkit.run(examples / "taylor_green.toml", overrides=tg_overrides(n, re, decays, **over),
+                      output=tmp_path / f"tg{n}_{re:g}_{decays:g}.nc")
+
+
+# -- options ---------------------------------------------------------------------------------
+def test_transport_velocity_needs_kick_drift_kick(examples):
+    with pytest.raises(ConfigError, match=r"transport_velocity.*integrator = 'kdk'.*symplectic"):
+        load_config(examples / "taylor_green.toml",
+                    overrides={"scheme.transport_velocity": 1.0,
+                               "scheme.integrator": "symplectic"})
+
+
+@pytest.mark.parametrize("field, value", [("transport_velocity", -1.0),
+                                          ("viscous_eta", 0.0), ("viscous_eta", 0.8)])
+def test_out_of_range_options_are_config_errors(examples, field, value):
+    with pytest.raises(ConfigError, match=field):
+        load_config(examples / "taylor_green.toml", overrides={f"scheme.{field}": value})
+
+
+def test_transport_velocity_stage_fields_and_pressure(examples):
+    """The plan lists the transport stage and its two fields only when it is on, and its
+    background pressure is the option times rho0 c0^2."""
+    on = load_config(examples / "taylor_green.toml",
+                     overrides={"scheme.transport_velocity": 0.5, "scene.dx": 0.1})
+    off = on.with_overrides({"scheme.transport_velocity": 0.0})
+    p_on, p_off = plan(on), plan(off)
+    assert "transport velocity" in [s.name for s in p_on.stages]
+    assert "transport velocity" not in [s.name for s in p_off.stages]
+    assert {"dvel", "acc_bg"} <= set(p_on.fields)
+    assert not {"dvel", "acc_bg"} & set(p_off.fields)
+    sim = assemble(on)
+    assert sim.scheme.pb_transport == pytest.approx(0.5 * 1.0 * sim.scheme.c0**2, rel=1e-14)
+
+
+def test_viscous_eta_sets_the_regularisation(examples):
+    cfg = load_config(examples / "taylor_green.toml",
+                      overrides={"scheme.viscous_eta": 0.01, "scene.dx": 0.1})
+    sim = assemble(cfg)
+    assert sim.scheme.eta2 == pytest.approx((0.01 * sim.h) ** 2, rel=1e-14)
+
+
+def test_background_push_vanishes_on_a_lattice_and_spreads_a_pair(examples):
+    """On the undisturbed periodic lattice the background-pressure acceleration is zero to
+    rounding (every neighbour has its mirror); a particle moved towards a neighbour is pushed
+    back, away from it."""
+    cfg = load_config(examples / "taylor_green.toml",
+                      overrides={"scheme.transport_velocity": 1.0, "scene.dx": 0.1})
+    sim = assemble(cfg)
+    sim.scheme.initialise()
+    ps = sim.particles
+    scale = sim.scheme.pb_transport / (1.0 * sim.h)
+    assert np.abs(ps.acc_bg).max() < 1e-10 * scale
+    i = 44
+    d = ps.pos[i + 1] - ps.pos[i]
+    ps.pos[i] += 0.2 * d
+    sim.neighbors.update(ps)
+    sim.scheme._evaluate()
+    assert float(ps.acc_bg[i] @ d) < -0.01 * scale * np.linalg.norm(d)
