@@ -108,7 +108,7 @@ def test_wcsph_force_loop_matches_naive(kernel, viscous, alpha, delta, cont):
     material = (ps.pos[:, 0] > 0.12).astype(np.int16)  # two materials side by side
     loop(ps.pos, ps.vel, vwall, ps.rho, ps.p, ps.m, mu, ps.kind, material, nl.start, nl.index,
          h, 0.0, 0.0, (0.1 * h) ** 2, alpha, 20.0, delta, 0.0, -9.81, acc, drho,
-         np.zeros((1, 4)))
+         np.zeros((1, 4)), np.ones(1))
     a_ref, d_ref = wcsph_forces(kernel, ps.pos, ps.vel, vwall, ps.rho, ps.p, ps.m, mu,
                                 ps.kind, h, alpha, 20.0, delta, np.array([0.0, -9.81]),
                                 viscous, cont, material)

@@ -238,6 +238,30 @@ def test_renormalised_gradient_and_inverse(rng):
     assert terms.inverse_renormalisation(0.0, 0.0, 0.0, 0.0) == (1.0, 0.0, 0.0, 1.0)
 
 
+def test_laplacian_moment(rng):
+    """n_a's share -V_b (r . grad W) r^2 / (2 (r^2 + eta^2)) >= 0, and the moment of a fine
+    lattice is 1 to 3e-3 without eta (Wendland C2, h = 1.5 dx: the lattice sum is a
+    quadrature of -(1/2) int r^3 W'(r) dA = int W dA = 1, 0.9974 at this h / dx)."""
+    for _ in range(10):
+        v = pair_values(rng)
+        vol_b = v["m_b"] / v["rho_b"]
+        got = terms.laplacian_moment(vol_b, v["rdw"], v["r2"], ETA2)
+        assert got == approx(-0.5 * vol_b * v["rdw"] * v["r2"] / (v["r2"] + ETA2))
+        assert got >= 0.0
+    wend = kernel_ops(REG.get("kernel", "wendland_c2"))
+    dx = 0.01
+    h = 1.5 * dx
+    g = np.arange(-4, 5) * dx
+    d = np.array(np.meshgrid(g, g)).reshape(2, -1).T
+    r = np.hypot(d[:, 0], d[:, 1])
+    r = r[(r > 0) & (r < 2 * h)]
+    n_a = sum(terms.laplacian_moment(dx * dx, wend.dwdr(x, h) * x, x * x, 0.0) for x in r)
+    assert n_a == pytest.approx(1.0, abs=3e-3)
+    with_eta = sum(terms.laplacian_moment(dx * dx, wend.dwdr(x, h) * x, x * x, (0.1 * h) ** 2)
+                   for x in r)
+    assert 0.98 < with_eta < 0.99  # eta = 0.1 h: 1.5 % low at every resolution
+
+
 def test_laplacian_terms(rng):
     for _ in range(20):
         v = pair_values(rng)
@@ -382,7 +406,8 @@ def test_wcsph_force_loop(viscous, alpha, delta, cont):
     acc, drho = np.zeros((len(ps), 2)), np.zeros(len(ps))
     loop = _wcsph_loops.force_loop(KERNEL, viscous, alpha > 0, delta > 0, cont)
     loop(ps.pos, ps.vel, vwall, ps.rho, ps.p, ps.m, mu, ps.kind, material, nl.start, nl.index,
-         H, 0.0, 0.0, ETA2, alpha, 20.0, delta, 0.0, -9.81, acc, drho, np.zeros((1, 4)))
+         H, 0.0, 0.0, ETA2, alpha, 20.0, delta, 0.0, -9.81, acc, drho, np.zeros((1, 4)),
+         np.ones(1))
     a_ref, d_ref = wcsph_forces(KERNEL, ps.pos, ps.vel, vwall, ps.rho, ps.p, ps.m, mu,
                                 ps.kind, H, alpha, 20.0, delta, np.array([0.0, -9.81]),
                                 viscous, cont, material)
@@ -432,7 +457,7 @@ def test_corrected_continuity_is_exact_for_a_linear_velocity():
     n = len(ps)
     kinv = np.zeros((n, 4))
     _wcsph_loops.renormalisation_loop(KERNEL)(ps.pos, ps.rho, ps.m, ps.kind, nl.start,
-                                              nl.index, H, 0.0, 0.0, kinv)
+                                              nl.index, H, 0.0, 0.0, ETA2, kinv, np.ones(n))
     inner = np.all((ps.pos > 0.06) & (ps.pos < 0.18), axis=1)
     out = {}
     for corrected in (False, True):
@@ -440,10 +465,44 @@ def test_corrected_continuity_is_exact_for_a_linear_velocity():
         _wcsph_loops.force_loop(KERNEL, False, False, False, False, corrected=corrected)(
             ps.pos, ps.vel, ps.vel, ps.rho, ps.p, ps.m, np.zeros(1), ps.kind,
             np.zeros(n, dtype=np.int16), nl.start, nl.index, H, 0.0, 0.0, ETA2, 0.0, 20.0, 0.0,
-            0.0, 0.0, acc, drho, kinv)
+            0.0, 0.0, acc, drho, kinv, np.ones(1))
         out[corrected] = np.abs(drho / (-ps.rho * 0.9) - 1.0)[inner].max()
     assert out[True] < 1e-10
     assert out[False] > 1e-2
+
+
+def test_normalised_viscous_term_is_exact_for_a_quadratic_field_on_a_lattice():
+    """viscous_normalisation: on a regular lattice (Wendland C2, h = 1.5 dx, eta = 0.1 h)
+    the viscous acceleration of u = (y^2, x^2) is nu tr H = (2 nu, 2 nu) to 1e-9 at full-support
+    particles; plain (21) is 1.5 % low."""
+    kernel = REG.get("kernel", "wendland_c2")
+    dx, n1 = 0.01, 24
+    h = 1.5 * dx
+    g = (np.arange(n1) + 0.5) * dx
+    pos = np.array(np.meshgrid(g, g, indexing="ij")).reshape(2, -1).T
+    n = len(pos)
+    ps = ParticleSet(pos, np.zeros(n, dtype=np.int8), np.zeros(n), np.full(n, 1000 * dx * dx),
+                     np.full(n, 1000.0))
+    nl = NeighborList(kernel.support * h, 0.003)
+    nl.build(ps)  # may reorder the particles
+    pos = ps.pos
+    ps.vel[:] = np.column_stack([pos[:, 1] ** 2, pos[:, 0] ** 2])
+    eta2 = (0.1 * h) ** 2
+    kinv, lnorm = np.zeros((n, 4)), np.zeros(n)
+    _wcsph_loops.renormalisation_loop(kernel)(ps.pos, ps.rho, ps.m, ps.kind, nl.start,
+                                              nl.index, h, 0.0, 0.0, eta2, kinv, lnorm)
+    mu = np.full(n, 1e-3)  # nu = 1e-6 m^2/s
+    inner = np.all((pos > 3 * h) & (pos < n1 * dx - 3 * h), axis=1)
+    out = {}
+    for normalised in (False, True):
+        acc, drho = np.zeros((n, 2)), np.zeros(n)
+        _wcsph_loops.force_loop(kernel, True, False, False, False, normalised=normalised)(
+            ps.pos, ps.vel, ps.vel, ps.rho, ps.p, ps.m, mu, ps.kind, np.zeros(n, dtype=np.int16),
+            nl.start, nl.index, h, 0.0, 0.0, eta2, 0.0, 20.0, 0.0, 0.0, 0.0, acc, drho, kinv,
+            lnorm)
+        out[normalised] = acc[inner] / 2e-6 - 1.0
+    assert np.abs(out[True]).max() < 1e-9
+    assert -0.02 < out[False].mean() < -0.01
 
 
 def test_tait_loops():
@@ -627,7 +686,8 @@ def test_body_reaction_balances_the_fluid_loops():
                 _wcsph_loops.force_loop(KERNEL, True, False, False, False)(
                     sub.pos, sub.vel, vw, sub.rho, sub.p, sub.m, mu, sub.kind,
                     np.zeros(len(sub), dtype=np.int16), nl.start, nl.index, H, 0.0, 0.0,
-                    ETA2, 0.0, 20.0, 0.0, 0.0, 0.0, acc, np.zeros(len(sub)), np.zeros((1, 4)))
+                    ETA2, 0.0, 20.0, 0.0, 0.0, 0.0, acc, np.zeros(len(sub)), np.zeros((1, 4)),
+                    np.ones(1))
             else:
                 grad = np.zeros_like(acc)
                 _isph_loops.viscous_loop(KERNEL, True, False, True)(

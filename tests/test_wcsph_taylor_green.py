@@ -94,3 +94,32 @@ def test_background_push_vanishes_on_a_lattice_and_spreads_a_pair(examples):
     sim.neighbors.update(ps)
     sim.scheme._evaluate()
     assert float(ps.acc_bg[i] @ d) < -0.01 * scale * np.linalg.norm(d)
+
+
+def test_shifting_velocity_moves_as_plain_shifting_and_carries_the_velocity(examples):
+    """scheme.shifting_velocity: the same displacement dr as Lind's shifting of wcsph, and the
+    velocity change (dr . grad) u, here against the exact gradient of the Taylor-Green field
+    on a perturbed lattice (renormalised SPH gradient at dx = L/40, h = 1.5 dx: within 5 %
+    of the largest change)."""
+    over = {"scene.dx": 0.025, "scene.perturbation": 0.2, "scheme.shifting": 10.0}
+    sims = {}
+    for carry in (False, True):
+        cfg = load_config(examples / "taylor_green.toml",
+                          overrides={**over, "scheme.shifting_velocity": carry})
+        sim = assemble(cfg)
+        sim.scheme.initialise()
+        before = (sim.particles.pos.copy(), sim.particles.vel.copy())
+        sim.scheme._apply_shifting(0.01)
+        sims[carry] = (sim, before)
+    (plain, (x0, u0)), (carried, _) = sims[False], sims[True]
+    dr = carried.particles.pos - x0
+    np.testing.assert_allclose(dr, plain.particles.pos - x0, rtol=0, atol=1e-14)
+    assert np.array_equal(plain.particles.vel, u0)
+    assert np.abs(dr).max() > 1e-4 * 0.025  # the lattice was perturbed: particles moved
+    k = 2 * math.pi
+    x, y = x0[:, 0], x0[:, 1]
+    dudx, dudy = k * np.sin(k * x) * np.sin(k * y), -k * np.cos(k * x) * np.cos(k * y)
+    dvdx, dvdy = k * np.cos(k * x) * np.cos(k * y), -k * np.sin(k * x) * np.sin(k * y)
+    want = np.column_stack([dudx * dr[:, 0] + dudy * dr[:, 1], dvdx * dr[:, 0] + dvdy * dr[:, 1]])
+    got = carried.particles.vel - u0
+    assert np.abs(got - want).max() < 0.05 * np.abs(want).max()

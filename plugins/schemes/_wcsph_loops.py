@@ -22,7 +22,7 @@ MOMENTUM_TERMS = terms.MASS_FORMS
 
 @functools.cache
 def force_loop(kernel, viscous, artificial, delta_sph, wall_continuity,
-               momentum=MOMENTUM_TERMS, corrected=False):
+               momentum=MOMENTUM_TERMS, corrected=False, normalised=False):
     """Continuity, pressure gradient, gravity and the optional terms in one pass, with the
     pressure and viscous terms ``momentum`` (:class:`sphkit.sph.terms.MomentumTerms`; by
     default the mass forms written here):
@@ -40,7 +40,9 @@ def force_loop(kernel, viscous, artificial, delta_sph, wall_continuity,
     term takes L_a^-1 grad_a W_ab (the divergence of a linear velocity field exact on any
     arrangement) and the pressure (and artificial viscosity) term the pair average
     (L_a^-1 + L_b^-1) grad_a W_ab / 2, antisymmetric in a, b so that momentum is still
-    conserved pairwise. The viscous term is not corrected.
+    conserved pairwise. ``normalised``: the viscous term of a pair is divided by the mean
+    (n_a + n_b) / 2 of the Laplacian moments ``lnorm`` of :func:`renormalisation_loop`
+    (n_a alone for a wall neighbour), :func:`sphkit.sph.terms.laplacian_moment`.
     """
     ops = kernel_ops(kernel)
     dwdr = ops.dwdr
@@ -55,7 +57,7 @@ def force_loop(kernel, viscous, artificial, delta_sph, wall_continuity,
 
     @jit(parallel=True)
     def forces(pos, vel, vwall, rho, p, m, mu, kind, material, start, index, h, px, py, eta2,
-               alpha, c0, delta, gx, gy, acc, drho, kinv):
+               alpha, c0, delta, gx, gy, acc, drho, kinv, lnorm):
         rc = support * h
         n = pos.shape[0]
         # per-particle volumes once, not once per pair
@@ -119,6 +121,11 @@ def force_loop(kernel, viscous, artificial, delta_sph, wall_continuity,
                         vjy = vwall[j, 1]
                         muj = mu[i]
                     f = viscous_term(m[j], rhoi, rhoj, mu[i], muj, fr * r2, r2, eta2)
+                    if normalised:
+                        if kind[j] == 0:
+                            f *= 2.0 / (lnorm[i] + lnorm[j])
+                        else:
+                            f /= lnorm[i]
                     ax += f * (vel[i, 0] - vjx)
                     ay += f * (vel[i, 1] - vjy)
             if ki == 0:
@@ -131,25 +138,29 @@ def force_loop(kernel, viscous, artificial, delta_sph, wall_continuity,
 
 @functools.cache
 def renormalisation_loop(kernel):
-    """``renormalisation(pos, rho, m, kind, start, index, h, px, py, kinv)``: per particle,
-    the inverse of L_a = sum_b V_b (r_b - r_a) (x) grad_a W_ab (Bonet & Lok 1999; neighbours
-    of every kind) as rows (i00, i01, i10, i11) of ``kinv`` (n, 4), the identity for wall
-    particles and where L is near singular
-    (:func:`sphkit.sph.terms.inverse_renormalisation`)."""
+    """``renormalisation(pos, rho, m, kind, start, index, h, px, py, eta2, kinv, lnorm)``:
+    per particle, the inverse of L_a = sum_b V_b (r_b - r_a) (x) grad_a W_ab (Bonet & Lok
+    1999; neighbours of every kind) as rows (i00, i01, i10, i11) of ``kinv`` (n, 4), the
+    identity for wall particles and where L is near singular
+    (:func:`sphkit.sph.terms.inverse_renormalisation`), and the Laplacian moment n_a
+    (:func:`sphkit.sph.terms.laplacian_moment`, 1 for walls and where it is below 0.5) in
+    ``lnorm``."""
     ops = kernel_ops(kernel)
     dwdr = ops.dwdr
     support = ops.support
     geometry = terms.pair_geometry
     inverse = terms.inverse_renormalisation
+    moment = terms.laplacian_moment
 
     @jit(parallel=True)
-    def renormalisation(pos, rho, m, kind, start, index, h, px, py, kinv):
+    def renormalisation(pos, rho, m, kind, start, index, h, px, py, eta2, kinv, lnorm):
         rc2 = (support * h) ** 2
         for i in prange(pos.shape[0]):
             l00 = 0.0
             l01 = 0.0
             l10 = 0.0
             l11 = 0.0
+            nrm = 0.0
             if kind[i] == 0:
                 for k in range(start[i], start[i + 1]):
                     j = index[k]
@@ -157,7 +168,10 @@ def renormalisation_loop(kernel):
                     if r2 >= rc2 or r2 == 0.0:
                         continue
                     r = math.sqrt(r2)
-                    f = m[j] / rho[j] * dwdr(r, h) / r
+                    vol = m[j] / rho[j]
+                    dw = dwdr(r, h)
+                    nrm += moment(vol, dw * r, r2, eta2)
+                    f = vol * dw / r
                     l00 -= dx * f * dx
                     l01 -= dx * f * dy
                     l10 -= dy * f * dx
@@ -167,6 +181,7 @@ def renormalisation_loop(kernel):
             kinv[i, 1] = i01
             kinv[i, 2] = i10
             kinv[i, 3] = i11
+            lnorm[i] = nrm if nrm > 0.5 else 1.0
 
     return renormalisation
 

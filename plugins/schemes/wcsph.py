@@ -81,6 +81,10 @@ class WCSPHOptions(Options):
     gradient_correction: bool = Field(
         False, description="kernel-gradient correction (Bonet & Lok 1999) of the continuity "
         "and pressure terms; not summed in the reaction on rigid bodies")
+    viscous_normalisation: bool = Field(
+        False, description="divide the viscous term by its second moment on the particle "
+        "arrangement (exact Laplacian of a quadratic field on a lattice); not summed in the "
+        "reaction on rigid bodies")
     viscous_eta: float = Field(
         0.1, gt=0.0, le=0.5,
         description="eta / h of the r^2 + eta^2 that keeps the viscous and artificial-"
@@ -132,8 +136,8 @@ class WCSPH(Scheme):
             st.append(Stage(WALLS, ("boundary plugin",)))
         if needs.strain_rate:
             st.append(Stage(STRAIN_RATE, ("velocity_gradient", "rheology")))
-        if options.gradient_correction:
-            st.append(Stage(CORRECTION, ("renormalisation_matrix",)))
+        if options.gradient_correction or options.viscous_normalisation:
+            st.append(Stage(CORRECTION, ("renormalisation_matrix", "laplacian_moment")))
         st.append(Stage(FORCES, cls._terms(options, needs), f"{evals} evaluation(s) per step"))
         if options.transport_velocity > 0:
             st.append(Stage(TRANSPORT, ("transport_stress", "transport_background")))
@@ -171,8 +175,8 @@ class WCSPH(Scheme):
             "pos_start", "vel_start", "rho_start")
         if options.transport_velocity > 0:
             extra = (*extra, "dvel", "acc_bg")
-        if options.gradient_correction:
-            extra = (*extra, "kinv")
+        if options.gradient_correction or options.viscous_normalisation:
+            extra = (*extra, "kinv", "lnorm")
         return ("acc", "drho", *extra)
 
     def __init__(self, options: WCSPHOptions, sim) -> None:
@@ -196,10 +200,12 @@ class WCSPH(Scheme):
         self._forces = force_loop(sim.kernel, needs.viscous, options.artificial_viscosity > 0,
                                   options.delta > 0, self.wall_continuity,
                                   self.body_terms(options, needs),
-                                  corrected=options.gradient_correction)
+                                  corrected=options.gradient_correction,
+                                  normalised=options.viscous_normalisation and needs.viscous)
         self._renormalise = (renormalisation_loop(sim.kernel) if self.runs(CORRECTION)
                              else None)
         self._kinv_dummy = np.zeros((1, 4))
+        self._lnorm_dummy = np.ones(1)
         self._mu_dummy = np.zeros(1)
         self.eta2 = (options.viscous_eta * sim.h) ** 2
         self._shift = None
@@ -238,18 +244,19 @@ class WCSPH(Scheme):
             self.ran(STRAIN_RATE)
             sim.viscosity.update(vwall)
         nb = sim.neighbors
-        kinv = self._kinv_dummy
+        kinv, lnorm = self._kinv_dummy, self._lnorm_dummy
         if self._renormalise is not None:
             self.ran(CORRECTION)
             self._renormalise(ps.pos, ps.rho, ps.m, ps.kind, nb.start, nb.index, sim.h, nb.px,
-                              nb.py, ps.kinv)
-            kinv = ps.kinv
+                              nb.py, self.eta2, ps.kinv, ps.lnorm)
+            kinv, lnorm = ps.kinv, ps.lnorm
         self.ran(FORCES)
         mu = ps.mu if sim.needs.viscous else self._mu_dummy
         self._forces(ps.pos, ps.vel, vwall, ps.rho, ps.p, ps.m, mu, ps.kind, ps.material,
                      nb.start, nb.index,
                      sim.h, nb.px, nb.py, self.eta2, self.options.artificial_viscosity, self.c0,
-                     self.options.delta, sim.gravity[0], sim.gravity[1], ps.acc, ps.drho, kinv)
+                     self.options.delta, sim.gravity[0], sim.gravity[1], ps.acc, ps.drho, kinv,
+                     lnorm)
         if self._transport is not None:
             self.ran(TRANSPORT)
             self._transport(ps.pos, ps.vel, ps.dvel, ps.rho, ps.m, ps.kind, nb.start, nb.index,

@@ -189,6 +189,20 @@ def inverse_renormalisation(l00, l01, l10, l11):
     return 1.0, 0.0, 0.0, 1.0
 
 
+@register_jitable
+def laplacian_moment(vol_b, rdw, r2, eta2):
+    """Share of b in n_a = -(1/2) sum_b V_b (r_ab . grad_a W_ab) r_ab^2 / (r_ab^2 + eta^2)
+    (dimensionless): the second moment that the viscous terms (:func:`viscous_mass`) give a
+    quadratic field, u_a - u_b = -grad u . r_ab - r_ab . H . r_ab / 2 with an isotropic
+    arrangement, so that sum_b K u_ab = nu n_a tr H. It is 1 in the continuum; on a lattice
+    at h = 1.5 dx (Wendland C2) n_a = 0.997 without eta and 0.985 with eta = 0.1 h, at every
+    resolution, and dividing the viscous term by it (a scalar renormalisation of the
+    Laplacian in the spirit of Bonet & Lok 1999; Fatehi & Manzari 2011, Comput. Math. Appl.
+    61:482-498) removes the resolution-independent bias of eta and of the lattice sum.
+    ``rdw`` 1/m^2, ``r2`` and ``eta2`` m^2, ``vol_b`` m^2."""
+    return -0.5 * vol_b * rdw * r2 / (r2 + eta2)
+
+
 # -- transport velocity ------------------------------------------------------------------------
 @register_jitable
 def transport_background(m_a, vol_a, vol_b, pb):
