@@ -123,3 +123,24 @@ def test_shifting_velocity_moves_as_plain_shifting_and_carries_the_velocity(exam
     want = np.column_stack([dudx * dr[:, 0] + dudy * dr[:, 1], dvdx * dr[:, 0] + dvdy * dr[:, 1]])
     got = carried.particles.vel - u0
     assert np.abs(got - want).max() < 0.05 * np.abs(want).max()
+
+
+# -- convergence (issue 13, target 1) ------------------------------------------------------
+def test_decay_error_shrinks_from_l25_to_l50(examples, tmp_path):
+    """examples/taylor_green.toml (shifting with the velocity carried, gradient correction,
+    normalised viscous term), Re 100, two decay times: the energy error falls from L/25 to
+    L/50 at an observed order >= 1.2 (measured 1.45: 4.30 % and 1.58 %, the table of
+    docs/validation/taylor_green.md), L/50 within 2 %, and the mean density stays within
+    0.1 % of rho0 (measured +0.023 % and -0.010 %; +1.4 % and +1.0 % without the gradient
+    correction)."""
+    err = {}
+    for n in (25, 50):
+        ds = run_tg(examples, tmp_path, n, 100.0)
+        assert ds.attrs["status"] == "completed"
+        err[n] = energy_error(ds, 100.0)
+        fluid = ds.kind.values == 0 if ds.kind.dtype.kind in "iu" else ds.kind.values == "fluid"
+        assert abs(float(ds.rho.isel(time=-1).values[fluid].mean()) - 1.0) < 1e-3
+    order = math.log2(err[25] / err[50])
+    print(f"\nL/25 {100 * err[25]:.3f} %, L/50 {100 * err[50]:.3f} %, order {order:.2f}")
+    assert order >= 1.2
+    assert err[50] < 0.02

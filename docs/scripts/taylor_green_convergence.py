@@ -3,14 +3,16 @@ dx = L/25, L/50, L/100, its observed orders, and (``--long``) the energy and den
 over ten decay times at L/100 (issue 13, target 1).
 
     python docs/scripts/taylor_green_convergence.py [--res 25 50 100] [--re 100 1000]
-        [--set scheme.shifting=0.0 ...] [--long] [--write]
+        [--set scheme.shifting=0.0 ...] [--long | --only-long] [--cache DIR] [--write]
 
 Runs examples/taylor_green.toml with the given overrides (TOML values). The error of a run
 is the largest |E - E_exact| / E_exact over the probe samples in (0, T], E the mean kinetic
 energy per unit mass and E_exact = 0.25 exp(-16 pi^2 t / Re)
 (:func:`sphkit.reference.analytic.taylor_green_kinetic_energy`); one decay time of the energy
 is Re / (16 pi^2) s (U = L = 1). The observed order between successive resolutions is
-log2(e_coarse / e_fine). Without ``--write`` it prints the table only; with it, it writes
+log2(e_coarse / e_fine). ``--cache DIR`` keeps each finished run there and reuses it, so
+the runs can be spread over several invocations (one per resolution, say) before one with
+``--write``. Without ``--write`` it prints the table only; with it, it writes
 docs/validation/taylor_green.md, taylor_green.json and taylor_green.png. The L/100 run is
 10 000 particles; at Re 1000 two decay times are 12.7 s of flow, the longest runs.
 """
@@ -18,6 +20,7 @@ docs/validation/taylor_green.md, taylor_green.json and taylor_green.png. The L/1
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import math
 import tempfile
@@ -38,6 +41,24 @@ OUT = ROOT / "docs" / "validation"
 def decay_time(re: float) -> float:
     """One e-folding time of the mean kinetic energy, Re / (16 pi^2) s (U = L = 1)."""
     return re / (16.0 * math.pi**2)
+
+
+def cached_case(n: int, re: float, decays: float, tmp: Path, extra: dict,
+                cache: Path | None) -> dict:
+    """:func:`run_case`, or its result stored in ``cache`` by an earlier invocation with the
+    same resolution, Reynolds number, duration, overrides and example file (so the runs of
+    one page can be made by several processes; the page is written from the same results)."""
+    if cache is None:
+        return run_case(n, re, decays, tmp, extra)
+    key = json.dumps([n, re, decays, extra, EXAMPLE.read_text()], sort_keys=True)
+    name = f"tg_{n}_{re:g}_{decays:g}_{hashlib.sha256(key.encode()).hexdigest()[:12]}.json"
+    path = cache / name
+    if path.exists():
+        return json.loads(path.read_text())
+    c = run_case(n, re, decays, tmp, extra)
+    cache.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(c))
+    return c
 
 
 def run_case(n: int, re: float, decays: float, tmp: Path, extra: dict) -> dict:
@@ -70,6 +91,73 @@ def orders(cases: list[dict]) -> list[float]:
     """log2(e_coarse / e_fine) between successive resolutions (each a halving of dx)."""
     return [math.log(a["error"] / b["error"]) / math.log(b["n"] / a["n"])
             for a, b in zip(cases[:-1], cases[1:], strict=True)]
+
+
+#: the corrections whose cost ``--cost`` measures, each against the example without all
+#: three of its corrections ("none")
+COST_VARIANTS = {
+    "none": {"scheme.gradient_correction": False, "scheme.viscous_normalisation": False,
+             "scheme.shifting_velocity": False},
+    "gradient_correction": {"scheme.gradient_correction": True,
+                            "scheme.viscous_normalisation": False,
+                            "scheme.shifting_velocity": False},
+    "viscous_normalisation": {"scheme.gradient_correction": False,
+                              "scheme.viscous_normalisation": True,
+                              "scheme.shifting_velocity": False},
+    "shifting_velocity": {"scheme.gradient_correction": False,
+                          "scheme.viscous_normalisation": False,
+                          "scheme.shifting_velocity": True},
+    "all three (the example)": {},
+    "transport_velocity 1, no shifting": {
+        "scheme.gradient_correction": False, "scheme.viscous_normalisation": False,
+        "scheme.shifting_velocity": False, "scheme.shifting": 0.0,
+        "scheme.transport_velocity": 1.0},
+}
+
+
+def cost(n: int, end: float, rounds: int, tmp: Path) -> dict[str, list[float]]:
+    """Particle-steps per wall second of each :data:`COST_VARIANTS` at dx = 1/n to ``end`` s,
+    the variants alternated ``rounds`` times after one warm-up round (compilation)."""
+    out: dict[str, list[float]] = {k: [] for k in COST_VARIANTS}
+    for r in range(rounds + 1):
+        for name, over in COST_VARIANTS.items():
+            ds = sphkit.run(EXAMPLE, output=tmp / "cost.nc", overrides={
+                "scene.dx": 1.0 / n, "run.end_time": end, "run.output_interval": end,
+                "run.progress": False, **over})
+            rate = ds.sizes["particle"] * int(ds.attrs["steps"]) / float(ds.attrs["wall_time"])
+            if r > 0:
+                out[name].append(rate)
+    return out
+
+
+def lattice_viscosity_bias(n: int, h_over_dx: float = 1.5,
+                           eta: float = 0.1) -> tuple[float, float]:
+    """Relative error of the effective viscosity that the viscous term (21) gives the
+    Taylor-Green mode on the undisturbed lattice at dx = 1/n (Wendland C2), plain and divided
+    by its Laplacian moment (``viscous_normalisation``): the eigenvalue
+    sum_b V K_b (1 - cos(k x_b) cos(k y_b)) / nu over the lattice neighbours, against -2 k^2."""
+    from sphkit.engine.registry import get_registry
+    from sphkit.sph import terms
+    from sphkit.sph.kernel_ops import kernel_ops
+
+    ops = kernel_ops(get_registry().get("kernel", "wendland_c2"))
+    dx = 1.0 / n
+    h = h_over_dx * dx
+    g = np.arange(-4, 5) * dx
+    d = np.array(np.meshgrid(g, g)).reshape(2, -1).T
+    r = np.hypot(d[:, 0], d[:, 1])
+    keep = (r > 0) & (r < 2 * h)
+    d, r = d[keep], r[keep]
+    rdw = np.array([ops.dwdr(x, h) * x for x in r])
+    eta2 = (eta * h) ** 2
+    k = 2 * math.pi
+    # viscous_mass with rho = 1, m = dx^2, mu_a = mu_b = nu = 1
+    kab = 4.0 * dx * dx * 2.0 * rdw / (4.0 * (r * r + eta2))
+    lam = float(np.sum(kab * (1.0 - np.cos(k * d[:, 0]) * np.cos(k * d[:, 1]))))
+    moment = float(sum(terms.laplacian_moment(dx * dx, a, x * x, eta2)
+                       for a, x in zip(rdw, r, strict=True)))
+    plain = -lam / (2 * k * k) - 1.0
+    return plain, (plain + 1.0) / moment - 1.0
 
 
 def parse_set(items: list[str]) -> dict:
@@ -144,7 +232,20 @@ def page(results: dict[str, list[dict]], long: dict | None, settings: dict) -> s
              "exp(-16 pi^2 t / Re); a decay time is Re / (16 pi^2) s. Observed order: "
              "log2 of the ratio of the errors at successive resolutions. Densities at the end "
              "of the run, relative to rho0 = 1.", "", *table(results), "",
-             "![Taylor-Green convergence](taylor_green.png)", ""]
+             "![Taylor-Green convergence](taylor_green.png)", "",
+             "## Why the plain viscous term cannot converge", "",
+             "The viscous term (21) with eta = 0.1 h on the undisturbed lattice (Wendland C2, "
+             "h = 1.5 dx), its effective viscosity for the Taylor-Green mode against nu; the "
+             "energy error after two decay times is about -2 x this (a viscosity 1 % low "
+             "leaves 2 % too much energy). Plain, it tends to a floor of -1.5 % (eta and the "
+             "lattice sum, both fixed at fixed h / dx); divided by its moment "
+             "(`viscous_normalisation`) only the kernel's smoothing error is left, second "
+             "order:", "",
+             "| dx | plain (21) | normalised |", "|---|---|---|"]
+    for n in (25, 50, 100, 200):
+        plain, normalised = lattice_viscosity_bias(n)
+        lines.append(f"| L/{n} | {100 * plain:+.3f} % | {100 * normalised:+.3f} % |")
+    lines.append("")
     if long:
         lines += ["## Ten decay times", "",
                   f"Re {long['re']:g}, L/{long['n']}, to t = {long['end_time']:.3f} s: the largest "
@@ -162,15 +263,29 @@ def main() -> None:
     ap.add_argument("--set", nargs="*", default=[], help="overrides key=value (TOML values)")
     ap.add_argument("--long", action="store_true", help="also 10 decay times at the finest dx")
     ap.add_argument("--write", action="store_true", help="write the docs page, JSON and PNG")
+    ap.add_argument("--cache", type=Path, default=None,
+                    help="directory of finished runs to reuse (and to store new ones in)")
+    ap.add_argument("--only-long", action="store_true", help="run the ten decay times only")
+    ap.add_argument("--cost", type=int, default=0, metavar="ROUNDS",
+                    help="only measure particle-steps/s of each correction at L/50, alternated")
     args = ap.parse_args()
+    if args.cost:
+        with tempfile.TemporaryDirectory() as tmp:
+            rates = cost(50, 0.05, args.cost, Path(tmp))
+        base = float(np.median(rates["none"]))
+        for name, r in rates.items():
+            med = float(np.median(r))
+            print(f"{name}: median {med:.4g} particle-steps/s ({med / base:.2f} x none), "
+                  "rounds " + ", ".join(f"{x:.4g}" for x in r))
+        return
     extra = parse_set(args.set)
     results: dict[str, list[dict]] = {}
     long = None
     with tempfile.TemporaryDirectory() as tmp:
-        for re in args.re:
+        for re in [] if args.only_long else args.re:
             cases = []
             for n in args.res:
-                c = run_case(n, re, 2.0, Path(tmp), extra)
+                c = cached_case(n, re, 2.0, Path(tmp), extra, args.cache)
                 cases.append(c)
                 print(f"Re {re:g} L/{n}: error {100 * c['error']:.3f} % (end "
                       f"{100 * c['final_error']:+.3f} %), density drift "
@@ -180,8 +295,8 @@ def main() -> None:
             results[f"{re:g}"] = cases
             print(f"Re {re:g} observed orders: " + ", ".join(f"{o:.2f}" for o in orders(cases)),
                   flush=True)
-        if args.long:
-            long = run_case(args.res[-1], args.re[0], 10.0, Path(tmp), extra)
+        if args.long or args.only_long:
+            long = cached_case(args.res[-1], args.re[0], 10.0, Path(tmp), extra, args.cache)
             print(f"10 decay times, Re {args.re[0]:g} L/{args.res[-1]}: error "
                   f"{100 * long['error']:.2f} %, density drift "
                   f"{100 * long['mean_density_drift']:+.4f} %", flush=True)
