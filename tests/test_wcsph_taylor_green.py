@@ -144,3 +144,24 @@ def test_decay_error_shrinks_from_l25_to_l50(examples, tmp_path):
     print(f"\nL/25 {100 * err[25]:.3f} %, L/50 {100 * err[50]:.3f} %, order {order:.2f}")
     assert order >= 1.2
     assert err[50] < 0.02
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason=(
+    "issue 13 target 1 not reached by wcsph: Re 100 order 1.45 from L/25 to L/50 (4.30 % "
+    "and 1.58 %, below 1.5); see docs/validation/taylor_green.md for L/100 and Re 1000"))
+def test_issue_13_target_1(examples, tmp_path):
+    """The full target: at Re 100 and Re 1000 the energy error over two decay times falls at
+    an observed order >= 1.5 over L/25, L/50, L/100 and is <= 0.5 % at L/100; at L/100 and
+    Re 100 the energy over ten decay times stays within 2 % of exact and the mean density
+    within 0.1 % of rho0."""
+    for re in (100.0, 1000.0):
+        err = [energy_error(run_tg(examples, tmp_path, n, re), re) for n in (25, 50, 100)]
+        orders = [math.log2(a / b) for a, b in zip(err[:-1], err[1:], strict=True)]
+        print(f"\nRe {re:g}: errors {err}, orders {orders}")
+        assert min(orders) >= 1.5
+        assert err[-1] <= 0.005
+    ds = run_tg(examples, tmp_path, 100, 100.0, decays=10.0)
+    assert energy_error(ds, 100.0) <= 0.02
+    fluid = ds.kind.values == 0 if ds.kind.dtype.kind in "iu" else ds.kind.values == "fluid"
+    assert abs(float(ds.rho.isel(time=-1).values[fluid].mean()) - 1.0) <= 1e-3
