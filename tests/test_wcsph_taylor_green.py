@@ -148,8 +148,9 @@ def test_decay_error_shrinks_from_l25_to_l50(examples, tmp_path):
 
 @pytest.mark.slow
 @pytest.mark.xfail(strict=True, reason=(
-    "issue 13 target 1 not reached by wcsph: Re 100 order 1.45 from L/25 to L/50 (4.30 % "
-    "and 1.58 %, below 1.5); see docs/validation/taylor_green.md for L/100 and Re 1000"))
+    "issue 13 target 1 not reached by wcsph (docs/validation/taylor_green.md): Re 100 "
+    "4.30 %, 1.58 %, 0.68 % at L/25, L/50, L/100 (orders 1.45, 1.22); Re 1000 2.23 %, "
+    "0.98 % at L/25, L/50 (1.19); ten decay times at L/50 6.4 %"))
 def test_issue_13_target_1(examples, tmp_path):
     """The full target: at Re 100 and Re 1000 the energy error over two decay times falls at
     an observed order >= 1.5 over L/25, L/50, L/100 and is <= 0.5 % at L/100; at L/100 and

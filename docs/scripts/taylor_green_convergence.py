@@ -223,6 +223,33 @@ def figure(results: dict[str, list[dict]], long: dict | None, path: Path) -> Non
     fig.savefig(path, dpi=110)
 
 
+def verdicts(results: dict[str, list[dict]], long: dict | None) -> list[str]:
+    """The page's lines against issue 13's target 1, from the results."""
+    lines = ["Against the target (order >= 1.5 over L/25, L/50, L/100 and <= 0.5 % at L/100, "
+             "at Re 100 and 1000; ten decay times within 2 % at L/100; density drift <= "
+             "0.1 %):", ""]
+    for re, cases in results.items():
+        ords = orders(cases)
+        last = cases[-1]
+        text = (f"- Re {re}: orders " + ", ".join(f"{o:.2f}" for o in ords)
+                + f"; {100 * last['error']:.3f} % at L/{last['n']}")
+        met = len(cases) >= 3 and cases[-1]["n"] >= 100 and min(ords) >= 1.5 and (
+            last["error"] <= 0.005)
+        text += " (met)." if met else " (not met"
+        if not met and last["n"] < 100:
+            text += f": no run finer than L/{last['n']} on this page"
+        lines.append(text + ("" if met else ")."))
+    drift = max(abs(c["mean_density_drift"]) for cases in results.values() for c in cases)
+    lines.append(f"- Largest mean density drift over these runs: {100 * drift:.4f} % "
+                 f"({'met' if drift <= 1e-3 else 'not met'}).")
+    if long:
+        ok = long["error"] <= 0.02 and long["n"] >= 100
+        lines.append(f"- Ten decay times at L/{long['n']}: {100 * long['error']:.2f} % "
+                     f"({'met' if ok else 'not met'}"
+                     + ("" if long["n"] >= 100 else "; the target is at L/100") + ").")
+    return [*lines, ""]
+
+
 def page(results: dict[str, list[dict]], long: dict | None, settings: dict,
          command: str) -> str:
     lines = ["# Taylor-Green vortex: convergence of wcsph", "",
@@ -235,7 +262,7 @@ def page(results: dict[str, list[dict]], long: dict | None, settings: dict,
              "exp(-16 pi^2 t / Re); a decay time is Re / (16 pi^2) s. Observed order: "
              "log2 of the ratio of the errors at successive resolutions. Densities at the end "
              "of the run, relative to rho0 = 1.", "", *table(results), "",
-             "![Taylor-Green convergence](taylor_green.png)", "",
+             "![Taylor-Green convergence](taylor_green.png)", "", *verdicts(results, long),
              "## Why the plain viscous term cannot converge", "",
              "The viscous term (21) with eta = 0.1 h on the undisturbed lattice (Wendland C2, "
              "h = 1.5 dx), its effective viscosity for the Taylor-Green mode against nu; the "
