@@ -58,7 +58,11 @@ def test_wcsph_taylor_green_cfl_067_is_flagged(examples, tmp_path):
     density error of 92 % and a kinetic energy 7.9x its initial value (energy created 280x
     E_0, most of it elastic), flagged from t = 0.3 s; at cfl 0.25 the kinetic energy decays
     and nothing is flagged."""
-    over = {"scene.dx": 0.04, "run.end_time": 0.6, "run.output_interval": 0.1}
+    over = {"scene.dx": 0.04, "run.end_time": 0.6, "run.output_interval": 0.1,
+            # the example as measured for docs/health.md, before its convergence corrections
+            # (with them the cfl 0.67 run ends in a speed blow-up instead)
+            "scheme.gradient_correction": False, "scheme.viscous_normalisation": False,
+            "scheme.shifting_velocity": False}
     clean = run(examples, "taylor_green", tmp_path / "clean.nc", **over)
     assert clean.attrs["status"] == "completed"
     assert np.all(np.diff(clean.energy_kinetic.values) < 0)
