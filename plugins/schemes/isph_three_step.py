@@ -23,6 +23,13 @@ from pydantic import Field
 from sphkit.api.errors import ConfigError, SolverError
 from sphkit.api.particles import BODY, FLUID, WALL
 from sphkit.api.plugins import WALL_EXTRAPOLATED, Needs, Options, Requirement, Scheme, Stage
+from sphkit.sph.stability import (
+    acceleration_limit,
+    advective_limit,
+    finite,
+    monaghan_viscosity,
+    viscous_limit,
+)
 from sphkit.sph.terms import MomentumTerms
 from sphkit_plugins.schemes._isph_loops import (
     EXTRAPOLATION_ROW,
@@ -450,32 +457,60 @@ class ISPHThreeStep(Scheme):
         a = np.asarray(sim.gravity, dtype=float) - grad[fluid]
         return float(np.sqrt(np.max(np.sum(a * a, axis=1))))
 
-    def time_step(self) -> float:
-        """dt = alpha min(h / u_max, h^2 rho / mu_max, sqrt(h / a_max)) (eqs. 45-47; a_max is
-        the largest fluid acceleration of the last step, at least |g|; before the first step
-        that of the initial pressure)."""
+    def time_step_limits(self) -> dict[str, float]:
+        """alpha h / u_max (advective), alpha sqrt(h / a_max) (acceleration; a_max is the
+        largest fluid acceleration of the last step, at least |g|; before the first step
+        that of the initial pressure), alpha h^2 / nu_max (viscous, nu_max including the
+        artificial viscosity's equivalent alpha_art h c / 8) (eqs. 45-47), and
+        ``max_dt`` when set; with none finite (a fluid at rest without gravity or
+        viscosity), alpha h / U of the scene's velocity scale U."""
         sim = self.sim
         ps = sim.particles
         h = sim.h
-        fluid = ps.indices(FLUID)
-        vmax = max_norm(ps.vel, fluid)
-        dt = math.inf
-        if vmax > 0:
-            dt = h / vmax
+        alpha = self.options.alpha
+        vmax = max_norm(ps.vel, ps.indices(FLUID))
         a = max(float(np.hypot(*sim.gravity)), self._amax)
-        if a > 0:
-            dt = min(dt, math.sqrt(h / a))
         nu = sim.viscosity.max_kinematic() if sim.viscosity is not None else 0.0
-        nu += self.options.artificial_viscosity * self.c_art * h / 8.0  # its 2D equivalent
-        if nu > 0:
-            dt = min(dt, h * h / nu)
-        dt *= self.options.alpha
-        if self.options.max_dt is not None:
-            dt = min(dt, self.options.max_dt)
-        if not math.isfinite(dt):
-            dt = self.options.alpha * h / max(sim.setup.velocity_scale, 1e-12)
+        nu += self.numerical_viscosity()
+        # alpha times the bare limits, in the order of operations the step always used
+        limits = finite({"advective (alpha)": alpha * advective_limit(1.0, h, vmax),
+                         "acceleration": alpha * acceleration_limit(1.0, h, a),
+                         "viscous": alpha * viscous_limit(1.0, h, nu),
+                         "scheme.max_dt": self.options.max_dt or math.inf})
+        if not limits:
+            limits["at rest: alpha h / U"] = advective_limit(
+                alpha, h, max(sim.setup.velocity_scale, 1e-12))
+        return limits
+
+    def time_step(self) -> float:
+        """The smallest of :meth:`time_step_limits`, kept for the step that uses it."""
+        limits = self.time_step_limits()
+        name = min(limits, key=limits.__getitem__)
+        dt = self.advancing_step(limits[name], name)
         self._dt_proposed = dt
         return dt
+
+    def numerical_viscosity(self) -> float:
+        """The artificial viscosity's kinematic equivalent alpha_art h c / 8 (2D), m^2/s."""
+        return monaghan_viscosity(self.options.artificial_viscosity, self.sim.h, self.c_art)
+
+    def plan_notes(self) -> list[str]:
+        o = self.options
+        if o.density == "summation":
+            dens = "density: kernel summation at x* (no relaxation or filter)"
+        else:
+            filt = (f"Shepard filter every {o.density_filter} step(s)" if o.density_filter
+                    else "no Shepard filter")
+            dens = (f"density: continuity, scheme.density_relaxation = "
+                    f"{o.density_relaxation:g} (share of the density error carried into "
+                    f"rho*), scheme.density_filter = {o.density_filter} ({filt})")
+        notes = [dens]
+        if self.shift_coef:
+            notes.append(f"particle shifting A = {self.shift_coef:g}")
+        if o.artificial_viscosity:
+            notes.append(f"artificial viscosity alpha = {o.artificial_viscosity:g} with c = "
+                         f"{self.c_art:.4g} m/s")
+        return notes
 
     def speed_limit(self) -> float:
         return self.options.speed_limit_factor * max(self.sim.setup.velocity_scale, 1e-12)

@@ -4,12 +4,12 @@ and delta-SPH, kick-drift-kick (one force evaluation per step) or two-stage symp
 
 from __future__ import annotations
 
-import math
 from typing import Literal
 
 import numpy as np
 from pydantic import Field
 
+from sphkit.api.errors import ConfigError
 from sphkit.api.particles import FLUID
 from sphkit.api.plugins import (
     WALL_CONTINUITY,
@@ -19,6 +19,13 @@ from sphkit.api.plugins import (
     Requirement,
     Scheme,
     Stage,
+)
+from sphkit.sph.stability import (
+    acceleration_limit,
+    acoustic_limit,
+    finite,
+    monaghan_viscosity,
+    viscous_limit,
 )
 from sphkit.sph.terms import MomentumTerms
 from sphkit_plugins.schemes._wcsph_loops import (
@@ -142,6 +149,7 @@ class WCSPH(Scheme):
         needs = sim.needs
         setup = sim.setup
         self.c0 = float(options.sound_speed or options.sound_speed_factor * setup.velocity_scale)
+        self._check_sound_speed(sim)
         self.B = sim.rho0 * self.c0**2 / options.gamma
         boundary = type(sim.boundary)
         self.wall_continuity = WALL_CONTINUITY in boundary.capabilities
@@ -160,6 +168,21 @@ class WCSPH(Scheme):
         self.eta2 = (0.1 * sim.h) ** 2
         self._shift = shift_gradient_loop(sim.kernel) if self.runs(SHIFTING) else None
         self.evaluations = 0
+
+    def _check_sound_speed(self, sim) -> None:
+        """Refuse a sound speed at or below the fastest fluid particle at the start (Mach >=
+        1: the first state check would call it a blow-up, since the bound is c0)."""
+        ps = sim.particles
+        fluid = ps.kind == FLUID
+        vmax = float(np.sqrt(np.max(np.einsum("ij,ij->i", ps.vel[fluid], ps.vel[fluid]),
+                                    initial=0.0)))
+        if self.c0 <= vmax:
+            how = ("scheme.sound_speed" if self.options.sound_speed is not None else
+                   "scheme.sound_speed_factor x the scene's velocity scale")
+            raise ConfigError(
+                f"{how} gives c0 = {self.c0:.4g} m/s, not above the fastest initial fluid "
+                f"speed {vmax:.4g} m/s (Mach >= 1); wcsph needs c0 of about 10x the flow's "
+                "speeds: raise scheme.sound_speed or scheme.sound_speed_factor")
 
     # -- pieces ------------------------------------------------------------------------------
     def _eos(self) -> None:
@@ -207,19 +230,57 @@ class WCSPH(Scheme):
                           0.0)
         self._evaluate()
 
-    def time_step(self) -> float:
+    def time_step_limits(self) -> dict[str, float]:
+        """The limits (s) the step is the smallest of (the base class's ``time_step``):
+        acoustic CFL cfl h / (c0 + u_max), force force_factor sqrt(h / |a|_max) (|a| from
+        the last force evaluation) and viscous viscous_factor h^2 / nu_max, the last with
+        the physical viscosity only (as Monaghan's alpha enters no limit)."""
         sim = self.sim
         ps = sim.particles
         h = sim.h
+        o = self.options
         vmax, amax = max_speed_and_acceleration(ps.vel, ps.acc, ps.kind)
-        dt = self.options.cfl * h / (self.c0 + vmax)
-        if amax > 0:
-            dt = min(dt, self.options.force_factor * math.sqrt(h / amax))
-        if sim.viscosity is not None:
-            nu = sim.viscosity.max_kinematic()
-            if nu > 0:
-                dt = min(dt, self.options.viscous_factor * h * h / nu)
-        return dt
+        nu = sim.viscosity.max_kinematic() if sim.viscosity is not None else 0.0
+        return finite({"acoustic CFL": acoustic_limit(o.cfl, h, self.c0, vmax),
+                       "force": acceleration_limit(o.force_factor, h, amax),
+                       "viscous": viscous_limit(o.viscous_factor, h, nu)})
+
+    def sound_speed(self) -> float:
+        return self.c0
+
+    def numerical_viscosity(self) -> float:
+        """Monaghan's artificial viscosity as a kinematic viscosity, alpha h c0 / 8 (2D)."""
+        return monaghan_viscosity(self.options.artificial_viscosity, self.sim.h, self.c0)
+
+    def plan_notes(self) -> list[str]:
+        o = self.options
+        if o.sound_speed is not None:
+            how = "scheme.sound_speed"
+        else:
+            how = (f"scheme.sound_speed_factor = {o.sound_speed_factor:g} x the scene's "
+                   f"velocity scale {self.sim.setup.velocity_scale:.4g} m/s")
+        return [f"sound speed c0 = {self.c0:.4g} m/s from {how}; Tait B = rho0 c0^2 / "
+                f"gamma, gamma = {o.gamma:g}"]
+
+    def plan_warnings(self) -> list[str]:
+        """A sound speed that cannot cross the scene's length scale within run.end_time
+        (zero or tiny gravity makes a gravity-driven scene's velocity scale, and so c0,
+        vanish): the pressure cannot respond within the run and the blow-up bound, c0, is
+        below any speed the flow may reach."""
+        sim = self.sim
+        end = float(sim.config.run.end_time)
+        L = float(sim.setup.length_scale)
+        if self.c0 * end >= L:
+            return []
+        how = ("scheme.sound_speed" if self.options.sound_speed is not None else
+               f"scheme.sound_speed_factor x the scene's velocity scale "
+               f"{sim.setup.velocity_scale:.3g} m/s, which a gravity-driven scene takes "
+               f"from gravity = {list(sim.config.gravity)} m/s^2")
+        return [f"sound speed c0 = {self.c0:.3g} m/s (from {how}) takes L / c0 = "
+                f"{L / self.c0:.3g} s to cross the scene's length scale L = {L:.3g} m, "
+                f"longer than run.end_time = {end:g} s: the pressure cannot respond within "
+                f"the run and the blow-up bound is {self.c0:.3g} m/s; set scheme.sound_speed "
+                "(m/s) to about 10x the speeds the flow will reach"]
 
     def step(self, dt: float) -> None:
         sim = self.sim

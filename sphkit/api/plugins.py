@@ -23,13 +23,16 @@ from typing import TYPE_CHECKING, Any, ClassVar, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
-from sphkit.api.errors import PluginError
+from sphkit.api.errors import InstabilityError, PluginError
 
 if TYPE_CHECKING:  # pragma: no cover
     from sphkit.api.probes import Probe
     from sphkit.api.state import Simulation
 
 KINDS = ("kernel", "rheology", "scheme", "boundary", "body", "scene")
+#: a time step below this fraction of ``run.end_time`` is time that does not advance (the
+#: run would need more than 1e12 steps): refused before a run and stopped during one
+DT_FLOOR_FRACTION = 1e-12
 
 
 class Options(BaseModel):
@@ -269,9 +272,63 @@ class Scheme(Plugin):
     def initialise(self) -> None:
         """Called once before the first step (initial pressure, wall state ...)."""
 
+    def time_step_limits(self) -> dict[str, float]:
+        """Each time-step limit of the scheme at the current state, in s, by name (e.g.
+        ``{"acoustic CFL": 1.2e-4, "viscous": 3e-2}``): what ``sphkit plan`` prints, the
+        smallest one binding. A scheme that declares them should compute its step from this
+        very dict (the default :meth:`time_step` does), so the plan states the formula the
+        step uses. {} (the default): not declared; the plan says so and the resource guard
+        asks :meth:`time_step` instead."""
+        return {}
+
     def time_step(self) -> float:
-        """The stable time step (s) for the current state."""
-        raise NotImplementedError
+        """The stable time step (s) for the current state. Default: the smallest of
+        :meth:`time_step_limits`, refused by :meth:`advancing_step` when time would not
+        advance."""
+        limits = self.time_step_limits()
+        if not limits:
+            raise NotImplementedError(
+                f"scheme {self.name!r} declares neither time_step() nor time_step_limits()")
+        name = min(limits, key=limits.__getitem__)
+        return self.advancing_step(limits[name], name)
+
+    def advancing_step(self, dt: float, limit: str = "") -> float:
+        """``dt`` (s), or an InstabilityError naming the step, the time and the limit when
+        it is below :data:`DT_FLOOR_FRACTION` x ``run.end_time`` or too small to change t:
+        time that does not advance is an error, not a loop."""
+        sim = self.sim
+        end = float(sim.config.run.end_time)
+        floor = DT_FLOOR_FRACTION * end
+        if dt >= floor and sim.t + dt > sim.t:
+            return dt
+        why = f" ({limit} limit)" if limit else ""
+        raise InstabilityError(
+            f"time does not advance at step {sim.step}, t = {sim.t:.6g} s: the time step of "
+            f"scheme {self.name!r} is dt = {dt:.4g} s{why}, below the floor "
+            f"{DT_FLOOR_FRACTION:g} x run.end_time = {floor:.4g} s",
+            step=sim.step, time=sim.t, particle=None, quantity="time step")
+
+    def sound_speed(self) -> float | None:
+        """The scheme's (artificial) sound speed c0 in m/s, None if it has none (an
+        incompressible scheme). ``sphkit plan`` states it with the Mach number."""
+        return None
+
+    def numerical_viscosity(self) -> float:
+        """The kinematic viscosity (m^2/s) the scheme's stabilisation adds to the physical
+        one, e.g. Monaghan's artificial viscosity alpha h c / 8 in 2D; 0 (the default) if
+        none. ``sphkit plan`` compares it with the physical viscosity."""
+        return 0.0
+
+    def plan_notes(self) -> list[str]:
+        """Settings that shape this run, one line each, for ``sphkit plan`` (e.g. how c0 is
+        chosen, a density filter). Default: none."""
+        return []
+
+    def plan_warnings(self) -> list[str]:
+        """Doubts about this run's settings at the current state, one sentence each naming
+        the setting (e.g. a sound speed too slow for the scene): printed by ``sphkit plan``
+        and warned at the start of a run (:mod:`sphkit.engine.limits`). Default: none."""
+        return []
 
     def step(self, dt: float) -> None:
         """Advance the simulation state by dt seconds."""

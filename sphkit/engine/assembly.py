@@ -13,6 +13,7 @@ anything.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -33,6 +34,9 @@ from sphkit.engine.config import Config
 from sphkit.engine.registry import Registry, get_registry
 from sphkit.sph.kernel_ops import kernel_ops
 from sphkit.sph.neighbors import NeighborList
+
+if TYPE_CHECKING:  # pragma: no cover
+    from sphkit.engine.limits import Assessment
 
 BASE_FIELDS = ("pos", "vel", "rho", "p", "m", "kind", "material", "id")
 #: fields of the engine's stages: the viscosity stage's and the body stage's
@@ -201,6 +205,9 @@ class Plan:
     h: float
     dx: float
     requirements: tuple[Requirement, ...] = ()
+    #: time-step limits, sound speed, speed bound, viscosities, schedule and cost estimates
+    #: at the start (:func:`sphkit.engine.limits.assess`); None if not asked for
+    limits: Assessment | None = None
 
     def __str__(self) -> str:
         c = self.config
@@ -241,22 +248,39 @@ class Plan:
             note = f"  ({st.note})" if st.note else ""
             lines.append(f"  {i}. {st.name}{terms}{note}")
         lines.append("allocated fields: " + ", ".join(self.fields))
+        if self.limits is not None:
+            lines += self.limits.lines()
         return "\n".join(lines)
 
 
-def plan(config: Config, registry: Registry | None = None) -> Plan:
-    """Decide stages and fields for a config; builds the scene geometry, nothing else. The
-    contract is checked as :func:`assemble` checks it."""
-    setup = build_scene(config)
-    needs = derive_needs(config, setup)
-    check_contract(config, needs, registry)
+def plan(config: Config, registry: Registry | None = None, limits: bool = True) -> Plan:
+    """Decide stages and fields for a config; the contract is checked as :func:`assemble`
+    checks it. With ``limits`` (the default, what ``sphkit plan`` prints) the simulation is
+    assembled and the scheme initialised (its first force evaluation, no step) to state the
+    time-step limits of the first step, the sound speed, the speed bound, the viscosities
+    and the run's cost (:func:`sphkit.engine.limits.assess`); the guards a run applies
+    (:func:`sphkit.engine.limits.check`) raise here too. Without it only the scene geometry
+    is built."""
+    assessment = None
+    if limits:
+        from sphkit.engine.limits import assess, check
+
+        sim = assemble(config, registry)
+        sim.scheme.initialise()
+        assessment = assess(sim)
+        check(assessment, sim)
+        setup, needs = sim.setup, sim.needs
+    else:
+        setup = build_scene(config)
+        needs = derive_needs(config, setup)
+        check_contract(config, needs, registry)
     stages = list(config.scheme.cls.stages(config.scheme.options, needs))
     counts = {name: 0 for name in KIND_NAMES}
     for b in setup.blocks:
         counts[b.kind] += len(b.pos)
     return Plan(config, needs, stages, fields_of(config, needs), counts,
                 h=config.kernel.h_over_dx * setup.dx, dx=setup.dx,
-                requirements=requirements(config, needs))
+                requirements=requirements(config, needs), limits=assessment)
 
 
 def _particles_from_blocks(config: Config, setup: SceneSetup) -> tuple[ParticleSet, dict]:

@@ -102,6 +102,24 @@ class HealthConfig(_Strict):
         "start (schemes that flag one)")
 
 
+class LimitsConfig(_Strict):
+    """[run.limits]: resource bounds past which a run is refused before it starts
+    (:mod:`sphkit.engine.limits`)."""
+
+    @model_validator(mode="before")
+    @classmethod
+    def _keys(cls, value: Any) -> Any:
+        _known_keys(cls, value, "[run.limits] (the resource guards)")
+        return value
+
+    max_output_gb: PositiveFloat = Field(
+        10.0, description="largest estimated output file, GB (1e9 bytes): frames x fields x "
+        "particles x 8 bytes plus probe samples")
+    max_steps_estimate: PositiveFloat = Field(
+        1e8, description="largest estimated number of steps, end_time / the initial dt plus "
+        "one per frame (run.max_steps, when set, caps the estimate)")
+
+
 class RunConfig(_Strict):
     """Time loop and output settings."""
 
@@ -123,6 +141,9 @@ class RunConfig(_Strict):
     health: HealthConfig = Field(
         default_factory=HealthConfig,
         description="health checks: per check off / warn / error and a bound")
+    limits: LimitsConfig = Field(
+        default_factory=LimitsConfig,
+        description="resource guards: largest estimated output and number of steps")
 
 
 class PluginChoice(BaseModel):

@@ -16,6 +16,7 @@ from sphkit.api.state import Simulation
 from sphkit.engine.assembly import assemble
 from sphkit.engine.config import Config
 from sphkit.engine.health import HealthMonitor
+from sphkit.engine.limits import guard
 from sphkit.engine.output import RunWriter
 from sphkit.engine.registry import Registry
 from sphkit.sph.jit import jit
@@ -205,6 +206,7 @@ def run_simulation(sim: Simulation, output: str | Path, progress: bool | None = 
     eps = 1e-9 * end
     frame_dt = cfg.output_interval
     probe_dt = cfg.probe_interval or cfg.output_interval
+    guard(sim)  # [run.limits], the time-step floor and the scheme's warnings, before any file
     writer = RunWriter(output, sim)
     scheme = sim.scheme
     status = "completed"

@@ -1,0 +1,45 @@
+"""Time-step limits and the viscosity of stabilisation terms: the formulas schemes step with
+and ``sphkit plan`` states (each scheme calls these from its ``time_step_limits``).
+
+All in SI units: h in m, speeds in m/s, accelerations in m/s^2, kinematic viscosities in
+m^2/s, time steps in s. A limit that does not apply (no speed, no viscosity) is ``inf``.
+"""
+
+from __future__ import annotations
+
+import math
+
+#: Monaghan's artificial viscosity alpha h c / K is a kinematic viscosity with K = 8 in 2D
+#: and 10 in 3D (Monaghan 2005, Rep. Prog. Phys. 68:1703-1759, section 4.2 ff.)
+MONAGHAN_DIVISOR = {2: 8.0, 3: 10.0}
+
+
+def acoustic_limit(factor: float, h: float, c0: float, vmax: float) -> float:
+    """factor h / (c0 + u_max): the acoustic CFL limit of a weakly-compressible scheme."""
+    return factor * h / (c0 + vmax)
+
+
+def advective_limit(factor: float, h: float, vmax: float) -> float:
+    """factor h / u_max (inf at rest): the advective CFL limit."""
+    return factor * h / vmax if vmax > 0 else math.inf
+
+
+def viscous_limit(factor: float, h: float, nu: float) -> float:
+    """factor h^2 / nu (inf for nu = 0): the explicit viscous diffusion limit."""
+    return factor * h * h / nu if nu > 0 else math.inf
+
+
+def acceleration_limit(factor: float, h: float, amax: float) -> float:
+    """factor sqrt(h / |a|_max) (inf for a = 0): the body-force / acceleration limit."""
+    return factor * math.sqrt(h / amax) if amax > 0 else math.inf
+
+
+def monaghan_viscosity(alpha: float, h: float, c: float, dim: int = 2) -> float:
+    """alpha h c / 8 (2D) or / 10 (3D), m^2/s: the kinematic viscosity equivalent to
+    Monaghan's artificial viscosity with coefficient alpha and speed c in a shear flow."""
+    return alpha * h * c / MONAGHAN_DIVISOR[dim]
+
+
+def finite(limits: dict[str, float]) -> dict[str, float]:
+    """The limits that apply (finite ones), in the order given."""
+    return {k: v for k, v in limits.items() if math.isfinite(v)}
