@@ -55,7 +55,8 @@ class Assessment:
     max_speed: float  # fastest fluid particle now, m/s
     speed_bound: float
     speed_bound_source: str
-    nu_physical: float | None  # smallest mu / rho over fluid particles, m^2/s; None: inviscid
+    #: smallest mu / rho_0 over fluid particles now, m^2/s (None: inviscid), and the largest
+    nu_physical: float | None
     nu_physical_max: float
     nu_numerical: float
     frames: float
@@ -188,7 +189,7 @@ def assess(sim: Simulation) -> Assessment:
     nu_min: float | None = None
     nu_max = 0.0
     if sim.viscosity is not None and fluid.any():
-        nu = ps.mu[fluid] / ps.rho[fluid]
+        nu = ps.mu[fluid] / sim.rho0[ps.material[fluid]]
         nu_min, nu_max = float(nu.min()), float(nu.max())
     nu_num = float(scheme.numerical_viscosity())
     end = float(run.end_time)
