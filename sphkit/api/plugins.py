@@ -30,9 +30,11 @@ if TYPE_CHECKING:  # pragma: no cover
     from sphkit.api.state import Simulation
 
 KINDS = ("kernel", "rheology", "scheme", "boundary", "body", "scene")
-#: a time step below this fraction of ``run.end_time`` is time that does not advance (the
-#: run would need more than 1e12 steps): refused before a run and stopped during one
-DT_FLOOR_FRACTION = 1e-12
+#: a time step below this fraction of ``run.end_time`` is time that does not advance:
+#: refused before a run and stopped during one. The runner lands a step on a frame time
+#: when it ends within 1e-9 end_time of it, so a smaller step would move the clock by more
+#: than the step; and the run would need more than 1e9 steps
+DT_FLOOR_FRACTION = 1e-9
 
 
 class Options(BaseModel):

@@ -246,17 +246,11 @@ def check(a: Assessment, sim: Simulation) -> None:
     """Refuse (ConfigError) a run whose time would not advance or whose estimated steps or
     output pass ``[run.limits]``, naming the setting that causes it."""
     run = sim.config.run
-    floor = DT_FLOOR_FRACTION * a.end_time
-    if not a.dt >= floor:
-        why = ""
-        if a.binding == "viscous" and run.dt is None:
-            why = (f"; the largest kinematic viscosity mu / rho at the start is "
-                   f"{a.nu_physical_max:.4g} m^2/s (the materials' rheology)")
-        raise ConfigError(
-            f"the first time step is dt = {a.dt:.4g} s ({a.dt_source}{why}), below the floor "
-            f"{DT_FLOOR_FRACTION:g} x run.end_time = {floor:.4g} s: time would not advance. "
-            "Allowed: a first step of at least that")
     lim = run.limits
+    why = ""
+    if a.binding == "viscous" and run.dt is None:
+        why = (f"; the largest kinematic viscosity mu / rho at the start is "
+               f"{a.nu_physical_max:.4g} m^2/s (the materials' rheology)")
     if a.steps > lim.max_steps_estimate:
         by_frames = a.frames - 1.0 > a.end_time / a.dt
         if by_frames:
@@ -266,11 +260,17 @@ def check(a: Assessment, sim: Simulation) -> None:
             cause = f"run.end_time = {a.end_time:g} s at run.dt = {run.dt:g} s"
         else:
             cause = (f"run.end_time = {a.end_time:g} s at the first time step "
-                     f"{a.dt:.4g} s ({a.dt_source})")
+                     f"{a.dt:.4g} s ({a.dt_source}{why})")
         raise ConfigError(
             f"{cause}: an estimated {a.steps:.4g} steps, more than run.limits."
             f"max_steps_estimate = {lim.max_steps_estimate:g}. Shorten run.end_time, set "
             "run.max_steps to stop earlier, or raise run.limits.max_steps_estimate")
+    floor = DT_FLOOR_FRACTION * a.end_time
+    if not a.dt >= floor:  # with run.max_steps, or a raised max_steps_estimate
+        raise ConfigError(
+            f"the first time step is dt = {a.dt:.4g} s ({a.dt_source}{why}), below the floor "
+            f"{DT_FLOOR_FRACTION:g} x run.end_time = {floor:.4g} s: time would not advance. "
+            "Allowed: a first step of at least that")
     if a.output_bytes > lim.max_output_gb * 1e9:
         if a.frame_bytes >= a.probe_bytes:
             cause = (f"run.output_interval = {run.output_interval:g} s gives {a.frames:.4g} "
