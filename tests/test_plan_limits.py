@@ -112,10 +112,12 @@ def test_speed_bound_from_run_max_speed(examples):
 
 
 def test_numerical_viscosity_warning_fires_on_the_dam_break(examples):
-    """alpha = 0.1: nu_art = 0.1 h c0 / 8 = 4.7e-3 m^2/s at L/12, 4700 x water's 1e-6."""
+    """alpha = 0.1: nu_art = 0.1 h c0 / 16 = 2.4e-3 m^2/s at L/12, 2400 x water's 1e-6 (half
+    of Monaghan's alpha h c / 8: the term damps approaching pairs only, half the pairs of a
+    shear flow; measured 0.49-0.53 by docs/scripts/numerical_viscosity.py)."""
     p = plan(cfg(examples, "dam_break"))
     lim = p.limits
-    assert lim.nu_numerical == pytest.approx(0.1 * p.h * lim.sound_speed / 8, rel=1e-12)
+    assert lim.nu_numerical == pytest.approx(0.1 * p.h * lim.sound_speed / 16, rel=1e-12)
     assert lim.nu_physical == pytest.approx(1e-6, rel=1e-12)
     assert len(lim.plan_warnings) == 1
     w = lim.plan_warnings[0]
@@ -130,14 +132,14 @@ TG = {"run.progress": False, "scene.dx": 0.05, "run.end_time": 0.1,
       "run.output_interval": 0.1}
 
 
-@pytest.mark.parametrize("alpha, fires", [(0.0, False), (0.01, False), (0.1, True)])
+@pytest.mark.parametrize("alpha, fires", [(0.0, False), (0.02, False), (0.03, True)])
 def test_numerical_viscosity_warning_threshold_on_taylor_green(examples, alpha, fires):
-    """Re = 100 (nu = 0.01 m^2/s), c0 = 10 m/s, h = 0.075 m: nu_art = alpha h c0 / 8 is
-    0, 9.4e-4 (0.094 nu, below the 0.1 threshold) and 9.4e-3 m^2/s (0.94 nu)."""
+    """Re = 100 (nu = 0.01 m^2/s), c0 = 10 m/s, h = 0.075 m: nu_art = alpha h c0 / 16 is
+    0, 9.4e-4 (0.094 nu, below the 0.1 threshold) and 1.4e-3 m^2/s (0.14 nu, above)."""
     p = plan(sphkit.load_config(examples / "taylor_green.toml", overrides={
         **TG, "scheme.artificial_viscosity": alpha}))
     lim = p.limits
-    assert lim.nu_numerical == pytest.approx(alpha * 0.075 * 10.0 / 8, rel=1e-12, abs=0)
+    assert lim.nu_numerical == pytest.approx(alpha * 0.075 * 10.0 / 16, rel=1e-12, abs=0)
     assert (lim.nu_numerical > NUMERICAL_VISCOSITY_RATIO * 0.01) is fires
     assert bool(lim.plan_warnings) is fires
     assert ("the physical viscosity is not resolved" in str(p)) is fires
@@ -200,3 +202,26 @@ density = 1000.0
     assert p.limits.limits == {}
     assert "limits not declared by scheme 'edac'" in str(p)
     assert np.isfinite(p.limits.dt) and p.limits.dt > 0
+
+
+@pytest.mark.parametrize("ppe, kept", [
+    ({"solver": "jacobi", "max_iterations": 50}, ("max_iterations (now 50)", "'bicgstab'",
+                                                  "'direct'")),
+    ({"preconditioner": "none", "max_iterations": 5}, ("max_iterations (now 5)",
+                                                       "'aggregation'", "'direct'")),
+])
+def test_failed_pressure_solve_advises_only_what_helped(examples, tmp_path, ppe, kept):
+    """benchmarks/ppe_failure_advice.py: these solves fail at step 1 of the L/12 dam break;
+    ten times the iterations, the aggregation preconditioner and the direct solver each made
+    the run complete, alpha = 0.1 or 0.05 did not: the message gives the first three only."""
+    from sphkit.api.errors import SolverError
+
+    c = cfg(examples, "dam_break_isph", **{f"scheme.ppe.{k}": v for k, v in ppe.items()})
+    with pytest.raises(SolverError) as err, warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        sphkit.run(c, output=tmp_path / "fail.nc")
+    msg = str(err.value)
+    assert "pressure Poisson solve failed at step 1" in msg
+    for words in kept:
+        assert words in msg
+    assert "alpha" not in msg and "time step" not in msg

@@ -11,7 +11,7 @@ from pydantic import BaseModel
 from pydantic_core import PydanticUndefined
 
 from sphkit.api.plugins import KINDS
-from sphkit.engine.config import HealthConfig, RunConfig
+from sphkit.engine.config import HealthConfig, LimitsConfig, RunConfig
 from sphkit.engine.registry import distribution_registry
 
 OUT = Path(__file__).resolve().parents[1] / "config.md"
@@ -38,6 +38,8 @@ def table(model: type[BaseModel]) -> list[str]:
             else repr(f.default if f.default_factory is None else f.default_factory())
         if f.annotation is HealthConfig:
             default = "see [run.health]"
+        if f.annotation is LimitsConfig:
+            default = "see [run.limits]"
         rows.append(f"| `{key}` | {_type(f.annotation)} | {default} | {f.description or ''} |")
     return rows
 
@@ -72,6 +74,16 @@ def render() -> str:
         "|---|---|",
         *[f"| `{name}` | {_cell(f.description)} |"
           for name, f in HealthConfig.model_fields.items()],
+        "",
+        "## [run.limits]",
+        "",
+        "Resource guards, checked by `sphkit plan` and before a run writes anything: a run",
+        "whose estimate passes a bound is refused with an error naming the setting that",
+        "causes it (see [getting-started.md](getting-started.md#plan-a-run)). A first time",
+        "step below 1e-9 x `end_time` is refused too, and a step that falls below it during a",
+        "run stops the run with an error naming the step and dt.",
+        "",
+        *table(LimitsConfig),
         "",
         "## [kernel] (core keys)",
         "",

@@ -28,6 +28,7 @@ from sphkit.sph.stability import (
     advective_limit,
     finite,
     monaghan_viscosity,
+    shear_viscosity,
     viscous_limit,
 )
 from sphkit.sph.terms import MomentumTerms
@@ -471,7 +472,7 @@ class ISPHThreeStep(Scheme):
         vmax = max_norm(ps.vel, ps.indices(FLUID))
         a = max(float(np.hypot(*sim.gravity)), self._amax)
         nu = sim.viscosity.max_kinematic() if sim.viscosity is not None else 0.0
-        nu += self.numerical_viscosity()
+        nu += monaghan_viscosity(self.options.artificial_viscosity, h, self.c_art)
         # alpha times the bare limits, in the order of operations the step always used
         limits = finite({"advective (alpha)": alpha * advective_limit(1.0, h, vmax),
                          "acceleration": alpha * acceleration_limit(1.0, h, a),
@@ -491,8 +492,10 @@ class ISPHThreeStep(Scheme):
         return dt
 
     def numerical_viscosity(self) -> float:
-        """The artificial viscosity's kinematic equivalent alpha_art h c / 8 (2D), m^2/s."""
-        return monaghan_viscosity(self.options.artificial_viscosity, self.sim.h, self.c_art)
+        """The artificial viscosity's kinematic equivalent in a shear flow, alpha_art h c / 16
+        (2D), m^2/s (:func:`sphkit.sph.stability.shear_viscosity`); the viscous limit uses the
+        full alpha_art h c / 8 it reaches on approaching pairs."""
+        return shear_viscosity(self.options.artificial_viscosity, self.sim.h, self.c_art)
 
     def plan_notes(self) -> list[str]:
         o = self.options
@@ -818,9 +821,7 @@ class ISPHThreeStep(Scheme):
                 f"pressure Poisson solve failed at step {sim.step + 1}, t = {sim.t + dt:.6g} s: "
                 f"relative residual {res.residual:.3g} after {res.iterations} iterations of "
                 f"{o.solver} (tolerance {o.tolerance:g}, failure bound scheme.ppe."
-                f"fail_residual = {o.fail_residual:g}). Raise scheme.ppe.max_iterations "
-                f"(now {o.max_iterations}), use a stronger preconditioner or solver "
-                "(scheme.ppe.solver = 'direct'), or reduce scheme.alpha.")
+                f"fail_residual = {o.fail_residual:g}). " + self._solve_advice())
         if not res.converged:
             self._unconverged += 1
             if self._unconverged == 1 or self._unconverged % 100 == 0:
@@ -829,6 +830,25 @@ class ISPHThreeStep(Scheme):
                     f"{sim.t + dt:.6g} s): {res.iterations} iterations, relative residual "
                     f"{res.residual:.3g} > tolerance {o.tolerance:g} "
                     f"({self._unconverged} such steps so far)", RuntimeWarning, stacklevel=2)
+
+    def _solve_advice(self) -> str:
+        """Only the remedies that mended the failing solves of
+        benchmarks/ppe_failure_advice.py (jacobi with 50 sweeps, bicgstab without or with a
+        Jacobi preconditioner and 5-10 iterations, dam break L/12): ten times the
+        iterations, the aggregation preconditioner and the direct solver each did; a smaller
+        scheme.alpha (0.1, 0.05) did in none, so it is not advised."""
+        o = self.options.ppe
+        if not np.isfinite(self.last.residual):
+            return ("The residual is not finite: the state was not finite before the solve "
+                    "(see the run's last frames).")
+        tips = [f"raise scheme.ppe.max_iterations (now {o.max_iterations})"]
+        if o.solver in ("bicgstab", "cg", "gmres") and o.preconditioner != "aggregation":
+            tips.append("use scheme.ppe.preconditioner = 'aggregation'")
+        elif o.solver == "jacobi":
+            tips.append("use scheme.ppe.solver = 'bicgstab' (its aggregation preconditioner)")
+        if o.solver != "direct":
+            tips.append("use scheme.ppe.solver = 'direct' (sparse LU)")
+        return tips[0][0].upper() + "; or ".join(tips)[1:] + "."
 
     # -- output ------------------------------------------------------------------------------
     def density_error(self) -> float:

@@ -24,7 +24,7 @@ from sphkit.sph.stability import (
     acceleration_limit,
     acoustic_limit,
     finite,
-    monaghan_viscosity,
+    shear_viscosity,
     viscous_limit,
 )
 from sphkit.sph.terms import MomentumTerms
@@ -249,8 +249,9 @@ class WCSPH(Scheme):
         return self.c0
 
     def numerical_viscosity(self) -> float:
-        """Monaghan's artificial viscosity as a kinematic viscosity, alpha h c0 / 8 (2D)."""
-        return monaghan_viscosity(self.options.artificial_viscosity, self.sim.h, self.c0)
+        """Monaghan's artificial viscosity as the kinematic viscosity it adds to a shear
+        flow, alpha h c0 / 16 in 2D (:func:`sphkit.sph.stability.shear_viscosity`)."""
+        return shear_viscosity(self.options.artificial_viscosity, self.sim.h, self.c0)
 
     def plan_notes(self) -> list[str]:
         o = self.options

@@ -40,6 +40,22 @@ def monaghan_viscosity(alpha: float, h: float, c: float, dim: int = 2) -> float:
     return alpha * h * c / MONAGHAN_DIVISOR[dim]
 
 
+#: the share of Monaghan's alpha h c / 8 that sphkit's artificial viscosity adds to a shear
+#: flow: the term damps approaching pairs only (u_ab . r_ab < 0, sphkit.sph.terms), half the
+#: pairs of a shear flow. Measured on the inviscid Taylor-Green vortex (wcsph, wendland_c2,
+#: h = 1.5 dx, c0 = 10 m/s; docs/scripts/numerical_viscosity.py): 0.49-0.53 at dx = 0.05
+#: and 0.025 m for alpha = 0.05-0.2
+SHEAR_SHARE = 0.5
+
+
+def shear_viscosity(alpha: float, h: float, c: float, dim: int = 2) -> float:
+    """SHEAR_SHARE x alpha h c / 8 (2D), m^2/s: the kinematic viscosity sphkit's artificial
+    viscosity adds to a shear flow (the dissipation ``sphkit plan`` compares with the
+    physical viscosity). The full :func:`monaghan_viscosity` is its strength on
+    approaching pairs, the one a viscous time-step limit must take."""
+    return SHEAR_SHARE * monaghan_viscosity(alpha, h, c, dim)
+
+
 def finite(limits: dict[str, float]) -> dict[str, float]:
     """The limits that apply (finite ones), in the order given."""
     return {k: v for k, v in limits.items() if math.isfinite(v)}
