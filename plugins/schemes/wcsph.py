@@ -264,17 +264,18 @@ class WCSPH(Scheme):
                 f"gamma, gamma = {o.gamma:g}"]
 
     def plan_warnings(self) -> list[str]:
-        """A sound speed that cannot cross the scene's length scale within run.end_time
-        (zero or tiny gravity makes a gravity-driven scene's velocity scale, and so c0,
-        vanish): the pressure cannot respond within the run and the blow-up bound, c0, is
-        below any speed the flow may reach."""
+        """A sound speed derived from the scene's velocity scale (no scheme.sound_speed)
+        that cannot cross the scene's length scale within run.end_time: zero or tiny
+        gravity makes a gravity-driven scene's velocity scale, and so c0, vanish; the
+        pressure cannot respond within the run and the blow-up bound, c0, is below any
+        speed the flow may reach. An explicit scheme.sound_speed is the user's choice and
+        is not warned about (short runs of a slow channel flow set one)."""
         sim = self.sim
         end = float(sim.config.run.end_time)
         L = float(sim.setup.length_scale)
-        if self.c0 * end >= L:
+        if self.options.sound_speed is not None or self.c0 * end >= L:
             return []
-        how = ("scheme.sound_speed" if self.options.sound_speed is not None else
-               f"scheme.sound_speed_factor x the scene's velocity scale "
+        how = (f"scheme.sound_speed_factor x the scene's velocity scale "
                f"{sim.setup.velocity_scale:.3g} m/s, which a gravity-driven scene takes "
                f"from gravity = {list(sim.config.gravity)} m/s^2")
         return [f"sound speed c0 = {self.c0:.3g} m/s (from {how}) takes L / c0 = "
