@@ -77,11 +77,11 @@ def test_tiny_probe_interval_is_refused_naming_it(examples, tmp_path):
 
 
 def test_tiny_fixed_dt_is_refused(examples, tmp_path):
-    """run.dt = 1e-12 s: below the floor 1e-9 x 0.05 s = 5e-11 s (with run.max_steps the
+    """run.dt = 1e-15 s: below the floor 1e-12 x 0.05 s = 5e-14 s (with run.max_steps the
     step estimate is capped, and the floor refuses it)."""
-    refused(cfg(examples, **{"run.dt": 1e-12, "run.max_steps": 10}), tmp_path,
-            r"dt = 1e-12 s \(fixed by run.dt\), below the floor 1e-09 x run.end_time = "
-            r"5e-11 s: time would not advance")
+    refused(cfg(examples, **{"run.dt": 1e-15, "run.max_steps": 10}), tmp_path,
+            r"dt = 1e-15 s \(fixed by run.dt\), below the floor 1e-12 x run.end_time = "
+            r"5e-14 s: time would not advance")
 
 
 def test_small_fixed_dt_passes_the_step_estimate_bound(examples, tmp_path):
@@ -106,9 +106,9 @@ def test_huge_end_time_is_refused_naming_it(examples, tmp_path):
     c = cfg(examples, **{"run.end_time": 1e300})
     refused(c, tmp_path, r"run.end_time = 1e\+300 s at the first time step .* \(the acoustic "
                          r"CFL limit of wcsph\): an estimated .* steps")
-    # with run.max_steps the step estimate is capped, and the floor still refuses it: the
-    # runner lands steps within 1e-9 end_time of a frame time on it
-    with pytest.raises(ConfigError, match=r"below the floor 1e-09 x run.end_time = 1e\+291 s"):
+    # with run.max_steps the step estimate is capped, and the floor still refuses it (the
+    # runner lands a step ending within 1e-9 end_time = 1e291 s of a frame time on it)
+    with pytest.raises(ConfigError, match=r"below the floor 1e-12 x run.end_time = 1e\+288 s"):
         plan(c.with_overrides({"run.max_steps": 3}))
     # run.max_steps caps the estimate of a sane end time
     assert plan(cfg(examples, **{"run.end_time": 10.0, "run.max_steps": 3})).limits.steps == 3
@@ -153,7 +153,7 @@ def test_dt_collapse_during_a_run_stops_it_naming_step_and_dt(examples, tmp_path
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         with pytest.raises(InstabilityError, match=r"time does not advance at step 3, t = .* "
-                           r"dt = .* s \(.* limit\), below the floor 1e-09 x run.end_time"
+                           r"dt = .* s \(.* limit\), below the floor 1e-12 x run.end_time"
                            ) as err:
             run_simulation(sim, out, progress=False)
     assert err.value.step == 3 and err.value.quantity == "time step"
@@ -163,7 +163,7 @@ def test_dt_collapse_during_a_run_stops_it_naming_step_and_dt(examples, tmp_path
 
 
 def test_time_that_does_not_change_t_is_an_error(examples):
-    """t + dt == t (t = 1e8 s, dt = 1e-9 s, above the floor 5e-11 s) is refused too."""
+    """t + dt == t (t = 1e8 s, dt = 1e-9 s, above the floor 5e-14 s) is refused too."""
     sim = assemble(cfg(examples))
     sim.t = 1e8
     with pytest.raises(InstabilityError, match="time does not advance"):

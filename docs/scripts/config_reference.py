@@ -80,7 +80,7 @@ def render() -> str:
         "Resource guards, checked by `sphkit plan` and before a run writes anything: a run",
         "whose estimate passes a bound is refused with an error naming the setting that",
         "causes it (see [getting-started.md](getting-started.md#plan-a-run)). A first time",
-        "step below 1e-9 x `end_time` is refused too, and a step that falls below it during a",
+        "step below 1e-12 x `end_time` is refused too, and a step that falls below it during a",
         "run stops the run with an error naming the step and dt.",
         "",
         *table(LimitsConfig),

@@ -30,11 +30,11 @@ if TYPE_CHECKING:  # pragma: no cover
     from sphkit.api.state import Simulation
 
 KINDS = ("kernel", "rheology", "scheme", "boundary", "body", "scene")
-#: a time step below this fraction of ``run.end_time`` is time that does not advance:
-#: refused before a run and stopped during one. The runner lands a step on a frame time
-#: when it ends within 1e-9 end_time of it, so a smaller step would move the clock by more
-#: than the step; and the run would need more than 1e9 steps
-DT_FLOOR_FRACTION = 1e-9
+#: a time step below this fraction of ``run.end_time`` is time that does not advance (more
+#: than 1e12 steps): refused before a run and stopped during one. Not larger: a fluid at
+#: rest at a power law's viscosity cap (1e6 Pa s) starts a 5 ms Couette run at 2.8e-12 s =
+#: 5.6e-10 end_time and then adapts (tests/test_extremes.py)
+DT_FLOOR_FRACTION = 1e-12
 
 
 class Options(BaseModel):
