@@ -290,7 +290,9 @@ def test_nan_plugin_option_is_refused_before_the_run(examples):
 
 @pytest.mark.parametrize("over, quantity", [
     ({"gravity": [float("nan"), -9.81]}, None),
-    ({"materials.water.density": 1e-300}, None),
+    # inviscid: with water's mu, nu = mu / rho = 1e297 m^2/s is refused before the run
+    # (tests/test_limits.py)
+    ({"materials.water.density": 1e-300, "materials.water.rheology.mu": 0.0}, None),
 ])
 def test_nan_routes_stop_with_step_particle_quantity(examples, tmp_path, over, quantity):
     cfg = sphkit.load_config(examples / "dam_break.toml", overrides={

@@ -102,6 +102,13 @@ def test_huge_viscosity_is_refused_naming_the_viscous_limit(examples, tmp_path):
             r"below the floor")
 
 
+def test_tiny_density_is_refused_through_its_viscosity(examples, tmp_path):
+    """density = 1e-300 kg/m^3 (issue 17's NaN route) with water's mu: nu = 1e297 m^2/s."""
+    c = cfg(examples, **{"materials.water.density": 1e-300})
+    refused(c, tmp_path, r"mu / rho at the start is 1e\+297 m\^2/s \(the materials' viscosity "
+                         r"over their density\)")
+
+
 def test_huge_end_time_is_refused_naming_it(examples, tmp_path):
     c = cfg(examples, **{"run.end_time": 1e300})
     refused(c, tmp_path, r"run.end_time = 1e\+300 s at the first time step .* \(the acoustic "

@@ -250,7 +250,7 @@ def check(a: Assessment, sim: Simulation) -> None:
     why = ""
     if a.binding == "viscous" and run.dt is None:
         why = (f"; the largest kinematic viscosity mu / rho at the start is "
-               f"{a.nu_physical_max:.4g} m^2/s (the materials' rheology)")
+               f"{a.nu_physical_max:.4g} m^2/s (the materials' viscosity over their density)")
     if a.steps > lim.max_steps_estimate:
         by_frames = a.frames - 1.0 > a.end_time / a.dt
         if by_frames:
