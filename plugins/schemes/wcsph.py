@@ -10,6 +10,7 @@ from typing import Literal
 import numpy as np
 from pydantic import Field, model_validator
 
+from sphkit.api.errors import ConfigError
 from sphkit.api.particles import FLUID
 from sphkit.api.plugins import (
     WALL_CONTINUITY,
@@ -19,6 +20,13 @@ from sphkit.api.plugins import (
     Requirement,
     Scheme,
     Stage,
+)
+from sphkit.sph.stability import (
+    acceleration_limit,
+    acoustic_limit,
+    finite,
+    shear_viscosity,
+    viscous_limit,
 )
 from sphkit.sph.terms import MomentumTerms
 from sphkit_plugins.schemes._isph_shift import shift_loop
@@ -185,6 +193,7 @@ class WCSPH(Scheme):
         needs = sim.needs
         setup = sim.setup
         self.c0 = float(options.sound_speed or options.sound_speed_factor * setup.velocity_scale)
+        self._check_sound_speed(sim)
         self.B = sim.rho0 * self.c0**2 / options.gamma
         boundary = type(sim.boundary)
         self.wall_continuity = WALL_CONTINUITY in boundary.capabilities
@@ -219,6 +228,21 @@ class WCSPH(Scheme):
         #: background pressure of the transport velocity, Pa
         self.pb_transport = options.transport_velocity * float(np.max(sim.rho0)) * self.c0**2
         self.evaluations = 0
+
+    def _check_sound_speed(self, sim) -> None:
+        """Refuse a sound speed at or below the fastest fluid particle at the start (Mach >=
+        1: the first state check would call it a blow-up, since the bound is c0)."""
+        ps = sim.particles
+        fluid = ps.kind == FLUID
+        vmax = float(np.sqrt(np.max(np.einsum("ij,ij->i", ps.vel[fluid], ps.vel[fluid]),
+                                    initial=0.0)))
+        if self.c0 <= vmax:
+            how = ("scheme.sound_speed" if self.options.sound_speed is not None else
+                   "scheme.sound_speed_factor x the scene's velocity scale")
+            raise ConfigError(
+                f"{how} gives c0 = {self.c0:.4g} m/s, not above the fastest initial fluid "
+                f"speed {vmax:.4g} m/s (Mach >= 1); wcsph needs c0 of about 10x the flow's "
+                "speeds: raise scheme.sound_speed or scheme.sound_speed_factor")
 
     # -- pieces ------------------------------------------------------------------------------
     def _eos(self) -> None:
@@ -283,19 +307,59 @@ class WCSPH(Scheme):
             ps.m[fluid] *= ps.rho[fluid] / before
         self._evaluate()
 
-    def time_step(self) -> float:
+    def time_step_limits(self) -> dict[str, float]:
+        """The limits (s) the step is the smallest of (the base class's ``time_step``):
+        acoustic CFL cfl h / (c0 + u_max), force force_factor sqrt(h / |a|_max) (|a| from
+        the last force evaluation) and viscous viscous_factor h^2 / nu_max, the last with
+        the physical viscosity only (as Monaghan's alpha enters no limit)."""
         sim = self.sim
         ps = sim.particles
         h = sim.h
+        o = self.options
         vmax, amax = max_speed_and_acceleration(ps.vel, ps.acc, ps.kind)
-        dt = self.options.cfl * h / (self.c0 + vmax)
-        if amax > 0:
-            dt = min(dt, self.options.force_factor * math.sqrt(h / amax))
-        if sim.viscosity is not None:
-            nu = sim.viscosity.max_kinematic()
-            if nu > 0:
-                dt = min(dt, self.options.viscous_factor * h * h / nu)
-        return dt
+        nu = sim.viscosity.max_kinematic() if sim.viscosity is not None else 0.0
+        return finite({"acoustic CFL": acoustic_limit(o.cfl, h, self.c0, vmax),
+                       "force": acceleration_limit(o.force_factor, h, amax),
+                       "viscous": viscous_limit(o.viscous_factor, h, nu)})
+
+    def sound_speed(self) -> float:
+        return self.c0
+
+    def numerical_viscosity(self) -> float:
+        """Monaghan's artificial viscosity as the kinematic viscosity it adds to a shear
+        flow, alpha h c0 / 16 in 2D (:func:`sphkit.sph.stability.shear_viscosity`)."""
+        return shear_viscosity(self.options.artificial_viscosity, self.sim.h, self.c0)
+
+    def plan_notes(self) -> list[str]:
+        o = self.options
+        if o.sound_speed is not None:
+            how = "scheme.sound_speed"
+        else:
+            how = (f"scheme.sound_speed_factor = {o.sound_speed_factor:g} x the scene's "
+                   f"velocity scale {self.sim.setup.velocity_scale:.4g} m/s")
+        return [f"sound speed c0 = {self.c0:.4g} m/s from {how}; Tait B = rho0 c0^2 / "
+                f"gamma, gamma = {o.gamma:g}"]
+
+    def plan_warnings(self) -> list[str]:
+        """A sound speed derived from the scene's velocity scale (no scheme.sound_speed)
+        that cannot cross the scene's length scale within run.end_time: zero or tiny
+        gravity makes a gravity-driven scene's velocity scale, and so c0, vanish; the
+        pressure cannot respond within the run and the blow-up bound, c0, is below any
+        speed the flow may reach. An explicit scheme.sound_speed is the user's choice and
+        is not warned about (short runs of a slow channel flow set one)."""
+        sim = self.sim
+        end = float(sim.config.run.end_time)
+        L = float(sim.setup.length_scale)
+        if self.options.sound_speed is not None or self.c0 * end >= L:
+            return []
+        how = (f"scheme.sound_speed_factor x the scene's velocity scale "
+               f"{sim.setup.velocity_scale:.3g} m/s, which a gravity-driven scene takes "
+               f"from gravity = {list(sim.config.gravity)} m/s^2")
+        return [f"sound speed c0 = {self.c0:.3g} m/s (from {how}) takes L / c0 = "
+                f"{L / self.c0:.3g} s to cross the scene's length scale L = {L:.3g} m, "
+                f"longer than run.end_time = {end:g} s: the pressure cannot respond within "
+                f"the run and the blow-up bound is {self.c0:.3g} m/s; set scheme.sound_speed "
+                "(m/s) to about 10x the speeds the flow will reach"]
 
     def step(self, dt: float) -> None:
         sim = self.sim

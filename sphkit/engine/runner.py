@@ -22,6 +22,7 @@ from sphkit.engine.assembly import assemble
 from sphkit.engine.config import Config
 from sphkit.engine.health import HealthMonitor
 from sphkit.engine.interrupts import StopFlag
+from sphkit.engine.limits import guard
 from sphkit.engine.output import RunWriter, complete_part
 from sphkit.engine.output_policy import OutputLock, check_output, lock_path
 from sphkit.engine.registry import Registry
@@ -237,6 +238,7 @@ def _run_locked(sim: Simulation, output: Path, progress: bool | None, stop: Stop
     eps = 1e-9 * end
     frame_dt = cfg.output_interval
     probe_dt = cfg.probe_interval or cfg.output_interval
+    guard(sim)  # [run.limits], the time-step floor and the scheme's warnings, before any file
     writer = RunWriter(output, sim)
     scheme = sim.scheme
     status = "completed"
