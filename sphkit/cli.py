@@ -1,8 +1,9 @@
-"""The ``sphkit`` command: run, plan, plugins, compare, plot."""
+"""The ``sphkit`` command: run, plan, plugins, compare, plot, stability."""
 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from collections.abc import Sequence
 
@@ -71,6 +72,8 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     path = Path(args.dataset)
     if not path.is_file():
         raise ConfigError(f"study dataset {str(path)!r} does not exist")
+    if _is_stability(path):
+        return _plot_stability(path, args.output_dir)
     try:
         from sphkit.study.plots import plot_study
     except ImportError:
@@ -93,6 +96,53 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     if trade is not None:
         print(format_trade(trade))
     print(f"wrote {len(files)} plots: " + ", ".join(str(f) for f in files))
+    return 0
+
+
+def _is_stability(path: str | os.PathLike[str]) -> bool:
+    from sphkit.study.stability import is_stability_dataset
+
+    return is_stability_dataset(path)
+
+
+def _plot_stability(path: str | os.PathLike[str], output_dir: str | None) -> int:
+    """``sphkit plot`` of a stability dataset: the map's PNG and table from the file alone."""
+    from pathlib import Path
+
+    from sphkit.study.stability import format_map, open_stability, plot_stability
+
+    src = Path(path)
+    ds = open_stability(src)
+    print(format_map(ds))
+    out = (Path(output_dir) if output_dir else src.parent) / f"{src.stem}.png"
+    try:
+        print(f"wrote {plot_stability(ds, out)}")
+    except ImportError:
+        raise SphkitError("sphkit plot needs matplotlib: pip install 'sphkit[plot]'") from None
+    return 0
+
+
+def _cmd_stability(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from sphkit.engine.config import parse_overrides, parse_value
+    from sphkit.study.stability import format_map, make_spec, plot_stability, stability_map
+
+    lo, hi = args.range
+    spec = make_spec(args.config, args.knob, lo, hi,
+                     against=args.against[0] if args.against else None,
+                     values=[parse_value(v) for v in args.against[1:]] if args.against else (),
+                     tol=args.tol, overrides=parse_overrides(args.set) if args.set else None,
+                     output=args.output, early_stop=not args.full_runs,
+                     keep_runs=args.keep_runs)
+    ds = stability_map(spec, processes=args.processes, progress=print)
+    print(format_map(ds))
+    print(f"wrote {spec.output}")
+    if not args.no_plot:
+        try:
+            print(f"wrote {plot_stability(ds, Path(spec.output).with_suffix('.png'))}")
+        except ImportError:
+            print("plot skipped: matplotlib is not installed (pip install 'sphkit[plot]')")
     return 0
 
 
@@ -135,6 +185,33 @@ def build_parser() -> argparse.ArgumentParser:
                     help="draw only this probe variable (repeatable)")
     pt.add_argument("-d", "--output-dir", help="directory of the PNGs (default: the dataset's)")
     pt.set_defaults(func=_cmd_plot)
+    st = sub.add_parser("stability", help="bisect a knob to its stability limit (health "
+                                          "checks as the judge) and draw the map")
+    st.add_argument("config")
+    st.add_argument("--knob", required=True, metavar="KEY",
+                    help="the real-valued option bisected, e.g. scheme.cfl")
+    st.add_argument("--range", required=True, nargs=2, type=float, metavar=("LO", "HI"),
+                    help="the interval bisected (values below the limit assumed clean)")
+    st.add_argument("--against", nargs="+", metavar=("KEY2", "V"),
+                    help="a second knob and its values, one row of the map each, e.g. "
+                         "--against scene.dx 0.02 0.01")
+    st.add_argument("--tol", type=float, default=0.05, metavar="REL",
+                    help="stop when the bracket is narrower than REL times its flagged end "
+                         "(default 0.05)")
+    st.add_argument("-o", "--output", help="netCDF path (default: <config>_stability.nc); "
+                                           "the map is drawn next to it as .png")
+    st.add_argument("--set", action="append", metavar="KEY=VALUE",
+                    help="override a config field in every probe run (repeatable)")
+    st.add_argument("--processes", type=int, metavar="N",
+                    help="worker processes, one row each (default: rows up to the cores; "
+                         "0: in this process)")
+    st.add_argument("--full-runs", action="store_true",
+                    help="run flagged probes to their end (default: health checks in error "
+                         "mode, a flagged probe stops at the first bound passed)")
+    st.add_argument("--keep-runs", action="store_true",
+                    help="keep every probe's netCDF file in <output>_runs/")
+    st.add_argument("--no-plot", action="store_true", help="write no PNG")
+    st.set_defaults(func=_cmd_stability)
     return p
 
 

@@ -1,0 +1,168 @@
+"""Stability maps (sphkit.study.stability, `sphkit stability`): the bisection on a judge with a
+known threshold, a real WCSPH bracket, the command's errors before anything runs, and the
+redraw of a saved map by `sphkit plot`."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sphkit.api.errors import ConfigError
+from sphkit.cli import main
+from sphkit.study.stability import (
+    CLEAN,
+    FLAGGED,
+    Bracket,
+    MapSpec,
+    Verdict,
+    bisect,
+    format_map,
+    make_spec,
+    map_dataset,
+    open_stability,
+    stability_map,
+)
+
+EX = Path(__file__).resolve().parents[1] / "examples"
+L = 0.146
+
+
+def threshold_judge(threshold: float, calls: list[float]):
+    def judge(value: float) -> Verdict:
+        calls.append(value)
+        if value <= threshold:
+            return Verdict(CLEAN)
+        return Verdict(FLAGGED, "fake", value=value, bound=threshold)
+    return judge
+
+
+# -- the bisection -------------------------------------------------------------------------
+@pytest.mark.parametrize("threshold", [0.137, 0.5, 0.6234, 0.99])
+@pytest.mark.parametrize("tol", [0.1, 0.01, 1e-4])
+def test_bisection_brackets_a_known_threshold_within_tol(threshold, tol):
+    calls: list[float] = []
+    b = bisect(threshold_judge(threshold, calls), 0.05, 1.0, tol)
+    assert b.clean <= threshold < b.flagged
+    assert b.flagged - b.clean <= tol * b.flagged
+    assert b.flag is not None and b.flag.check == "fake"
+    # halving from a (hi - lo) bracket to tol * limit: the two ends plus log2 of the ratio
+    expected = 2 + math.log2((1.0 - 0.05) / (tol * threshold))
+    assert b.runs == len(calls) == len(b.probes)
+    assert expected - 1 <= b.runs <= expected + 1
+    assert calls[:2] == [0.05, 1.0]
+
+
+def test_bisection_outside_the_range_stops_after_the_ends():
+    calls: list[float] = []
+    b = bisect(threshold_judge(0.01, calls), 0.05, 1.0, 0.01)
+    assert (math.isnan(b.clean), b.flagged, b.runs) == (True, 0.05, 1)
+    calls.clear()
+    b = bisect(threshold_judge(2.0, calls), 0.05, 1.0, 0.01)
+    assert (b.clean, math.isnan(b.flagged), b.runs) == (1.0, True, 2)
+
+
+def test_dataset_holds_every_probe_and_the_bracket(tmp_path):
+    spec = MapSpec(raw={}, source="fake.toml", knob="scheme.cfl", lo=0.05, hi=1.0,
+                   against="scene.dx", values=(0.02, 0.01), tol=0.05,
+                   output=tmp_path / "m.nc")
+    rows = [bisect(threshold_judge(t, []), 0.05, 1.0, 0.05) for t in (0.7, 0.4)]
+    ds = map_dataset(spec, rows, wall_time=0.0)
+    assert ds.sizes["probe"] == sum(b.runs for b in rows)
+    assert ds.sizes["row"] == 2
+    np.testing.assert_array_equal(ds["against"].values, [0.02, 0.01])
+    for r, t in enumerate((0.7, 0.4)):
+        sel = ds["probe_row"].values == r
+        clean = ds["verdict"].values[sel] == CLEAN
+        assert np.all(ds["value"].values[sel][clean] <= t)
+        assert np.all(ds["value"].values[sel][~clean] > t)
+        assert ds["largest_clean"].values[r] == ds["value"].values[sel][clean].max()
+        assert ds["first_flagged"].values[r] == ds["value"].values[sel][~clean].min()
+    assert list(ds["flag_check"].values) == ["fake", "fake"]
+    assert "scene.dx" in format_map(ds)
+
+
+# -- a real bracket ------------------------------------------------------------------------
+TINY = {"scene.dx": L / 8, "run.end_time": 0.06, "run.output_interval": 0.02,
+        "run.probe_interval": 0.02}
+
+
+def test_wcsph_dam_break_cfl_bracket(tmp_path):
+    """L/8 dam break to 0.06 s: cfl 0.3 completes clean, cfl 1.0 (the largest value the
+    config accepts) is flagged by a health check; the bracket lies between and its flagged run
+    names the check and a value above its bound."""
+    spec = make_spec(EX / "dam_break.toml", "scheme.cfl", 0.3, 1.0, tol=0.1, overrides=TINY,
+                     output=tmp_path / "db.nc")
+    ds = stability_map(spec, processes=0)
+    clean, flagged = float(ds["largest_clean"][0]), float(ds["first_flagged"][0])
+    assert 0.3 <= clean < flagged <= 1.0
+    assert flagged - clean <= 0.1 * flagged
+    probes = {float(v): str(c) for v, c in zip(ds["value"].values, ds["verdict"].values,
+                                               strict=True)}
+    assert probes[0.3] == CLEAN and probes[1.0] == FLAGGED
+    assert str(ds["flag_check"].values[0]) in ("density_error", "energy", "volume")
+    assert float(ds["flag_value"][0]) > float(ds["flag_bound"][0])
+    assert np.all(ds["steps"].values > 0)
+    assert np.all(ds["wall_time"].values > 0)
+    assert not spec.runs_dir.exists()  # probe files are removed unless kept
+    again = open_stability(tmp_path / "db.nc")
+    assert float(again["first_flagged"][0]) == flagged
+
+
+# -- the command's errors ------------------------------------------------------------------
+def _cli(capsys, *argv: str) -> tuple[int, str]:
+    code = main(["stability", str(EX / "dam_break.toml"), *argv])
+    return code, capsys.readouterr().err
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["--knob", "scheme.cfll", "--range", "0.1", "0.5"], ["scheme.cfll", "Did you mean 'cfl'"]),
+    (["--knob", "scheme.cfl", "--range", "0.5", "0.5"], ["0.5 0.5", "LO must be below HI"]),
+    (["--knob", "scheme.cfl", "--range", "0.6", "0.2"], ["LO must be below HI"]),
+    (["--knob", "scheme.name", "--range", "0.1", "0.5"], ["scheme.name", "not a number",
+                                                          "'wcsph'"]),
+    (["--knob", "scheme.cfl", "--range", "0.3", "1.5"], ["--range 0.3 1.5: scheme.cfl = 1.5",
+                                                          "less than or equal to 1"]),
+    (["--knob", "scheme.cfl", "--range", "0.1", "0.5", "--tol", "0"], ["--tol", "(0, 1)"]),
+    (["--knob", "scheme.cfl", "--range", "0.1", "0.5", "--against", "scene.dxx", "0.01"],
+     ["scene.dxx", "Did you mean 'dx'"]),
+    (["--knob", "scheme.cfl", "--range", "0.1", "0.5", "--against", "scene.dx", "-0.01"],
+     ["--against scene.dx -0.01: scene.dx = -0.01", "greater than 0"]),
+    (["--knob", "scheme.cfl", "--range", "0.1", "0.5", "--against", "scheme.cfl", "0.2"],
+     ["must differ"]),
+    (["--knob", "kernel.name", "--range", "0.1", "0.5"], ["kernel.name", "not a number"]),
+])
+def test_cli_refuses_bad_input_before_running(capsys, tmp_path, argv, words):
+    code, err = _cli(capsys, *argv, "-o", str(tmp_path / "m.nc"))
+    assert code == 2
+    assert err.startswith("sphkit: error: ")
+    for w in words:
+        assert w in err, (w, err)
+    assert not (tmp_path / "m.nc").exists()
+    assert not (tmp_path / "m_runs").exists()
+
+
+def test_integer_knob_is_refused():
+    with pytest.raises(ConfigError, match="real-valued"):
+        make_spec(EX / "dam_break.toml", "boundary.layers", 2.0, 4.0)
+
+
+# -- the redraw ----------------------------------------------------------------------------
+def test_plot_redraws_the_map_from_the_saved_file(tmp_path, capsys):
+    pytest.importorskip("matplotlib")
+    spec = MapSpec(raw={}, source="fake.toml", knob="scheme.cfl", lo=0.05, hi=1.0,
+                   against="scene.dx", values=(0.02, 0.01, 0.005), tol=0.05,
+                   output=tmp_path / "m.nc")
+    rows: list[Bracket] = [bisect(threshold_judge(t, []), 0.05, 1.0, 0.05)
+                           for t in (0.7, 0.5, 0.3)]
+    map_dataset(spec, rows, wall_time=0.0).to_netcdf(spec.output)
+    assert main(["plot", str(spec.output), "-d", str(tmp_path / "figs")]) == 0
+    out = capsys.readouterr().out
+    png = tmp_path / "figs" / "m.png"
+    assert png.is_file() and png.stat().st_size > 10_000
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    # the table printed is the file's: every row's bracket
+    for b in rows:
+        assert f"{b.clean:.4g}" in out and f"{b.flagged:.4g}" in out
