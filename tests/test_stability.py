@@ -23,6 +23,7 @@ from sphkit.study.stability import (
     make_spec,
     map_dataset,
     open_stability,
+    probe_run,
     stability_map,
 )
 
@@ -109,6 +110,28 @@ def test_wcsph_dam_break_cfl_bracket(tmp_path):
     assert not spec.runs_dir.exists()  # probe files are removed unless kept
     again = open_stability(tmp_path / "db.nc")
     assert float(again["first_flagged"][0]) == flagged
+
+
+def test_probe_run_with_warnings_names_the_worst_check(tmp_path):
+    """A probe run to its end in warn mode (--full-runs): the verdict names the variable
+    that passed its bound by the largest factor, with its largest value over the frames."""
+    import xarray as xr
+
+    from sphkit.engine.config import read_file, set_dotted
+
+    raw = read_file(EX / "dam_break.toml")
+    for key, value in {**TINY, "scheme.cfl": 1.0, "run.progress": False}.items():
+        set_dotted(raw, key, value)
+    out = tmp_path / "p.nc"
+    res = probe_run(raw, str(EX / "dam_break.toml"), str(out), keep=True)
+    assert res.verdict == FLAGGED and res.status.startswith("completed with health warnings")
+    with xr.open_dataset(out) as ds:
+        assert res.value == pytest.approx(float(ds[res.variable].max()), rel=1e-12)
+        ratios = {v: float(ds[v].max()) / res.bound for v in ds.data_vars
+                  if ds[v].attrs.get("health_check") == res.check}
+        assert ratios[res.variable] > 1
+        assert ds.attrs["steps"] == res.steps
+    assert res.time > 0
 
 
 # -- the command's errors ------------------------------------------------------------------

@@ -573,6 +573,7 @@ def plot_stability(ds: xr.Dataset, path: str | Path) -> Path:
         ax.set_xticks(xs, [str(r) for r in rows])
     elif len(xs) > 1 and xs.min() > 0 and xs.max() / xs.min() > 10:
         ax.set_xscale("log")
+    ax.margins(x=0.15)
     ax.set_xlabel(ds.attrs.get("against_knob") or "(base config)")
     ax.set_ylabel(ds.attrs["knob"])
     lo, hi = ds.attrs["range"]

@@ -1,0 +1,273 @@
+"""Regenerate docs/stability.md, its maps (docs/stability/*.png) and docs/stability/limits.json:
+the stability limits of both built-in schemes (wcsph: scheme.cfl; isph_three_step:
+scheme.alpha) on the dam break, Taylor-Green, Poiseuille and the Carreau-Yasuda landslide,
+each at two coarse resolutions and a short end time, found by `sphkit stability`'s bisection
+with the default health checks as the judge.
+
+    python docs/scripts/stability_maps.py [--quick] [--processes N] [--only NAME ...]
+
+--quick: one resolution per case and a wide tolerance (a smoke test of the script, not the
+page's figures). The limits are those of the settings on the page, not general limits.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from sphkit.study.stability import make_spec, plot_stability, stability_map
+
+ROOT = Path(__file__).resolve().parents[2]
+EX = ROOT / "examples"
+DOCS = ROOT / "docs"
+OUT = DOCS / "stability"
+L = 0.146  # dam-break column width, m
+
+# the isph_three_step tables the validation pages use for these scenes
+ISPH_LANDSLIDE = {"name": "isph_three_step", "artificial_viscosity": 0.05,
+                  "density_relaxation": 0.0}
+
+
+@dataclass
+class Case:
+    """One map: a scene and scheme, the knob's range, the resolutions (scene.dx, m) and the
+    settings every probe shares."""
+
+    name: str
+    title: str
+    example: str
+    scheme: str
+    knob: str
+    lo: float
+    hi: float
+    dx: list[float]
+    labels: list[str]
+    overrides: dict[str, Any] = field(default_factory=dict)
+
+
+def _cases() -> list[Case]:
+    db = {"run.end_time": 0.3, "run.output_interval": 0.02, "run.probe_interval": 0.02}
+    tg = {"run.end_time": 0.6, "run.output_interval": 0.05, "run.probe_interval": 0.05}
+    po = {"run.end_time": 2.0e-3, "run.output_interval": 2.5e-4, "run.probe_interval": 2.5e-4}
+    ls = {"run.end_time": 0.3, "run.output_interval": 0.05, "run.probe_interval": 0.05}
+    return [
+        Case("dam_break_wcsph", "dam break", "dam_break.toml", "wcsph", "scheme.cfl",
+             0.05, 1.0, [L / 8, L / 12], ["L/8", "L/12"], db),
+        Case("dam_break_isph", "dam break", "dam_break_isph.toml", "isph_three_step",
+             "scheme.alpha", 0.05, 0.99, [L / 8, L / 12], ["L/8", "L/12"], db),
+        Case("taylor_green_wcsph", "Taylor-Green", "taylor_green.toml", "wcsph",
+             "scheme.cfl", 0.05, 1.0, [0.05, 0.04], ["20 x 20", "25 x 25"], tg),
+        Case("taylor_green_isph", "Taylor-Green", "taylor_green.toml", "isph_three_step",
+             "scheme.alpha", 0.05, 0.99, [0.05, 0.04], ["20 x 20", "25 x 25"],
+             {**tg, "scheme": {"name": "isph_three_step"}}),
+        Case("poiseuille_wcsph", "Poiseuille", "poiseuille.toml", "wcsph", "scheme.cfl",
+             0.05, 1.0, [1.0e-4, 6.6666667e-5], ["10 rows", "15 rows"], po),
+        Case("poiseuille_isph", "Poiseuille", "poiseuille.toml", "isph_three_step",
+             "scheme.alpha", 0.05, 0.99, [1.0e-4, 6.6666667e-5], ["10 rows", "15 rows"],
+             {**po, "scheme": {"name": "isph_three_step"}}),
+        Case("landslide_wcsph", "Carreau-Yasuda landslide", "landslide.toml", "wcsph",
+             "scheme.cfl", 0.05, 1.0, [0.05, 0.04], ["dx 0.05 m", "dx 0.04 m"], ls),
+        Case("landslide_isph", "Carreau-Yasuda landslide", "landslide.toml",
+             "isph_three_step", "scheme.alpha", 0.05, 0.99, [0.05, 0.04],
+             ["dx 0.05 m", "dx 0.04 m"], {**ls, "scheme": ISPH_LANDSLIDE}),
+    ]
+
+
+def _num(v: float) -> str:
+    return "-" if not np.isfinite(v) else f"{v:.3g}"
+
+
+def _check(ds: Any, r: int) -> str:
+    if not np.isfinite(ds["first_flagged"].values[r]):
+        return "none in the range"
+    check = str(ds["flag_check"].values[r])
+    value, bound = float(ds["flag_value"].values[r]), float(ds["flag_bound"].values[r])
+    if math.isfinite(value) and math.isfinite(bound):
+        return f"{check} ({value:.3g} > {bound:.3g})"
+    return check
+
+
+def run_case(case: Case, tmp: Path, tol: float, processes: int | None) -> dict[str, Any]:
+    t0 = time.perf_counter()
+    spec = make_spec(EX / case.example, case.knob, case.lo, case.hi, against="scene.dx",
+                     values=case.dx, tol=tol, overrides=case.overrides,
+                     output=tmp / f"{case.name}.nc")
+    ds = stability_map(spec, processes=processes,
+                       progress=lambda line: print(f"  {case.name}: {line}", flush=True))
+    png = plot_stability(ds, OUT / f"{case.name}.png")
+    rows = []
+    for r, label in enumerate(case.labels):
+        sel = ds["probe_row"].values == r
+        rows.append({"resolution": label, "dx": case.dx[r],
+                     "largest_clean": _json(ds["largest_clean"].values[r]),
+                     "first_flagged": _json(ds["first_flagged"].values[r]),
+                     "flag_check": (str(ds["flag_check"].values[r])
+                                    if np.isfinite(ds["first_flagged"].values[r]) else None),
+                     "flag_value": _json(ds["flag_value"].values[r]),
+                     "flag_bound": _json(ds["flag_bound"].values[r]),
+                     "flag_text": _check(ds, r),
+                     "runs": int(ds["runs"].values[r]),
+                     "probes": [{"value": float(v), "verdict": str(vd), "check": str(c)}
+                                for v, vd, c in zip(ds["value"].values[sel],
+                                                    ds["verdict"].values[sel],
+                                                    ds["check"].values[sel], strict=True)]})
+    wall = time.perf_counter() - t0
+    print(f"{case.name}: {wall:.0f} s", flush=True)
+    return {"case": case.title, "scheme": case.scheme, "knob": case.knob,
+            "range": [case.lo, case.hi], "example": f"examples/{case.example}",
+            "overrides": case.overrides, "tol": tol, "rows": rows, "png": png.name,
+            "wall_time": wall}
+
+
+def _json(v: float) -> float | None:
+    return float(v) if np.isfinite(v) else None
+
+
+def limits(results: list[dict[str, Any]]) -> dict[str, Any]:
+    """Per scheme and knob: ``clean_everywhere`` (the smallest largest-clean value: clean in
+    every case and resolution mapped), ``first_flagged_min`` (the smallest first-flagged
+    value: some case was flagged there, named in ``flagged_by``) and ``flagged_everywhere``
+    (the largest first-flagged value, None if some case was never flagged)."""
+    out: dict[str, Any] = {}
+    for res in results:
+        key = f"{res['scheme']}:{res['knob']}"
+        item = out.setdefault(key, {"scheme": res["scheme"], "knob": res["knob"],
+                                    "clean_everywhere": None, "first_flagged_min": None,
+                                    "flagged_by": None, "largest_clean_at_that_case": None,
+                                    "flagged_everywhere": None, "per_case": []})
+        for row in res["rows"]:
+            item["per_case"].append({"case": res["case"], "resolution": row["resolution"],
+                                     "largest_clean": row["largest_clean"],
+                                     "first_flagged": row["first_flagged"],
+                                     "flag_check": row["flag_check"]})
+            c, f = row["largest_clean"], row["first_flagged"]
+            low = item["clean_everywhere"]
+            item["clean_everywhere"] = c if low is None or c is None else min(low, c)
+            if f is not None and (item["first_flagged_min"] is None
+                                  or f < item["first_flagged_min"]):
+                item["first_flagged_min"] = f
+                item["flagged_by"] = f"{res['case']} {row['resolution']}: {row['flag_text']}"
+                item["largest_clean_at_that_case"] = row["largest_clean"]
+        flags = [p["first_flagged"] for p in item["per_case"]]
+        item["flagged_everywhere"] = None if None in flags else max(flags)
+    return out
+
+
+def page(results: list[dict[str, Any]], lim: dict[str, Any], tol: float,
+         total: float) -> str:
+    lines = [
+        "# Stability maps: how far can the time step go?", "",
+        "Generated by `python docs/scripts/stability_maps.py` "
+        f"({total / 60:.0f} min on a loaded 2-core machine); the figures are in "
+        "[stability/limits.json](stability/limits.json). Each map comes from one `sphkit "
+        "stability` call (below): for each resolution the time-step factor is bisected "
+        "between the ends of its range until the bracket is narrower than "
+        f"{tol:g} of its flagged end, with the default health checks of "
+        "[health.md](health.md) as the judge. A probe is **clean** when it completes without "
+        "a health warning and without blowing up, **flagged** when a health check passes "
+        "its bound, the run blows up (non-finite state, runaway speed, a particle leaving "
+        "the domain) or a solve fails. The probes run their health checks in `error` mode, "
+        "so a flagged probe stops at its first frame past a bound; the check named is the "
+        "first one passed.", "",
+        "**These limits hold for the settings below** (coarse resolutions, short end times, "
+        "the examples' other options). A finer resolution, a longer run or another option "
+        "can move them; run `sphkit stability` on your own config before you rely on a "
+        "factor near a limit.", "",
+        "## The command", "",
+        "```",
+        "sphkit stability CONFIG --knob KEY --range LO HI [--against KEY2 V1 V2 ...] "
+        "[--tol REL] [-o OUT.nc]",
+        "sphkit stability examples/dam_break.toml --knob scheme.cfl --range 0.05 1 \\",
+        f"    --against scene.dx {L / 8:.6g} {L / 12:.6g} --set run.end_time=0.3",
+        "sphkit plot dam_break_stability.nc      # redraws the map and reprints the table",
+        "```", "",
+        "Other options: `--set KEY=VALUE` (every probe), `--processes N` (rows in parallel; "
+        "0: in this process), `--full-runs` (run flagged probes to their end, health checks "
+        "in their configured mode), `--keep-runs` (keep each probe's netCDF in "
+        "`OUT_runs/`), `--no-plot`. Knob values go through the config validation of `--set` "
+        "before anything runs; an unknown key, LO >= HI, a value outside the option's range "
+        "or a knob that is not a real number is an error. The bisection assumes the values "
+        "below the limit are clean and those above flagged; every probe is in the dataset "
+        "(dims `probe` and `row`: knob values, verdict, flagging check, its value and bound, "
+        "when it was passed, steps, wall time, status), so a map that is not monotone "
+        "shows it.", "",
+        "## Settings", "",
+        "| case | example | end time | resolutions | other settings |",
+        "|---|---|---|---|---|",
+    ]
+    for res in results[::2]:
+        over = {k: v for k, v in res["overrides"].items()
+                if k not in ("run.end_time", "scheme")}
+        lines.append(f"| {res['case']} | {res['example']} | {res['overrides']['run.end_time']:g}"
+                     f" s | {', '.join(r['resolution'] for r in res['rows'])} | "
+                     + ", ".join(f"{k} = {v:g}" for k, v in over.items()) + " |")
+    lines += ["",
+              "isph_three_step runs the same examples with `scheme = {name = "
+              "\"isph_three_step\"}` (its defaults), except the dam break "
+              "(examples/dam_break_isph.toml) and the landslide (artificial_viscosity = 0.05, "
+              "density_relaxation = 0, as in examples/landslide_schemes.toml).", "",
+              "## Limits", "",
+              "| case | scheme | resolution | largest clean | first flagged | flagged by | "
+              "runs |", "|---|---|---|---|---|---|---|"]
+    for res in results:
+        for row in res["rows"]:
+            lines.append(f"| {res['case']} | {res['scheme']} ({res['knob']}) | "
+                         f"{row['resolution']} | {_num(_nan(row['largest_clean']))} | "
+                         f"{_num(_nan(row['first_flagged']))} | {row['flag_text']} | "
+                         f"{row['runs']} |")
+    lines += ["", "Over every case and resolution mapped (limits.json, `limits`):", ""]
+    for item in lim.values():
+        f, c = item["first_flagged_min"], item["clean_everywhere"]
+        text = (f"clean everywhere up to {_num(_nan(c))}; " if c is not None
+                else "flagged at the range's low end somewhere; ")
+        text += (f"first flagged at {f:.3g} ({item['flagged_by']})" if f is not None
+                 else "never flagged in the range")
+        lines.append(f"- {item['scheme']} `{item['knob']}`: {text}")
+    lines += ["", "## Maps", ""]
+    for res in results:
+        lines += [f"### {res['case']}, {res['scheme']}", "",
+                  f"![{res['case']} {res['scheme']}](stability/{res['png']})", ""]
+    return "\n".join(lines) + "\n"
+
+
+def _nan(v: float | None) -> float:
+    return math.nan if v is None else v
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--processes", type=int, default=None)
+    ap.add_argument("--only", nargs="+", metavar="NAME")
+    args = ap.parse_args()
+    tol = 0.25 if args.quick else 0.05
+    cases = [c for c in _cases() if not args.only or c.name in args.only]
+    if args.quick:
+        for c in cases:
+            c.dx, c.labels = c.dx[:1], c.labels[:1]
+    OUT.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    results = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for case in cases:
+            results.append(run_case(case, Path(tmp), tol, args.processes))
+    total = time.perf_counter() - t0
+    lim = limits(results)
+    (OUT / "limits.json").write_text(json.dumps({"tol": tol, "quick": args.quick,
+                                                 "total_wall_time": total, "limits": lim,
+                                                 "maps": results}, indent=1) + "\n")
+    if not args.only and not args.quick:
+        (DOCS / "stability.md").write_text(page(results, lim, tol, total))
+    print(f"done in {total:.0f} s")
+
+
+if __name__ == "__main__":
+    main()
