@@ -123,7 +123,10 @@ def test_probe_run_with_warnings_names_the_worst_check(tmp_path):
     for key, value in {**TINY, "scheme.cfl": 1.0, "run.progress": False}.items():
         set_dotted(raw, key, value)
     out = tmp_path / "p.nc"
-    res = probe_run(raw, str(EX / "dam_break.toml"), str(out), keep=True)
+    from sphkit.engine.health import HealthWarning
+
+    with pytest.warns(HealthWarning):
+        res = probe_run(raw, str(EX / "dam_break.toml"), str(out), keep=True)
     assert res.verdict == FLAGGED and res.status.startswith("completed with health warnings")
     with xr.open_dataset(out) as ds:
         assert res.value == pytest.approx(float(ds[res.variable].max()), rel=1e-12)

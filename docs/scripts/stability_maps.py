@@ -6,8 +6,11 @@ with the default health checks as the judge.
 
     python docs/scripts/stability_maps.py [--quick] [--processes N] [--only NAME ...]
 
---quick: one resolution per case and a wide tolerance (a smoke test of the script, not the
-page's figures). The limits are those of the settings on the page, not general limits.
+Each map's figures are kept in docs/stability/<name>.json as it finishes; the page and
+limits.json are assembled from those files once every map has one, so --only NAME reruns
+one map and rewrites the page. --quick: one resolution per map and a wide tolerance, into a
+temporary directory (a smoke test of the script, not the page's figures). The limits are
+those of the settings on the page, not general limits.
 """
 
 from __future__ import annotations
@@ -54,30 +57,32 @@ class Case:
 
 
 def _cases() -> list[Case]:
-    db = {"run.end_time": 0.3, "run.output_interval": 0.02, "run.probe_interval": 0.02}
-    tg = {"run.end_time": 0.6, "run.output_interval": 0.05, "run.probe_interval": 0.05}
+    db = {"run.end_time": 0.25, "run.output_interval": 0.02, "run.probe_interval": 0.02}
+    tg = {"run.end_time": 0.5, "run.output_interval": 0.05, "run.probe_interval": 0.05}
     po = {"run.end_time": 2.0e-3, "run.output_interval": 2.5e-4, "run.probe_interval": 2.5e-4}
-    ls = {"run.end_time": 0.3, "run.output_interval": 0.05, "run.probe_interval": 0.05}
+    ls = {"run.end_time": 0.2, "run.output_interval": 0.05, "run.probe_interval": 0.05}
     return [
         Case("dam_break_wcsph", "dam break", "dam_break.toml", "wcsph", "scheme.cfl",
-             0.05, 1.0, [L / 8, L / 12], ["L/8", "L/12"], db),
+             0.2, 1.0, [L / 6, L / 8], ["L/6", "L/8"], db),
         Case("dam_break_isph", "dam break", "dam_break_isph.toml", "isph_three_step",
-             "scheme.alpha", 0.05, 0.99, [L / 8, L / 12], ["L/8", "L/12"], db),
+             "scheme.alpha", 0.1, 0.99, [L / 6, L / 8], ["L/6", "L/8"], db),
         Case("taylor_green_wcsph", "Taylor-Green", "taylor_green.toml", "wcsph",
-             "scheme.cfl", 0.05, 1.0, [0.05, 0.04], ["20 x 20", "25 x 25"], tg),
+             "scheme.cfl", 0.2, 1.0, [0.1, 0.05], ["10 x 10", "20 x 20"], tg),
         Case("taylor_green_isph", "Taylor-Green", "taylor_green.toml", "isph_three_step",
-             "scheme.alpha", 0.05, 0.99, [0.05, 0.04], ["20 x 20", "25 x 25"],
+             "scheme.alpha", 0.1, 0.99, [0.1, 0.05], ["10 x 10", "20 x 20"],
              {**tg, "scheme": {"name": "isph_three_step"}}),
         Case("poiseuille_wcsph", "Poiseuille", "poiseuille.toml", "wcsph", "scheme.cfl",
              0.05, 1.0, [1.0e-4, 6.6666667e-5], ["10 rows", "15 rows"], po),
+        # isph_three_step's viscous step limit alpha h^2 rho / mu is ~7x wcsph's: the map
+        # runs one viscous time at 8 and 10 rows
         Case("poiseuille_isph", "Poiseuille", "poiseuille.toml", "isph_three_step",
-             "scheme.alpha", 0.05, 0.99, [1.0e-4, 6.6666667e-5], ["10 rows", "15 rows"],
-             {**po, "scheme": {"name": "isph_three_step"}}),
+             "scheme.alpha", 0.1, 0.99, [1.25e-4, 1.0e-4], ["8 rows", "10 rows"],
+             {**po, "run.end_time": 1.0e-3, "scheme": {"name": "isph_three_step"}}),
         Case("landslide_wcsph", "Carreau-Yasuda landslide", "landslide.toml", "wcsph",
-             "scheme.cfl", 0.05, 1.0, [0.05, 0.04], ["dx 0.05 m", "dx 0.04 m"], ls),
+             "scheme.cfl", 0.2, 1.0, [0.08, 0.06], ["dx 0.08 m", "dx 0.06 m"], ls),
         Case("landslide_isph", "Carreau-Yasuda landslide", "landslide.toml",
-             "isph_three_step", "scheme.alpha", 0.05, 0.99, [0.05, 0.04],
-             ["dx 0.05 m", "dx 0.04 m"], {**ls, "scheme": ISPH_LANDSLIDE}),
+             "isph_three_step", "scheme.alpha", 0.1, 0.99, [0.08, 0.06],
+             ["dx 0.08 m", "dx 0.06 m"], {**ls, "scheme": ISPH_LANDSLIDE}),
     ]
 
 
@@ -95,14 +100,15 @@ def _check(ds: Any, r: int) -> str:
     return check
 
 
-def run_case(case: Case, tmp: Path, tol: float, processes: int | None) -> dict[str, Any]:
+def run_case(case: Case, tmp: Path, tol: float, processes: int | None,
+             figures: Path) -> dict[str, Any]:
     t0 = time.perf_counter()
     spec = make_spec(EX / case.example, case.knob, case.lo, case.hi, against="scene.dx",
                      values=case.dx, tol=tol, overrides=case.overrides,
                      output=tmp / f"{case.name}.nc")
     ds = stability_map(spec, processes=processes,
                        progress=lambda line: print(f"  {case.name}: {line}", flush=True))
-    png = plot_stability(ds, OUT / f"{case.name}.png")
+    png = plot_stability(ds, figures / f"{case.name}.png")
     rows = []
     for r, label in enumerate(case.labels):
         sel = ds["probe_row"].values == r
@@ -121,10 +127,12 @@ def run_case(case: Case, tmp: Path, tol: float, processes: int | None) -> dict[s
                                                     ds["check"].values[sel], strict=True)]})
     wall = time.perf_counter() - t0
     print(f"{case.name}: {wall:.0f} s", flush=True)
-    return {"case": case.title, "scheme": case.scheme, "knob": case.knob,
-            "range": [case.lo, case.hi], "example": f"examples/{case.example}",
-            "overrides": case.overrides, "tol": tol, "rows": rows, "png": png.name,
-            "wall_time": wall}
+    res = {"name": case.name, "case": case.title, "scheme": case.scheme, "knob": case.knob,
+           "range": [case.lo, case.hi], "example": f"examples/{case.example}",
+           "overrides": case.overrides, "tol": tol, "rows": rows, "png": png.name,
+           "wall_time": wall}
+    (figures / f"{case.name}.json").write_text(json.dumps(res, indent=1) + "\n")
+    return res
 
 
 def _json(v: float) -> float | None:
@@ -161,16 +169,17 @@ def limits(results: list[dict[str, Any]]) -> dict[str, Any]:
     return out
 
 
-def page(results: list[dict[str, Any]], lim: dict[str, Any], tol: float,
-         total: float) -> str:
+def page(results: list[dict[str, Any]], lim: dict[str, Any], total: float,
+         missing: list[str]) -> str:
     lines = [
         "# Stability maps: how far can the time step go?", "",
         "Generated by `python docs/scripts/stability_maps.py` "
-        f"({total / 60:.0f} min on a loaded 2-core machine); the figures are in "
-        "[stability/limits.json](stability/limits.json). Each map comes from one `sphkit "
+        f"({total / 60:.0f} min of map wall time on a loaded 2-core machine); the limits are in "
+        "[stability/limits.json](stability/limits.json), each map's probes in "
+        "`docs/stability/<map>.json`. Each map comes from one `sphkit "
         "stability` call (below): for each resolution the time-step factor is bisected "
         "between the ends of its range until the bracket is narrower than "
-        f"{tol:g} of its flagged end, with the default health checks of "
+        "the map's tolerance (below) times its flagged end, with the default health checks of "
         "[health.md](health.md) as the judge. A probe is **clean** when it completes without "
         "a health warning and without blowing up, **flagged** when a health check passes "
         "its bound, the run blows up (non-finite state, runaway speed, a particle leaving "
@@ -185,8 +194,8 @@ def page(results: list[dict[str, Any]], lim: dict[str, Any], tol: float,
         "```",
         "sphkit stability CONFIG --knob KEY --range LO HI [--against KEY2 V1 V2 ...] "
         "[--tol REL] [-o OUT.nc]",
-        "sphkit stability examples/dam_break.toml --knob scheme.cfl --range 0.05 1 \\",
-        f"    --against scene.dx {L / 8:.6g} {L / 12:.6g} --set run.end_time=0.3",
+        "sphkit stability examples/dam_break.toml --knob scheme.cfl --range 0.2 1 \\",
+        f"    --against scene.dx {L / 6:.6g} {L / 8:.6g} --set run.end_time=0.25 --tol 0.08",
         "sphkit plot dam_break_stability.nc      # redraws the map and reprints the table",
         "```", "",
         "Other options: `--set KEY=VALUE` (every probe), `--processes N` (rows in parallel; "
@@ -200,14 +209,17 @@ def page(results: list[dict[str, Any]], lim: dict[str, Any], tol: float,
         "when it was passed, steps, wall time, status), so a map that is not monotone "
         "shows it.", "",
         "## Settings", "",
-        "| case | example | end time | resolutions | other settings |",
-        "|---|---|---|---|---|",
+        "| case | scheme | example | end time | resolutions (scene.dx, m) | range | tol | "
+        "other settings |",
+        "|---|---|---|---|---|---|---|---|",
     ]
-    for res in results[::2]:
+    for res in results:
         over = {k: v for k, v in res["overrides"].items()
                 if k not in ("run.end_time", "scheme")}
-        lines.append(f"| {res['case']} | {res['example']} | {res['overrides']['run.end_time']:g}"
-                     f" s | {', '.join(r['resolution'] for r in res['rows'])} | "
+        rows = ", ".join(f"{r['resolution']} ({r['dx']:.4g})" for r in res["rows"])
+        lines.append(f"| {res['case']} | {res['scheme']} | {res['example']} | "
+                     f"{res['overrides']['run.end_time']:g} s | {rows} | {res['knob']} "
+                     f"{res['range'][0]:g}-{res['range'][1]:g} | {res['tol']:g} | "
                      + ", ".join(f"{k} = {v:g}" for k, v in over.items()) + " |")
     lines += ["",
               "isph_three_step runs the same examples with `scheme = {name = "
@@ -231,6 +243,9 @@ def page(results: list[dict[str, Any]], lim: dict[str, Any], tol: float,
         text += (f"first flagged at {f:.3g} ({item['flagged_by']})" if f is not None
                  else "never flagged in the range")
         lines.append(f"- {item['scheme']} `{item['knob']}`: {text}")
+    if missing:
+        lines += ["", "Not mapped (the script did not finish them in its time budget): "
+                  + ", ".join(missing) + "."]
     lines += ["", "## Maps", ""]
     for res in results:
         lines += [f"### {res['case']}, {res['scheme']}", "",
@@ -247,26 +262,39 @@ def main() -> None:
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--processes", type=int, default=None)
     ap.add_argument("--only", nargs="+", metavar="NAME")
+    ap.add_argument("--tol", type=float, default=0.08,
+                    help="relative width of the bracket at which a bisection stops")
     args = ap.parse_args()
-    tol = 0.25 if args.quick else 0.05
-    cases = [c for c in _cases() if not args.only or c.name in args.only]
+    tol = 0.25 if args.quick else args.tol
+    every = _cases()
+    by_name = {c.name: c for c in every}
+    unknown = [n for n in args.only or () if n not in by_name]
+    if unknown:
+        ap.error(f"unknown map {unknown[0]!r}; maps: {', '.join(by_name)}")
+    cases = [by_name[n] for n in args.only] if args.only else every  # in the order given
     if args.quick:
         for c in cases:
             c.dx, c.labels = c.dx[:1], c.labels[:1]
-    OUT.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
-    results = []
     with tempfile.TemporaryDirectory() as tmp:
+        figures = Path(tmp) if args.quick else OUT
+        figures.mkdir(parents=True, exist_ok=True)
         for case in cases:
-            results.append(run_case(case, Path(tmp), tol, args.processes))
-    total = time.perf_counter() - t0
+            run_case(case, Path(tmp), tol, args.processes, figures)
+    print(f"done in {time.perf_counter() - t0:.0f} s")
+    if args.quick:
+        return
+    done = [OUT / f"{c.name}.json" for c in every]
+    missing = [p.stem for p in done if not p.is_file()]
+    if missing:
+        print(f"no figures yet for {', '.join(missing)}: the page lists them as not mapped")
+    results = [json.loads(p.read_text()) for p in done if p.is_file()]
+    total = sum(r["wall_time"] for r in results)
     lim = limits(results)
-    (OUT / "limits.json").write_text(json.dumps({"tol": tol, "quick": args.quick,
-                                                 "total_wall_time": total, "limits": lim,
-                                                 "maps": results}, indent=1) + "\n")
-    if not args.only and not args.quick:
-        (DOCS / "stability.md").write_text(page(results, lim, tol, total))
-    print(f"done in {total:.0f} s")
+    (OUT / "limits.json").write_text(json.dumps({"total_wall_time": total,
+                                                 "limits": lim}, indent=1) + "\n")
+    (DOCS / "stability.md").write_text(page(results, lim, total, missing))
+    print(f"wrote {DOCS / 'stability.md'}")
 
 
 if __name__ == "__main__":
