@@ -105,6 +105,9 @@ def test_wcsph_dam_break_cfl_bracket(tmp_path):
     assert probes[0.3] == CLEAN and probes[1.0] == FLAGGED
     assert str(ds["flag_check"].values[0]) in ("density_error", "energy", "volume")
     assert float(ds["flag_value"][0]) > float(ds["flag_bound"][0])
+    flagged_status = ds["status"].values[ds["verdict"].values == FLAGGED]
+    # early stop: the warn bounds ran as error bounds, so a flagged probe ended at its frame
+    assert all(st.startswith("unstable: health check ") for st in flagged_status)
     assert np.all(ds["steps"].values > 0)
     assert np.all(ds["wall_time"].values > 0)
     assert not spec.runs_dir.exists()  # probe files are removed unless kept
@@ -135,6 +138,21 @@ def test_probe_run_with_warnings_names_the_worst_check(tmp_path):
         assert ratios[res.variable] > 1
         assert ds.attrs["steps"] == res.steps
     assert res.time > 0
+
+
+def test_probes_run_health_checks_in_error_mode_keeping_bounds_and_offs():
+    spec = MapSpec(raw={"run": {"health": {"energy": "off", "volume": 0.01,
+                                           "density_error": {"mode": "warn", "bound": 0.02}}}},
+                   source="x.toml", knob="scheme.cfl", lo=0.1, hi=0.5, against=None,
+                   values=(None,), tol=0.1, output=Path("m.nc"))
+    health = spec.row_raw(0)["run"]["health"]
+    assert health["energy"] == "off"
+    assert health["volume"] == {"mode": "error", "bound": 0.01}
+    assert health["density_error"] == {"mode": "error", "bound": 0.02}
+    assert health["mass"] == {"mode": "error"}
+    assert spec.raw["run"]["health"]["volume"] == 0.01  # the spec's own data untouched
+    full = MapSpec(**{**spec.__dict__, "early_stop": False})
+    assert full.row_raw(0)["run"]["health"] == spec.raw["run"]["health"]
 
 
 # -- the command's errors ------------------------------------------------------------------
