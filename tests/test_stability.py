@@ -14,6 +14,7 @@ from sphkit.api.errors import ConfigError
 from sphkit.cli import main
 from sphkit.study.stability import (
     CLEAN,
+    ERROR,
     FLAGGED,
     Bracket,
     MapSpec,
@@ -63,6 +64,26 @@ def test_bisection_outside_the_range_stops_after_the_ends():
     calls.clear()
     b = bisect(threshold_judge(2.0, calls), 0.05, 1.0, 0.01)
     assert (b.clean, math.isnan(b.flagged), b.runs) == (1.0, True, 2)
+
+
+def test_a_config_refused_inside_the_range_ends_the_row_without_a_bracket():
+    """A probe whose config is refused at set-up (verdict error) is bad input, not a limit:
+    the row stops there and has neither a clean nor a flagged value."""
+    calls: list[float] = []
+
+    def judge(value: float) -> Verdict:
+        calls.append(value)
+        if value > 0.5:
+            return Verdict(ERROR, "config error", status="error: ConfigError: off lattice")
+        return Verdict(CLEAN)
+
+    b = bisect(judge, 0.1, 1.0, 0.01)
+    assert calls == [0.1, 1.0]
+    assert math.isnan(b.clean) and math.isnan(b.flagged)
+    assert b.flag is not None and b.flag.verdict == ERROR
+    calls.clear()
+    b = bisect(judge, 0.6, 1.0, 0.01)
+    assert calls == [0.6] and math.isnan(b.clean) and math.isnan(b.flagged)
 
 
 def test_dataset_holds_every_probe_and_the_bracket(tmp_path):

@@ -67,7 +67,7 @@ def _cases() -> list[Case]:
         Case("dam_break_isph", "dam break", "dam_break_isph.toml", "isph_three_step",
              "scheme.alpha", 0.1, 0.99, [L / 6, L / 8], ["L/6", "L/8"], db),
         Case("taylor_green_wcsph", "Taylor-Green", "taylor_green.toml", "wcsph",
-             "scheme.cfl", 0.2, 1.0, [0.1, 0.05], ["10 x 10", "20 x 20"], tg),
+             "scheme.cfl", 0.05, 1.0, [0.1, 0.05], ["10 x 10", "20 x 20"], tg),
         Case("taylor_green_isph", "Taylor-Green", "taylor_green.toml", "isph_three_step",
              "scheme.alpha", 0.1, 0.99, [0.1, 0.05], ["10 x 10", "20 x 20"],
              {**tg, "scheme": {"name": "isph_three_step"}}),
@@ -79,10 +79,10 @@ def _cases() -> list[Case]:
              "scheme.alpha", 0.1, 0.99, [1.25e-4, 1.0e-4], ["8 rows", "10 rows"],
              {**po, "run.end_time": 1.0e-3, "scheme": {"name": "isph_three_step"}}),
         Case("landslide_wcsph", "Carreau-Yasuda landslide", "landslide.toml", "wcsph",
-             "scheme.cfl", 0.2, 1.0, [0.08, 0.06], ["dx 0.08 m", "dx 0.06 m"], ls),
+             "scheme.cfl", 0.2, 1.0, [0.1, 0.06], ["dx 0.1 m", "dx 0.06 m"], ls),
         Case("landslide_isph", "Carreau-Yasuda landslide", "landslide.toml",
-             "isph_three_step", "scheme.alpha", 0.1, 0.99, [0.08, 0.06],
-             ["dx 0.08 m", "dx 0.06 m"], {**ls, "scheme": ISPH_LANDSLIDE}),
+             "isph_three_step", "scheme.alpha", 0.1, 0.99, [0.1, 0.06],
+             ["dx 0.1 m", "dx 0.06 m"], {**ls, "scheme": ISPH_LANDSLIDE}),
     ]
 
 
@@ -91,6 +91,8 @@ def _num(v: float) -> str:
 
 
 def _check(ds: Any, r: int) -> str:
+    if str(ds["flag_check"].values[r]) == "config error":
+        return f"not mapped: {ds['flag_status'].values[r]}"
     if not np.isfinite(ds["first_flagged"].values[r]):
         return "none in the range"
     check = str(ds["flag_check"].values[r])
@@ -121,10 +123,14 @@ def run_case(case: Case, tmp: Path, tol: float, processes: int | None,
                      "flag_bound": _json(ds["flag_bound"].values[r]),
                      "flag_text": _check(ds, r),
                      "runs": int(ds["runs"].values[r]),
-                     "probes": [{"value": float(v), "verdict": str(vd), "check": str(c)}
-                                for v, vd, c in zip(ds["value"].values[sel],
-                                                    ds["verdict"].values[sel],
-                                                    ds["check"].values[sel], strict=True)]})
+                     "probes": [{"value": float(v), "verdict": str(vd), "check": str(c),
+                                 "steps": int(n), "status": str(st)}
+                                for v, vd, c, n, st in zip(ds["value"].values[sel],
+                                                           ds["verdict"].values[sel],
+                                                           ds["check"].values[sel],
+                                                           ds["steps"].values[sel],
+                                                           ds["status"].values[sel],
+                                                           strict=True)]})
     wall = time.perf_counter() - t0
     print(f"{case.name}: {wall:.0f} s", flush=True)
     res = {"name": case.name, "case": case.title, "scheme": case.scheme, "knob": case.knob,
@@ -152,20 +158,22 @@ def limits(results: list[dict[str, Any]]) -> dict[str, Any]:
                                     "flagged_by": None, "largest_clean_at_that_case": None,
                                     "flagged_everywhere": None, "per_case": []})
         for row in res["rows"]:
+            if row["flag_check"] == "config error":
+                continue  # not mapped: no limit to count
             item["per_case"].append({"case": res["case"], "resolution": row["resolution"],
                                      "largest_clean": row["largest_clean"],
                                      "first_flagged": row["first_flagged"],
                                      "flag_check": row["flag_check"]})
-            c, f = row["largest_clean"], row["first_flagged"]
-            low = item["clean_everywhere"]
-            item["clean_everywhere"] = c if low is None or c is None else min(low, c)
+            f = row["first_flagged"]
             if f is not None and (item["first_flagged_min"] is None
                                   or f < item["first_flagged_min"]):
                 item["first_flagged_min"] = f
                 item["flagged_by"] = f"{res['case']} {row['resolution']}: {row['flag_text']}"
                 item["largest_clean_at_that_case"] = row["largest_clean"]
         flags = [p["first_flagged"] for p in item["per_case"]]
+        cleans = [p["largest_clean"] for p in item["per_case"]]
         item["flagged_everywhere"] = None if None in flags else max(flags)
+        item["clean_everywhere"] = None if None in cleans else min(cleans)
     return out
 
 
@@ -238,11 +246,15 @@ def page(results: list[dict[str, Any]], lim: dict[str, Any], total: float,
     lines += ["", "Over every case and resolution mapped (limits.json, `limits`):", ""]
     for item in lim.values():
         f, c = item["first_flagged_min"], item["clean_everywhere"]
-        text = (f"clean everywhere up to {_num(_nan(c))}; " if c is not None
-                else "flagged at the range's low end somewhere; ")
+        text = (f"clean in every map up to {_num(_nan(c))}; " if c is not None
+                else "no value clean in every map (some row flagged at its low end); ")
         text += (f"first flagged at {f:.3g} ({item['flagged_by']})" if f is not None
                  else "never flagged in the range")
+        g = item["flagged_everywhere"]
+        text += (f"; flagged in every map from {g:.3g}" if g is not None
+                 else "; some map never flagged in its range")
         lines.append(f"- {item['scheme']} `{item['knob']}`: {text}")
+    lines += ["", "## Notes", "", *notes(results)]
     if missing:
         lines += ["", "Not mapped (the script did not finish them in its time budget): "
                   + ", ".join(missing) + "."]
@@ -251,6 +263,40 @@ def page(results: list[dict[str, Any]], lim: dict[str, Any], total: float,
         lines += [f"### {res['case']}, {res['scheme']}", "",
                   f"![{res['case']} {res['scheme']}](stability/{res['png']})", ""]
     return "\n".join(lines) + "\n"
+
+
+def notes(results: list[dict[str, Any]]) -> list[str]:
+    """What the table alone does not say: the scheme defaults that are flagged, and where
+    the knob mapped is not the step limit that binds."""
+    from sphkit.engine.config import load_config
+    from sphkit_plugins.schemes.isph_three_step import ISPHOptions
+    from sphkit_plugins.schemes.wcsph import WCSPHOptions
+
+    default = {"scheme.cfl": WCSPHOptions().cfl, "scheme.alpha": ISPHOptions().alpha}
+    out = []
+    for res in results:
+        d = default.get(res["knob"])
+        bad = [r["resolution"] for r in res["rows"]
+               if d is not None and r["first_flagged"] is not None and r["first_flagged"] <= d]
+        if bad:
+            out.append(f"- {res['case']}, {res['scheme']}: the default {res['knob']} = {d:g} "
+                       f"is past the limit at {', '.join(bad)} (these settings).")
+        if res["scheme"] == "wcsph" and all(r["first_flagged"] is None for r in res["rows"]):
+            cfg = load_config(ROOT / res["example"],
+                              overrides={"scene.dx": res["rows"][0]["dx"]}).to_dict()
+            h = cfg["kernel"]["h_over_dx"] * res["rows"][0]["dx"]
+            mat = cfg["materials"][0]
+            visc = cfg["scheme"]["viscous_factor"] * h * h * mat["density"] / mat[
+                "rheology"]["mu"]
+            c0 = cfg["scheme"]["sound_speed"]
+            if c0 is not None:
+                acoustic = h / c0
+                out.append(f"- {res['case']}, wcsph: never flagged because the viscous step "
+                           f"limit binds: at {res['rows'][0]['resolution']} dt <= "
+                           f"viscous_factor h^2 rho / mu = {visc:.3g} s against cfl h / c0 = "
+                           f"{acoustic:.3g} s at cfl = 1, so cfl changes no step above "
+                           f"{visc / acoustic:.2g}; its knob is scheme.viscous_factor.")
+    return out or ["- none"]
 
 
 def _nan(v: float | None) -> float:
@@ -262,6 +308,8 @@ def main() -> None:
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--processes", type=int, default=None)
     ap.add_argument("--only", nargs="+", metavar="NAME")
+    ap.add_argument("--page", action="store_true",
+                    help="run nothing: assemble the page and limits.json from the maps' JSON")
     ap.add_argument("--tol", type=float, default=0.08,
                     help="relative width of the bracket at which a bisection stops")
     args = ap.parse_args()
@@ -275,6 +323,8 @@ def main() -> None:
     if args.quick:
         for c in cases:
             c.dx, c.labels = c.dx[:1], c.labels[:1]
+    if args.page:
+        cases = []
     t0 = time.perf_counter()
     with tempfile.TemporaryDirectory() as tmp:
         figures = Path(tmp) if args.quick else OUT

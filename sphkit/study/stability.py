@@ -9,7 +9,11 @@ between ``lo`` and ``hi``. A probe run is
 - **flagged** when a health check passes its bound (a warning, or a
   :class:`~sphkit.engine.health.HealthError`), the run blows up
   (:class:`~sphkit.api.errors.InstabilityError`: non-finite state, runaway speed, a particle
-  leaving the domain), a solve fails, or the run fails otherwise.
+  leaving the domain), a solve fails, or the run fails otherwise;
+- an **error** when the probe's config is refused when the run is set up (a
+  :class:`~sphkit.api.errors.ConfigError` from assembly, e.g. a geometry that a scheme cannot
+  use at that resolution): that is bad input, not a limit, so the row's bisection stops there
+  and the row has no bracket.
 
 The bisection assumes that the values below the limit are clean and those above it flagged
 (the usual shape of a time-step factor); it keeps the largest clean and the smallest flagged
@@ -55,13 +59,14 @@ from sphkit.engine.health import HealthError
 #: the ``kind`` attribute of a stability dataset (how ``sphkit plot`` recognises one)
 KIND = "sphkit stability map"
 
-CLEAN, FLAGGED = "clean", "flagged"
+CLEAN, FLAGGED, ERROR = "clean", "flagged", "error"
 
 
 # -- verdicts and the bisection ------------------------------------------------------------
 @dataclass(frozen=True)
 class Verdict:
-    """How one probe run ended. ``check`` names what flagged it (a health check such as
+    """How one probe run ended: ``verdict`` is clean, flagged or error (the config was
+    refused when the run was set up). ``check`` names what flagged it (a health check such as
     ``density_error``, ``blow-up (speed)``, ``solve`` or ``failed``), ``value`` and ``bound``
     the flagging quantity and its bound (NaN where there is none), ``time`` (s) when it was
     first passed."""
@@ -100,23 +105,32 @@ Judge = Callable[[float], Verdict]
 def bisect(judge: Judge, lo: float, hi: float, tol: float) -> Bracket:
     """Bracket the limit of ``judge`` in [lo, hi]: probe ``lo``, then ``hi``, then halve until
     ``flagged - clean <= tol * flagged`` (``tol`` relative). ``judge(value)`` returns the
-    :class:`Verdict` of a run at that value."""
+    :class:`Verdict` of a run at that value; an ``error`` verdict ends the row without a
+    bracket (its verdict is the row's ``flag``)."""
     out = Bracket()
 
-    def probe(v: float) -> Verdict:
+    def probe(v: float) -> bool:
+        """Judge ``v``; False if the row must stop (an error)."""
         res = judge(v)
         out.probes.append((v, res))
         out.runs += 1
+        if res.verdict == ERROR:
+            out.clean = out.flagged = math.nan
+            out.flag = res
+            return False
         if res.clean:
             out.clean = v if math.isnan(out.clean) else max(out.clean, v)
         elif math.isnan(out.flagged) or v < out.flagged:
             out.flagged, out.flag = v, res
-        return res
+        return True
 
-    if not probe(lo).clean or probe(hi).clean:
-        return out
+    if not probe(lo) or not out.probes[-1][1].clean:
+        return out  # an error, or flagged at the low end
+    if not probe(hi) or out.probes[-1][1].clean:
+        return out  # an error, or clean to the high end
     while out.flagged - out.clean > tol * out.flagged:
-        probe(0.5 * (out.clean + out.flagged))
+        if not probe(0.5 * (out.clean + out.flagged)):
+            break
     return out
 
 
@@ -194,6 +208,8 @@ def probe_run(raw: dict[str, Any], source: str, output: str, keep: bool = False)
                       status=f"unstable: {exc}")
     except InstabilityError as exc:
         res = _blow_up(exc)
+    except ConfigError as exc:
+        res = Verdict(ERROR, "config error", status=f"error: ConfigError: {exc}")
     except SolverError as exc:
         res = Verdict(FLAGGED, "solve", status=f"failed: SolverError: {exc}")
     except Exception as exc:  # a failing probe is a verdict, not the end of the map
@@ -380,6 +396,8 @@ def row_line(spec: MapSpec, i: int, b: Bracket) -> str:
 
 def bracket_text(knob: str, clean: float, flagged: float, flag: Verdict | None,
                  runs: int) -> str:
+    if flag is not None and flag.verdict == ERROR:
+        return f"{knob} not mapped ({flag.status}), {runs} runs"
     if math.isnan(flagged):
         return f"{knob} clean up to {clean:.4g} (no flagged value in the range), {runs} runs"
     why = _flag_text(flag.check, flag.value, flag.bound) if flag else ""
@@ -470,7 +488,10 @@ def map_dataset(spec: MapSpec, rows: Sequence[Bracket], wall_time: float) -> xr.
                               {"long_name": f"largest clean {spec.knob} probed"}),
             "first_flagged": ("row", np.asarray([b.flagged for b in rows], dtype=float),
                               {"long_name": f"smallest flagged {spec.knob} probed"}),
-            "flag_check": ("row", np.asarray([f.check for f in flags], dtype=str)),
+            "flag_check": ("row", np.asarray([f.check for f in flags], dtype=str),
+                           {"long_name": "what flagged the first flagged probe ('config "
+                                         "error': the row was not mapped)"}),
+            "flag_status": ("row", np.asarray([f.status for f in flags], dtype=str)),
             "flag_value": ("row", np.asarray([f.value for f in flags], dtype=float)),
             "flag_bound": ("row", np.asarray([f.bound for f in flags], dtype=float)),
             "runs": ("row", np.asarray([b.runs for b in rows], dtype=np.int32)),
@@ -520,8 +541,9 @@ def format_map(ds: xr.Dataset) -> str:
     body = []
     for r in range(ds.sizes["row"]):
         a = ds["against"].values[r]
-        check = str(ds["flag_check"].values[r]) if np.isfinite(
-            ds["first_flagged"].values[r]) else "-"
+        check = str(ds["flag_check"].values[r])
+        if not np.isfinite(ds["first_flagged"].values[r]) and check != "config error":
+            check = "-"
         body.append((f"{a:.4g}" if isinstance(a, float | np.floating) else str(a),
                      _num(ds["largest_clean"].values[r]), _num(ds["first_flagged"].values[r]),
                      _flag_text(check, float(ds["flag_value"].values[r]),
