@@ -174,6 +174,18 @@ def limits(results: list[dict[str, Any]]) -> dict[str, Any]:
         cleans = [p["largest_clean"] for p in item["per_case"]]
         item["flagged_everywhere"] = None if None in flags else max(flags)
         item["clean_everywhere"] = None if None in cleans else min(cleans)
+        # the rows whose knob has a bracket in the range (not flagged at its low end, where
+        # the resolution fails the check at any step, nor clean to its high end, where the
+        # knob does not bind): the figures to refuse option values by
+        both = [p for p in item["per_case"]
+                if p["largest_clean"] is not None and p["first_flagged"] is not None]
+        item["bracketed"] = {
+            "rows": len(both), "of": len(item["per_case"]),
+            "clean_in_all": min(p["largest_clean"] for p in both) if both else None,
+            "flagged_in_all": max(p["first_flagged"] for p in both) if both else None,
+            "first_flagged_min": min(p["first_flagged"] for p in both) if both else None,
+            "range_of_limits": [min(p["first_flagged"] for p in both),
+                                max(p["first_flagged"] for p in both)] if both else None}
     return out
 
 
@@ -246,14 +258,21 @@ def page(results: list[dict[str, Any]], lim: dict[str, Any], total: float,
     lines += ["", "Over every case and resolution mapped (limits.json, `limits`):", ""]
     for item in lim.values():
         f, c = item["first_flagged_min"], item["clean_everywhere"]
-        text = (f"clean in every map up to {_num(_nan(c))}; " if c is not None
-                else "no value clean in every map (some row flagged at its low end); ")
+        text = (f"clean in every row up to {_num(_nan(c))}; " if c is not None
+                else "no value clean in every row (some row flagged at its low end); ")
         text += (f"first flagged at {f:.3g} ({item['flagged_by']})" if f is not None
                  else "never flagged in the range")
         g = item["flagged_everywhere"]
-        text += (f"; flagged in every map from {g:.3g}" if g is not None
-                 else "; some map never flagged in its range")
-        lines.append(f"- {item['scheme']} `{item['knob']}`: {text}")
+        text += (f"; flagged in every row from {g:.3g}" if g is not None
+                 else "; some row never flagged in its range")
+        lines.append(f"- {item['scheme']} `{item['knob']}`, every row: {text}")
+        b = item["bracketed"]
+        if b["rows"]:
+            lines.append(f"- {item['scheme']} `{item['knob']}`, the {b['rows']} of {b['of']} "
+                         f"rows with a bracket: clean in all up to {b['clean_in_all']:.3g}, "
+                         f"flagged in all from {b['flagged_in_all']:.3g}; their first flagged "
+                         f"values span {b['range_of_limits'][0]:.3g}-"
+                         f"{b['range_of_limits'][1]:.3g}")
     lines += ["", "## Notes", "", *notes(results)]
     if missing:
         lines += ["", "Not mapped (the script did not finish them in its time budget): "
@@ -278,6 +297,13 @@ def notes(results: list[dict[str, Any]]) -> list[str]:
         d = default.get(res["knob"])
         bad = [r["resolution"] for r in res["rows"]
                if d is not None and r["first_flagged"] is not None and r["first_flagged"] <= d]
+        low = [r for r in res["rows"] if r["largest_clean"] is None
+               and r["first_flagged"] is not None and r["flag_check"] != "config error"]
+        for r in low:
+            out.append(f"- {res['case']}, {res['scheme']} at {r['resolution']}: flagged at the "
+                       f"range's low end {res['knob']} = {r['first_flagged']:g} "
+                       f"({r['flag_text']}): at this resolution the check fails at every step "
+                       "the range allows, so this row bounds the resolution, not the step.")
         if bad:
             out.append(f"- {res['case']}, {res['scheme']}: the default {res['knob']} = {d:g} "
                        f"is past the limit at {', '.join(bad)} (these settings).")
