@@ -227,7 +227,14 @@ def page(results: list[dict[str, Any]], lim: dict[str, Any], total: float,
         "below the limit are clean and those above flagged; every probe is in the dataset "
         "(dims `probe` and `row`: knob values, verdict, flagging check, its value and bound, "
         "when it was passed, steps, wall time, status), so a map that is not monotone "
-        "shows it.", "",
+        "shows it. A probe whose config is refused when its run is set up (e.g. a geometry "
+        "a scheme cannot use at that resolution) ends its row without a bracket.", "",
+        "From Python: `spec = sphkit.study.stability.make_spec(config, knob, lo, hi, "
+        "against=..., values=[...], tol=..., overrides={...})` validates, "
+        "`sphkit.study.stability.stability_map(spec)` runs and returns the dataset, "
+        "`sphkit.study.stability.plot_stability(ds, path)` draws it; "
+        "`sphkit.study.stability.bisect(judge, lo, hi, tol)` is the bisection alone, for any "
+        "`judge(value) -> Verdict`.", "",
         "## Settings", "",
         "| case | scheme | example | end time | resolutions (scene.dx, m) | range | tol | "
         "other settings |",

@@ -11,7 +11,8 @@ between ``lo`` and ``hi``. A probe run is
   (:class:`~sphkit.api.errors.InstabilityError`: non-finite state, runaway speed, a particle
   leaving the domain), a solve fails, or the run fails otherwise;
 - an **error** when the probe's config is refused when the run is set up (a
-  :class:`~sphkit.api.errors.ConfigError` from assembly, e.g. a geometry that a scheme cannot
+  :class:`~sphkit.api.errors.ConfigError` or ``PluginError`` from assembly, e.g. a geometry
+  that a scheme cannot
   use at that resolution): that is bad input, not a limit, so the row's bisection stops there
   and the row has no bracket.
 
@@ -208,8 +209,8 @@ def probe_run(raw: dict[str, Any], source: str, output: str, keep: bool = False)
                       status=f"unstable: {exc}")
     except InstabilityError as exc:
         res = _blow_up(exc)
-    except ConfigError as exc:
-        res = Verdict(ERROR, "config error", status=f"error: ConfigError: {exc}")
+    except (ConfigError, errors.PluginError) as exc:
+        res = Verdict(ERROR, "config error", status=f"error: {type(exc).__name__}: {exc}")
     except SolverError as exc:
         res = Verdict(FLAGGED, "solve", status=f"failed: SolverError: {exc}")
     except Exception as exc:  # a failing probe is a verdict, not the end of the map
