@@ -601,8 +601,9 @@ def plot_stability(ds: xr.Dataset, path: str | Path) -> Path:
     ax.set_ylabel(ds.attrs["knob"])
     lo, hi = ds.attrs["range"]
     ax.set_ylim(lo - 0.03 * (hi - lo), hi + 0.03 * (hi - lo))
-    ax.set_title(f"stability of {ds.attrs['knob']}: {Path(ds.attrs['source']).name}",
-                 fontsize=9)
+    scheme = json.loads(ds.attrs.get("config", "{}")).get("scheme", {}).get("name", "")
+    ax.set_title(f"stability of {ds.attrs['knob']}: {Path(ds.attrs['source']).name}"
+                 + (f", {scheme}" if scheme else ""), fontsize=9)
     ax.legend(fontsize=8)
     out = Path(path)
     out.parent.mkdir(parents=True, exist_ok=True)
