@@ -1,8 +1,9 @@
-"""The ``sphkit`` command: run, plan, plugins, compare, plot, probe, export."""
+"""The ``sphkit`` command: run, plan, plugins, compare, plot, probe, export, stability."""
 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from collections.abc import Sequence
 
@@ -79,20 +80,26 @@ def _dataset_kind(path: str) -> str:
     try:
         with netCDF4.Dataset(path) as nc:
             dims, attrs = set(nc.dimensions), set(nc.ncattrs())
+            kind = getattr(nc, "kind", "")
     except OSError as exc:
         raise ConfigError(f"{path!r} is not a netCDF file of sphkit ({exc})") from None
+    from sphkit.study.stability import KIND as STABILITY
+
+    if kind == STABILITY:
+        return "stability"
     if "case" in dims:
         return "study"
     if {"time", "particle"} <= dims and "config" in attrs:
         return "run"
-    raise ConfigError(f"{path!r} is neither a study dataset (no case dimension) nor a run "
-                      "file (no time and particle dimensions and config attribute); sphkit "
-                      "plot draws the output of sphkit compare or sphkit run")
+    raise ConfigError(f"{path!r} is neither a study dataset (no case dimension), a stability "
+                      "map (kind attribute) nor a run file (no time and particle dimensions and "
+                      "config attribute); sphkit plot draws the output of sphkit compare, "
+                      "sphkit stability or sphkit run")
 
 
 #: options of ``sphkit plot`` that only one kind of file takes, and their defaults
 _PLOT_ONLY = {"run": {"field": "speed", "animate": None, "fps": 10.0, "dpi": 100.0},
-              "study": {"probe": None}}
+              "study": {"probe": None}, "stability": {}}
 
 
 def _cmd_plot(args: argparse.Namespace) -> int:
@@ -104,7 +111,8 @@ def _cmd_plot(args: argparse.Namespace) -> int:
         if other != kind and given:
             raise ConfigError(f"--{given[0]} applies to a {other} file; {args.dataset!r} "
                               f"is a {kind} file")
-    return {"study": _plot_study, "run": _plot_run}[kind](args)
+    return {"study": _plot_study, "run": _plot_run,
+            "stability": lambda a: _plot_stability(a.dataset, a.output_dir)}[kind](args)
 
 
 def _plot_run(args: argparse.Namespace) -> int:
@@ -219,6 +227,47 @@ def _cmd_probe(args: argparse.Namespace) -> int:
     return 0
 
 
+def _plot_stability(path: str | os.PathLike[str], output_dir: str | None) -> int:
+    """``sphkit plot`` of a stability dataset: the map's PNG and table from the file alone."""
+    from pathlib import Path
+
+    from sphkit.study.stability import format_map, open_stability, plot_stability
+
+    src = Path(path)
+    ds = open_stability(src)
+    print(format_map(ds))
+    out = (Path(output_dir) if output_dir else src.parent) / f"{src.stem}.png"
+    try:
+        print(f"wrote {plot_stability(ds, out)}")
+    except ImportError:
+        raise SphkitError("sphkit plot needs matplotlib: pip install 'sphkit[plot]'") from None
+    return 0
+
+
+def _cmd_stability(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from sphkit.engine.config import parse_overrides, parse_value
+    from sphkit.study.stability import format_map, make_spec, plot_stability, stability_map
+
+    lo, hi = args.range
+    spec = make_spec(args.config, args.knob, lo, hi,
+                     against=args.against[0] if args.against else None,
+                     values=[parse_value(v) for v in args.against[1:]] if args.against else (),
+                     tol=args.tol, overrides=parse_overrides(args.set) if args.set else None,
+                     output=args.output, early_stop=not args.full_runs,
+                     keep_runs=args.keep_runs)
+    ds = stability_map(spec, processes=args.processes, progress=print)
+    print(format_map(ds))
+    print(f"wrote {spec.output}")
+    if not args.no_plot:
+        try:
+            print(f"wrote {plot_stability(ds, Path(spec.output).with_suffix('.png'))}")
+        except ImportError:
+            print("plot skipped: matplotlib is not installed (pip install 'sphkit[plot]')")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="sphkit", description=__doc__)
     sub = p.add_subparsers(dest="command", required=True)
@@ -301,6 +350,33 @@ def build_parser() -> argparse.ArgumentParser:
                     help="point data to write (default: every particle field)")
     ex.add_argument("--no-progress", action="store_true", help="no progress bar")
     ex.set_defaults(func=_cmd_export)
+    st = sub.add_parser("stability", help="bisect a knob to its stability limit (health "
+                                          "checks as the judge) and draw the map")
+    st.add_argument("config")
+    st.add_argument("--knob", required=True, metavar="KEY",
+                    help="the real-valued option bisected, e.g. scheme.cfl")
+    st.add_argument("--range", required=True, nargs=2, type=float, metavar=("LO", "HI"),
+                    help="the interval bisected (values below the limit assumed clean)")
+    st.add_argument("--against", nargs="+", metavar=("KEY2", "V"),
+                    help="a second knob and its values, one row of the map each, e.g. "
+                         "--against scene.dx 0.02 0.01")
+    st.add_argument("--tol", type=float, default=0.05, metavar="REL",
+                    help="stop when the bracket is narrower than REL times its flagged end "
+                         "(default 0.05)")
+    st.add_argument("-o", "--output", help="netCDF path (default: <config>_stability.nc); "
+                                           "the map is drawn next to it as .png")
+    st.add_argument("--set", action="append", metavar="KEY=VALUE",
+                    help="override a config field in every probe run (repeatable)")
+    st.add_argument("--processes", type=int, metavar="N",
+                    help="worker processes, one row each (default: rows up to the cores; "
+                         "0: in this process)")
+    st.add_argument("--full-runs", action="store_true",
+                    help="run flagged probes to their end (default: health checks in error "
+                         "mode, a flagged probe stops at the first bound passed)")
+    st.add_argument("--keep-runs", action="store_true",
+                    help="keep every probe's netCDF file in <output>_runs/")
+    st.add_argument("--no-plot", action="store_true", help="write no PNG")
+    st.set_defaults(func=_cmd_stability)
     return p
 
 
