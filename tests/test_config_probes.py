@@ -51,6 +51,9 @@ def tank_raw(examples, probes=TANK_PROBES, dx=DX):
     raw = read_file(examples / "hydrostatic_tank.toml")
     raw["run"].update(end_time=0.3, output_interval=0.05, probe_interval=0.01, progress=False)
     raw["scene"].update(width=W, depth=H, dx=dx)
+    # the tolerances below were measured on the cubic-spline tank (h = 1.5 dx); to 0.3 s it
+    # ends before that kernel starts pairing particles (t = 0.4 s, examples/hydrostatic_tank)
+    raw["kernel"].update(name="cubic_spline", h_over_dx=1.5)
     raw["probes"] = [dict(p) for p in probes]
     return raw
 

@@ -337,3 +337,61 @@ def test_first_bad_survives_fastmath():
     arrs = [np.zeros((n, 2)), np.zeros((n, 2)), np.ones(n), np.zeros(n)]
     assert _first_bad(*arrs, *(_bits(x) for x in arrs), np.zeros(n, np.int8), 1e6, -1.0,
                       1.0, -1.0, 1.0) == (0, -1)
+
+
+# -- particle disorder ------------------------------------------------------------------------
+def test_paired_counts_fluid_pairs_closer_than_the_bound_periodic_images_too():
+    """On a square lattice of spacing dx no fluid particle has a neighbour closer than
+    dx / 2; one particle moved to 0.4 dx of its neighbour pairs both; a pair split by a
+    periodic boundary counts through the shortest image; wall rows never count."""
+    from sphkit.engine.health import _paired
+
+    dx, n = 0.1, 6
+    g = (np.arange(n) + 0.5) * dx
+    pos = np.array([(x, y) for y in g for x in g], dtype=float)
+    kind = np.zeros(len(pos), dtype=np.int8)
+
+    def all_pairs(m):
+        index = np.array([b for a in range(m) for b in range(m)], dtype=np.int64)
+        return np.arange(0, m * m + 1, m, dtype=np.int64), index
+
+    start, index = all_pairs(len(pos))
+    r2 = (0.5 * dx) ** 2
+    assert _paired(pos, kind, start, index, 0.0, 0.0, r2) == 0
+    moved = pos.copy()
+    moved[1, 0] = moved[0, 0] + 0.4 * dx  # row 0: particles 0 and 1 now 0.4 dx apart
+    assert _paired(moved, kind, start, index, 0.0, 0.0, r2) == 2
+    walls = kind.copy()
+    walls[1] = 1
+    assert _paired(moved, walls, start, index, 0.0, 0.0, r2) == 0
+    seam = pos.copy()
+    seam[0, 0], seam[n - 1, 0] = 0.01, n * dx - 0.02  # 0.3 dx apart through x = 0
+    assert _paired(seam, kind, start, index, n * dx, 0.0, r2) == 2
+    assert _paired(seam, kind, start, index, 0.0, 0.0, r2) == 0
+
+
+def test_wcsph_taylor_green_without_shifting_is_flagged_by_disorder(examples, tmp_path):
+    """Without particle shifting WCSPH Taylor-Green clumps along the stagnation lines and
+    its energy decays several times too fast, while its density error stays about 5 %: only
+    the disorder check flags it. Measured (dx = 0.04 m): 11.5 % of the fluid paired at
+    t = 0.2 s against 0 % with the example's shifting (A = 10)."""
+    over = {"scene.dx": 0.04, "run.end_time": 0.3, "run.output_interval": 0.1,
+            # the example's setup before the gradient correction, viscous normalisation and
+            # shifting velocity of docs/schemes/wcsph.md (measured so; with them on, a run
+            # without shifting blows up at t = 0.23 s instead)
+            "scheme.gradient_correction": False, "scheme.viscous_normalisation": False,
+            "scheme.shifting_velocity": False}
+    clean = run(examples, "taylor_green", tmp_path / "clean.nc", **over)
+    assert not flagged(clean, "health_disorder")
+    assert float(clean.health_disorder.max()) < 0.2 * bound_of(clean, "disorder")
+    bad = run(examples, "taylor_green", tmp_path / "bad.nc", **over, **{"scheme.shifting": 0.0})
+    assert flagged(bad, "health_disorder")
+    assert float(bad.health_disorder.max()) > 1.5 * bound_of(bad, "disorder")
+
+
+def test_disorder_is_off_for_isph_by_default(examples):
+    sim = assemble(sphkit.load_config(examples / "dam_break_isph.toml"))
+    assert resolve_settings(sim.scheme, None)["disorder"].mode == "off"
+    wc = assemble(sphkit.load_config(examples / "dam_break.toml"))
+    s = resolve_settings(wc.scheme, None)["disorder"]
+    assert (s.mode, s.bound) == ("warn", 0.05)

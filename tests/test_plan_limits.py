@@ -176,11 +176,7 @@ def test_fixed_dt_past_the_limit_is_warned(examples):
                for w in lim.run_warnings)
 
 
-def test_scheme_without_declared_limits_says_so(tmp_path):
-    """The example EDAC scheme declares no limits: the plan says so and states its dt."""
-    pytest.importorskip("sphkit_example_plugins")
-    path = tmp_path / "edac.toml"
-    path.write_text("""
+EDAC_TANK = """
 [run]
 end_time = 0.05
 output_interval = 0.05
@@ -197,10 +193,43 @@ name = "dummy_particles"
 [[materials]]
 name = "water"
 density = 1000.0
-""")
+"""
+
+
+def test_plugin_scheme_limits_are_stated_and_bind(tmp_path):
+    """The example EDAC scheme declares its limits with sphkit.sph.stability's formulas: the
+    plan states them, its sound speed, and the binding one is the first dt."""
+    pytest.importorskip("sphkit_example_plugins")
+    path = tmp_path / "edac.toml"
+    path.write_text(EDAC_TANK)
     p = plan(sphkit.load_config(path))
+    assert "acoustic CFL" in p.limits.limits
+    assert p.limits.dt == pytest.approx(min(p.limits.limits.values()), rel=1e-12)
+    assert "limits not declared" not in str(p)
+
+
+def test_scheme_without_declared_limits_says_so(tmp_path):
+    """A scheme that declares no limits (EDAC with them removed): the plan says so and
+    states its dt."""
+    edac = pytest.importorskip("sphkit_example_plugins.edac")
+    from sphkit.engine.registry import build_registry
+
+    class Undeclared(edac.EDAC):
+        name = "edac_undeclared"
+
+        def time_step_limits(self):
+            return {}
+
+        def time_step(self):
+            return 0.25 * self.sim.h / (self.c0 + 1.0)
+
+    reg = build_registry()
+    reg.add(Undeclared)
+    path = tmp_path / "edac.toml"
+    path.write_text(EDAC_TANK.replace('name = "edac"', 'name = "edac_undeclared"'))
+    p = plan(sphkit.load_config(path, registry=reg), registry=reg)
     assert p.limits.limits == {}
-    assert "limits not declared by scheme 'edac'" in str(p)
+    assert "limits not declared by scheme 'edac_undeclared'" in str(p)
     assert np.isfinite(p.limits.dt) and p.limits.dt > 0
 
 
@@ -225,3 +254,4 @@ def test_failed_pressure_solve_advises_only_what_helped(examples, tmp_path, ppe,
     for words in kept:
         assert words in msg
     assert "alpha" not in msg and "time step" not in msg
+

@@ -883,9 +883,12 @@ class ISPHThreeStep(Scheme):
     def health_bounds(self) -> dict[str, tuple[str, float]]:
         """Default health bounds (sphkit.engine.health): density error 5 % (the L/24 dam
         break example's largest frame, at the wall impact, is 1.8-4.1 % depending on the
-        step sequence, docs/health.md), PPE residual 10x the tolerance."""
+        step sequence, docs/health.md), PPE residual 10x the tolerance. Disorder off: the
+        projection does not push close pairs apart, so sound dam breaks have 19-33 % of the
+        fluid with a neighbour closer than dx / 2 (docs/health.md)."""
         return {"density_error": ("warn", 0.05),
-                "ppe_residual": ("warn", max(10.0 * self.options.ppe.tolerance, 1e-6))}
+                "ppe_residual": ("warn", max(10.0 * self.options.ppe.tolerance, 1e-6)),
+                "disorder": ("off", 0.05)}
 
     def step_diagnostics(self) -> dict[str, float]:
         """The step just taken: dt (s), PPE iterations and true relative residual, number

@@ -110,6 +110,9 @@ class HealthConfig(_Strict):
     free_surface: HealthCheckConfig = _check(
         "share of the fluid flagged free surface, where the fluid had no free surface at the "
         "start (schemes that flag one)")
+    disorder: HealthCheckConfig = _check(
+        "share of the fluid particles with a neighbour closer than 0.5 dx (pairing, "
+        "clumping), each frame")
 
 
 class LimitsConfig(_Strict):

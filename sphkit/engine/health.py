@@ -18,6 +18,9 @@ check              value (dimensionless)
                    that reports ``ppe_residual_max`` in its diagnostics)
 ``free_surface``   share of the fluid flagged as free surface, in a domain whose fluid had
                    no free-surface particle at the start (a void opened inside)
+``disorder``       share of the fluid particles with a neighbour closer than
+                   ``DISORDER_DISTANCE`` x dx (pairing and clumping: a lattice spaced dx has
+                   none; the tensile and pairing instabilities bring pairs together)
 =================  ==========================================================================
 
 A value above its bound is a warning (the run completes, its status names the check, when and
@@ -38,7 +41,7 @@ import numpy as np
 
 from sphkit.api.errors import ConfigError, InstabilityError
 from sphkit.api.particles import FLUID
-from sphkit.sph.jit import jit
+from sphkit.sph.jit import jit, prange
 
 if TYPE_CHECKING:  # pragma: no cover
     from sphkit.api.state import Simulation
@@ -53,7 +56,11 @@ DEFAULTS: dict[str, tuple[str, float]] = {
     "mass": ("warn", 1e-9),
     "ppe_residual": ("warn", 1e-2),
     "free_surface": ("warn", 0.01),
+    "disorder": ("warn", 0.05),
 }
+
+#: a fluid particle is "paired" when a neighbour is closer than this many initial spacings
+DISORDER_DISTANCE = 0.5
 
 #: check name -> what its value is (for messages, long names and docs)
 MEANING: dict[str, str] = {
@@ -65,6 +72,8 @@ MEANING: dict[str, str] = {
     "ppe_residual": "largest relative residual of the pressure Poisson solves since the last "
                     "frame",
     "free_surface": "share of the fluid flagged as free surface in a closed domain",
+    "disorder": "share of the fluid particles with a neighbour closer than "
+                f"{DISORDER_DISTANCE} dx",
 }
 
 
@@ -77,6 +86,32 @@ def _fluid_power(m, vel, kind, gx, gy):
         if kind[i] == 0:
             total += m[i] * (gx * vel[i, 0] + gy * vel[i, 1])
     return total
+
+
+@jit(parallel=True)
+def _paired(pos, kind, start, index, px, py, r2min):
+    """Number of fluid rows (kind 0) with a fluid neighbour of the Verlet list closer than
+    sqrt(r2min) (m); periodic axes by the shortest image (period px, py; 0: none). Wall
+    rows are left out: fluid rests against the first wall row at about dx / 2."""
+    n = pos.shape[0]
+    flag = np.zeros(n, np.int64)
+    for a in prange(n):
+        if kind[a] != 0:
+            continue
+        for k in range(start[a], start[a + 1]):
+            b = index[k]
+            if kind[b] != 0 or b == a:
+                continue
+            dx = pos[a, 0] - pos[b, 0]
+            dy = pos[a, 1] - pos[b, 1]
+            if px > 0.0:
+                dx -= px * np.rint(dx / px)
+            if py > 0.0:
+                dy -= py * np.rint(dy / py)
+            if dx * dx + dy * dy < r2min:
+                flag[a] = 1
+                break
+    return flag.sum()
 
 
 class HealthError(InstabilityError):
@@ -211,6 +246,10 @@ class HealthMonitor:
             else:
                 self.notes.append("free_surface: not checked (the fluid has a free surface at "
                                   "the start)")
+        # -- particle disorder
+        self.disorder_on = "disorder" in on
+        if self.disorder_on:
+            self._add("health_disorder", "disorder", "1", MEANING["disorder"])
 
     # -- helpers ---------------------------------------------------------------------------
     def _var(self, check: str, material: str) -> str:
@@ -343,6 +382,12 @@ class HealthMonitor:
         if self.surface_on:
             flags = ps.fields["free_surface"][fluid]
             out["health_free_surface"] = float(np.count_nonzero(flags)) / max(len(fluid), 1)
+        if self.disorder_on:
+            nb = sim.neighbors
+            r2 = (DISORDER_DISTANCE * sim.dx) ** 2
+            paired = _paired(ps.pos, ps.kind, nb.start, nb.index, float(nb.px), float(nb.py),
+                             r2)
+            out["health_disorder"] = float(paired) / max(len(fluid), 1)
         return out
 
     def _density_errors(self, fluid: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -232,7 +232,9 @@ def assess(sim: Simulation) -> Assessment:
         output_bytes=frame_bytes + probe_bytes, frame_bytes=frame_bytes,
         probe_bytes=probe_bytes, schedule=schedule, notes=list(scheme.plan_notes()),
         run_warnings=run_warnings)
-    if nu_num > 0 and nu_min is not None and nu_num > NUMERICAL_VISCOSITY_RATIO * nu_min:
+    # nu_min = 0: no finite physical Re to compare with (e.g. the run's guard, which reads
+    # mu before the first viscosity update; tests/test_examples.py runs the landslide so)
+    if nu_num > 0 and nu_min and nu_num > NUMERICAL_VISCOSITY_RATIO * nu_min:
         a.plan_warnings.append(
             f"physical Re = {a.reynolds(nu_min):.4g}, numerical Re = {a.reynolds(nu_num):.4g}"
             f": the physical viscosity is not resolved (the numerical viscosity "

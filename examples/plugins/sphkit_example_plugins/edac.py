@@ -33,7 +33,7 @@ from sphkit.api import (
     Stage,
     wall_requirements,
 )
-from sphkit.sph import terms
+from sphkit.sph import stability, terms
 from sphkit.sph.integrate import KickDriftKick
 from sphkit.sph.jit import jit, prange
 from sphkit.sph.kernel_ops import kernel_ops
@@ -132,13 +132,15 @@ class EDAC(Scheme):
                     sim.h, nb.px, nb.py, (0.1 * sim.h) ** 2, self.c0, self.nu_e,
                     sim.gravity[0], sim.gravity[1], ps.acc, ps.drho, ps.dp)
 
-    def time_step(self) -> float:
-        ps = self.sim.particles
+    def time_step_limits(self) -> dict[str, float]:
+        ps, h = self.sim.particles, self.sim.h
         vmax = float(np.sqrt((ps.vel[ps.kind == FLUID] ** 2).sum(axis=1).max()))
-        dt = self.options.cfl * self.sim.h / (self.c0 + vmax)
-        if self.sim.viscosity is not None and self.sim.viscosity.max_kinematic() > 0:
-            dt = min(dt, 0.125 * self.sim.h**2 / self.sim.viscosity.max_kinematic())
-        return dt
+        nu = self.sim.viscosity.max_kinematic() if self.sim.viscosity is not None else 0.0
+        return stability.finite({"acoustic CFL": stability.acoustic_limit(
+            self.options.cfl, h, self.c0, vmax), "viscous": stability.viscous_limit(0.125, h, nu)})
+
+    def sound_speed(self) -> float:
+        return self.c0
 
     def step(self, dt: float) -> None:
         self._kdk.step(dt, self.initialise)
