@@ -157,7 +157,7 @@ def _cmd_export(args: argparse.Namespace) -> int:
 
     try:
         pvd = export_vtk(args.run, directory=args.output_dir, times=args.times,
-                         fields=args.fields, progress=progress)
+                         fields=args.fields, progress=progress, overwrite=args.overwrite)
     finally:
         if bar is not None:
             bar.close()
@@ -348,6 +348,9 @@ def build_parser() -> argparse.ArgumentParser:
                     help="export only the frames nearest to these times (s)")
     ex.add_argument("--fields", nargs="+", metavar="NAME",
                     help="point data to write (default: every particle field)")
+    ex.add_argument("--overwrite", action="store_true",
+                    help="replace the .pvd and .vtu files of an earlier export (refused "
+                         "otherwise)")
     ex.add_argument("--no-progress", action="store_true", help="no progress bar")
     ex.set_defaults(func=_cmd_export)
     st = sub.add_parser("stability", help="bisect a knob to its stability limit (health "

@@ -210,3 +210,21 @@ def test_reading_every_frame_keeps_memory_bounded(tmp_path):
     grown = float(out.stdout.split()[-1])
     data = frames * n * len(fields) * 8 / 1e6
     assert grown < 0.25 * data, f"grew {grown:.1f} MB reading {data:.0f} MB of frames"
+
+
+def test_second_export_into_the_same_directory_is_refused_unless_overwrite(run_file, tmp_path,
+                                                                           capsys):
+    """The overwrite policy of docs/output.md: an earlier export's .pvd and .vtu files are
+    not replaced unless --overwrite is given; the refused attempt leaves them unchanged."""
+    out = tmp_path / "o"
+    args = ["export", str(run_file), "--vtk", "-d", str(out), "--no-progress"]
+    assert main(args) == 0
+    pvd = out / f"{run_file.stem}.pvd"
+    before = pvd.stat().st_mtime_ns, pvd.read_bytes()
+    capsys.readouterr()
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert "sphkit: error:" in err and str(pvd) in err and "--overwrite" in err
+    assert (pvd.stat().st_mtime_ns, pvd.read_bytes()) == before
+    assert main([*args, "--overwrite"]) == 0
+    assert len(_pvd(pvd)) == FRAMES

@@ -89,6 +89,20 @@ def check_output(path: str | Path, *, kind: Kind = "run", overwrite: bool = Fals
     return p
 
 
+def check_new_files(paths: list[Path], *, overwrite: bool, what: str, hint: str) -> None:
+    """Refuse to write ``paths`` (files an export derives from a run) where one exists,
+    unless ``overwrite``: an OutputError naming the first and how many, with ``hint`` (how
+    to ask for the overwrite). A directory in their place is refused even with overwrite."""
+    existing = [p for p in paths if p.exists() or p.is_symlink()]
+    for p in existing:
+        if p.is_dir():
+            raise OutputError(f"{what} {str(p)!r} is a directory; sphkit does not replace it")
+    if existing and not overwrite:
+        more = f" and {len(existing) - 1} more" if len(existing) > 1 else ""
+        raise OutputError(f"{what} {str(existing[0])!r}{more} exist(s): to replace them, "
+                          f"{hint}; or choose another directory")
+
+
 def _check_directory(p: Path) -> None:
     """OutputError if the directory of a new output cannot be made or written."""
     anc = p.absolute().parent

@@ -20,6 +20,7 @@ import xarray as xr
 
 from sphkit.api.errors import SphkitError
 from sphkit.api.particles import KIND_NAMES
+from sphkit.engine.output_policy import check_new_files
 from sphkit.post.reader import (
     check_fields,
     frame_indices,
@@ -50,7 +51,8 @@ def exportable_fields(ds: xr.Dataset) -> list[str]:
 
 def export_vtk(run: str | Path, directory: str | Path | None = None,
                times: Sequence[float] | None = None, fields: Sequence[str] | None = None,
-               progress: Callable[[int, int], None] | None = None) -> Path:
+               progress: Callable[[int, int], None] | None = None,
+               overwrite: bool = False) -> Path:
     """Write ``<stem>_NNNN.vtu`` per frame and ``<stem>.pvd`` into ``directory`` (default
     ``<run stem>_vtk`` beside the run file) and return the .pvd's path.
 
@@ -58,7 +60,8 @@ def export_vtk(run: str | Path, directory: str | Path | None = None,
     the point data to those particle fields (default all; ``velocity``, ``kind`` and
     ``material`` are always written). ``progress(done, total)`` is called after each frame.
     Bad ``times`` or ``fields`` raise :class:`sphkit.api.errors.ConfigError` before any file
-    is written."""
+    is written; so does a .pvd or .vtu of the export that exists already, unless
+    ``overwrite`` (the overwrite policy of docs/output.md)."""
     meshio = _meshio()
     run = Path(run)
     ds = open_run_lazy(run)
@@ -67,6 +70,9 @@ def export_vtk(run: str | Path, directory: str | Path | None = None,
                  else list(dict.fromkeys(check_fields(ds, fields, "--fields"))))
         frames = frame_indices(ds, times)
         out = Path(directory) if directory is not None else run.with_name(f"{run.stem}_vtk")
+        targets = [out / f"{run.stem}.pvd"] + [out / f"{run.stem}_{k:04d}.vtu" for k in frames]
+        check_new_files(targets, overwrite=overwrite, what="export file",
+                        hint="pass --overwrite (export_vtk(..., overwrite=True))")
         out.mkdir(parents=True, exist_ok=True)
         kind = kind_codes(ds)
         material, material_names = material_codes(ds)
