@@ -255,3 +255,20 @@ def test_failed_pressure_solve_advises_only_what_helped(examples, tmp_path, ppe,
         assert words in msg
     assert "alpha" not in msg and "time step" not in msg
 
+
+
+def test_settings_past_the_measured_stability_limits_are_warned(examples):
+    """docs/stability.md: wcsph was clean on every bracketed map up to cfl 0.525 and ISPH on
+    the dam break up to alpha 0.6; the plan warns past them, naming the limit, and not at the
+    defaults. Where the viscous limit binds (Poiseuille), cfl sets no step: no warning."""
+    def warned(p, text):
+        return any(text in w for w in p.limits.run_warnings + p.limits.plan_warnings)
+
+    assert not warned(plan(cfg(examples, "dam_break")), "scheme.cfl")
+    p = plan(cfg(examples, "dam_break", **{"scheme.cfl": 0.6}))
+    assert warned(p, "scheme.cfl = 0.6 is past 0.525") and "docs/stability.md" in str(p)
+    assert not warned(plan(sphkit.load_config(examples / "poiseuille.toml",
+                                              overrides={"scheme.cfl": 0.9})), "scheme.cfl")
+    assert not warned(plan(cfg(examples, "dam_break_isph")), "scheme.alpha")
+    assert warned(plan(cfg(examples, "dam_break_isph", **{"scheme.alpha": 0.7})),
+                  "scheme.alpha = 0.7 is past 0.6")

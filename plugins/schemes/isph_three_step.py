@@ -82,6 +82,9 @@ PPE = "pressure Poisson equation"
 PROJECTION = "projection"
 #: the field the boundary must provide: the velocity walls show the viscous terms
 WALL_VELOCITY = "vel_wall"
+#: scheme.alpha clean on the L/6 dam-break map of docs/stability.md (flagged from 0.63 there,
+#: every mapped case flagged from 0.77): the limit is case dependent (docs/stability/limits.json)
+MEASURED_STABLE_ALPHA = 0.6
 
 
 class PPEOptions(Options):
@@ -514,6 +517,17 @@ class ISPHThreeStep(Scheme):
             notes.append(f"artificial viscosity alpha = {o.artificial_viscosity:g} with c = "
                          f"{self.c_art:.4g} m/s")
         return notes
+
+    def plan_warnings(self) -> list[str]:
+        """scheme.alpha past :data:`MEASURED_STABLE_ALPHA` (docs/stability.md)."""
+        a = self.options.alpha
+        if a <= MEASURED_STABLE_ALPHA:
+            return []
+        return [f"scheme.alpha = {a:g} is past {MEASURED_STABLE_ALPHA}, the largest value "
+                "found clean on the dam break of docs/stability.md (L/6; flagged from 0.63, "
+                "and every case flagged from 0.77; the landslide from 0.25-0.35 and "
+                "Taylor-Green from 0.14-0.23 at their coarse resolutions): expect "
+                "density-error health warnings"]
 
     def speed_limit(self) -> float:
         return self.options.speed_limit_factor * max(self.sim.setup.velocity_scale, 1e-12)

@@ -56,6 +56,12 @@ CORRECTION = "kernel-gradient correction"
 WALL_VELOCITY = "vel_wall"
 
 
+#: the largest scheme.cfl found clean on every bracketed stability map of docs/stability.md
+#: (dam break L/6 and L/8, Taylor-Green 20 x 20, Carreau-Yasuda landslide at two dx), where
+#: the first flagged values lie between 0.555 and 0.65 (docs/stability/limits.json)
+MEASURED_STABLE_CFL = 0.525
+
+
 class WCSPHOptions(Options):
     sound_speed: float | None = Field(
         None, gt=0, description="artificial sound speed c0, m/s (default: "
@@ -346,16 +352,25 @@ class WCSPH(Scheme):
         gravity makes a gravity-driven scene's velocity scale, and so c0, vanish; the
         pressure cannot respond within the run and the blow-up bound, c0, is below any
         speed the flow may reach. An explicit scheme.sound_speed is the user's choice and
-        is not warned about (short runs of a slow channel flow set one)."""
+        is not warned about (short runs of a slow channel flow set one). And a cfl past
+        :data:`MEASURED_STABLE_CFL` where the acoustic limit binds."""
         sim = self.sim
+        out = []
+        limits = self.time_step_limits()
+        if (self.options.cfl > MEASURED_STABLE_CFL and limits
+                and min(limits, key=limits.get) == "acoustic CFL"):
+            out.append(f"scheme.cfl = {self.options.cfl:g} is past {MEASURED_STABLE_CFL}, the "
+                       "largest value found clean on every case of docs/stability.md (first "
+                       "flagged from 0.555 to 0.65): expect density-error or energy health "
+                       "warnings")
         end = float(sim.config.run.end_time)
         L = float(sim.setup.length_scale)
         if self.options.sound_speed is not None or self.c0 * end >= L:
-            return []
+            return out
         how = (f"scheme.sound_speed_factor x the scene's velocity scale "
                f"{sim.setup.velocity_scale:.3g} m/s, which a gravity-driven scene takes "
                f"from gravity = {list(sim.config.gravity)} m/s^2")
-        return [f"sound speed c0 = {self.c0:.3g} m/s (from {how}) takes L / c0 = "
+        return out + [f"sound speed c0 = {self.c0:.3g} m/s (from {how}) takes L / c0 = "
                 f"{L / self.c0:.3g} s to cross the scene's length scale L = {L:.3g} m, "
                 f"longer than run.end_time = {end:g} s: the pressure cannot respond within "
                 f"the run and the blow-up bound is {self.c0:.3g} m/s; set scheme.sound_speed "
