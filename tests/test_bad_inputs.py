@@ -285,6 +285,10 @@ SET = [
     (["run.end_time.x=1"], "run.end_time' is not a table"),
     (["run.end_time.x.y=1"], "parent is a value, not a table"),
     (["run.end_time=" + "[" * 70 + "]" * 70], "nest deeper than 64 levels"),
+    # values whose run would not advance: refused by sphkit plan's limits (engine/limits.py)
+    (["materials.water.density=1e-300"], "the viscous limit of wcsph",
+     "max_steps_estimate"),
+    (["gravity=[0.0, -1e300]"], "time would not advance", "Allowed: a finite first step > 0"),
 ]
 
 
@@ -361,8 +365,6 @@ def test_a_bad_value_in_a_file_is_refused(capsys, tmp_path, key, value, needle, 
 # -- documented acceptances (docs/trust.md) ---------------------------------------------------
 ACCEPTED = [
     ["materials.water.density=1e300"],  # runs: pressures scale with rho_0
-    ["materials.water.density=1e-300"],  # runs; a blow-up (NaN) is reported at step 1
-    ["gravity=[0.0, -1e300]"],  # the runner refuses its zero time step at step 0
     ["run.max_steps=100000000000000000000"],  # a bound, never reached before end_time
     ["run.max_speed=1e150"],  # the largest bound whose square is finite
     ["run.end_time=1", "run.output_interval=2"],  # one frame at t = 0 and one at the end

@@ -295,7 +295,8 @@ class Scheme(Plugin):
         boundary's :data:`WALL_VELOCITY` field if its class provides it, else ``vel``."""
         ps = self.sim.particles
         provided = WALL_VELOCITY in getattr(type(self.sim.boundary), "provides", ())
-        return ps.fields[WALL_VELOCITY] if provided else ps.vel
+        # a boundary allocates what it provides only when the scene has walls
+        return ps.fields[WALL_VELOCITY] if provided and WALL_VELOCITY in ps.fields else ps.vel
 
     def walls_and_viscosity(self) -> tuple[np.ndarray, np.ndarray]:
         """The usual start of a force evaluation: the boundary's ``update`` (stage

@@ -253,6 +253,11 @@ def check(a: Assessment, sim: Simulation) -> None:
     if a.binding == "viscous" and run.dt is None:
         why = (f"; the largest kinematic viscosity mu / rho at the start is "
                f"{a.nu_physical_max:.4g} m^2/s (the materials' viscosity over their density)")
+    if not (a.dt > 0 and math.isfinite(a.dt)):
+        raise ConfigError(
+            f"the first time step is dt = {a.dt!r} s ({a.dt_source}{why}): time would not "
+            "advance (a gravity or force so large that sqrt(h / |a|) underflows, or a zero "
+            "sound speed). Allowed: a finite first step > 0")
     if a.steps > lim.max_steps_estimate:
         by_frames = a.frames - 1.0 > a.end_time / a.dt
         if by_frames:

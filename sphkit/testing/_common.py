@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from pydantic import BaseModel, ValidationError
 
+from sphkit.api.errors import InstabilityError
 from sphkit.api.plugins import Options, Plugin
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -219,7 +220,8 @@ def advance(sim: Simulation, t_end: float = math.inf, steps: int | None = None,
     """Step ``sim`` with its scheme's own time step until ``t_end`` (s) or for ``steps``
     steps: the runner's loop without output. Raises AssertionError when a time step is not
     finite and positive, the state stops being finite, or ``t_end`` needs more than
-    ``max_steps`` steps (the time step collapsed). Returns the number of steps taken."""
+    ``max_steps`` steps, or the scheme refuses its own step (InstabilityError: the time step
+    collapsed). Returns the number of steps taken."""
     scheme = sim.scheme
     ps = sim.particles
     name = sim.config.scheme.name
@@ -228,7 +230,10 @@ def advance(sim: Simulation, t_end: float = math.inf, steps: int | None = None,
     while sim.t < t_end * (1.0 - 1e-12) and (steps is None or n < steps):
         assert n < max_steps, (f"{name}: {max_steps} steps reached only t = {sim.t:.6g} s of "
                                f"{t_end:.6g} s (the time step collapsed to {dt:.3g} s)")
-        dt = float(scheme.time_step())
+        try:
+            dt = float(scheme.time_step())
+        except InstabilityError as exc:  # e.g. the time-step floor: the step collapsed
+            raise AssertionError(f"{name}: {exc}") from exc
         assert math.isfinite(dt) and dt > 0.0, \
             f"{name}: time_step() returned {dt!r} at t = {sim.t:.6g} s"
         dt = min(dt, t_end - sim.t)
