@@ -26,9 +26,10 @@ from pathlib import Path
 
 import numpy as np
 
+from sphkit.engine.health import DEFAULTS
+
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
-OFF = {f"run.health.{c}": "off" for c in ("density_error", "energy", "volume", "mass",
-                                          "ppe_residual", "free_surface")}
+OFF = {f"run.health.{c}": "off" for c in DEFAULTS}  # every check, disorder included
 
 
 def one_run(case: str, health: bool, steps: int, frame_every: int, out: Path) -> dict:
