@@ -170,6 +170,29 @@ def study_section(res: dict) -> list[str]:
     return lines
 
 
+def summary(results: list[dict]) -> list[str]:
+    """One row per study: the knob that buys most accuracy per second, the configurations
+    that are dominated, and the answer line's case."""
+    lines = ["## Summary", "",
+             "| study | most accuracy per second (gain) | better and cheaper than the base | "
+             "dominated | cheapest meeting the bounds |", "|---|---|---|---|---|"]
+    for res in results:
+        effects = knob_effects(res["rows"])
+        buys = [e for e in effects if e["verdict"] == "buys accuracy"
+                and math.isfinite(e["gain"])]
+        best = max(buys, key=lambda e: e["gain"]) if buys else None
+        free = [e["case"] for e in effects if e["verdict"].startswith("better and cheaper")]
+        dom = dominated_by(res["rows"])
+        answer = res["answer"]
+        cheapest = (answer.split("answer: ", 1)[1].split(" is the cheapest")[0]
+                    if " is the cheapest case" in answer else "none")
+        lines.append(f"| {STUDY_TITLES[res['name']]} | "
+                     + (f"{best['case']} ({best['gain']:.2f})" if best else "-") + " | "
+                     + (", ".join(free) or "-") + " | " + (", ".join(dom) or "-") + " | "
+                     + cheapest + " |")
+    return lines + [""]
+
+
 def figure(results: list[dict], path: Path) -> None:
     fig, axes = plt.subplots(1, len(results), figsize=(4.2 * len(results), 3.6), squeeze=False)
     for ax, res in zip(axes[0], results, strict=True):
@@ -229,6 +252,7 @@ def main(argv: list[str] | None = None) -> int:
         "the seconds do not.", "",
         f"![error against cost]({png.name})", "",
     ]
+    lines += summary(results)
     for res in results:
         lines += study_section(res)
     PAGE.write_text("\n".join(lines))
