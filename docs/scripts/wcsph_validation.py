@@ -84,8 +84,10 @@ def dam_breaks(tmp: Path, fractions: list[int]) -> list[str]:
 
 
 def tanks(tmp: Path) -> list[str]:
+    k = sphkit.load_config(EX / "hydrostatic_tank.toml").kernel
+    kernel = f"{k.name.replace('_', ' ')} h = {k.h_over_dx:g} dx"
     lines = ["## Hydrostatic tank (examples/hydrostatic_tank.toml)", "",
-             "Water 0.5 m deep, 1 m wide, dx = 0.02 m, cubic spline h = 1.5 dx, alpha = 0.1, "
+             f"Water 0.5 m deep, 1 m wide, dx = 0.02 m, {kernel}, alpha = 0.1, "
              "3 s. Pressure at five depths on the centreline (kernel average of fluid particles, "
              "time average over 2.5-3 s) against rho g (H - y), relative to rho g H; particle "
              "noise = rms of p - rho g (H - y) over all fluid particles at 3 s.", "",
