@@ -239,6 +239,17 @@ def test_couette_moving_wall_skips_energy(examples, tmp_path):
     assert not mon.energy_on and "moving walls" in " ".join(mon.notes)
 
 
+def test_lid_driven_cavity_skips_energy(examples):
+    """The lid's particles stay in place (vel = 0) but show the fluid U through
+    wall_velocity: the lid does work the budget does not account, so energy is not checked
+    (it flagged 'energy created' 5.9x its bound on the Re 1000 cavity before)."""
+    sim = assemble(sphkit.load_config(examples / "lid_driven_cavity.toml",
+                                      overrides={"scene.dx": 0.05}))
+    sim.scheme.initialise()
+    mon = HealthMonitor(sim, sim.config.run.health)
+    assert not mon.energy_on and "wall_velocity" in " ".join(mon.notes)
+
+
 @pytest.mark.slow
 def test_isph_closed_domain_checks_free_surface(examples, tmp_path):
     """Taylor-Green with isph_three_step: no free surface at the start, so the free-surface

@@ -49,6 +49,8 @@ SCHEMES = {"wcsph": None,
 #: Re 100 is steady after ~5 L/U, Re 1000 needs longer (its vortex spins up more slowly)
 CASES = {"re100-wcsph": (100, "wcsph", (25, 36, 50), 12.0),
          "re1000-wcsph": (1000, "wcsph", (25, 36), 20.0),
+         # 11,236 particles and 8e4 steps: about 10 minutes on 2 idle cores
+         "re1000-wcsph-L100": (1000, "wcsph", (100,), 30.0),
          "re100-isph_three_step": (100, "isph_three_step", (25, 36), 12.0)}
 PROBE_INTERVAL = 0.25  # L / U
 AVERAGE = 1.0 / 3.0  # share of the run, at its end, that the profiles are averaged over
@@ -174,7 +176,8 @@ def render(data: dict) -> str:
     for key in [k for k in CASES if k in results]:
         rows = results[key]
         re, scheme = CASES[key][:2]
-        lines += [f"## Re = {re}, {scheme}", "",
+        end = CASES[key][3]
+        lines += [f"## Re = {re}, {scheme}, to t = {end:g} L/U", "",
                   "| L/dx | particles | t end (L/U) | steps | wall time (s) | u RMS | u max | "
                   "v RMS | v max | min u (Ghia) | KE spread |",
                   "|---|---|---|---|---|---|---|---|---|---|---|"]
@@ -209,15 +212,22 @@ shrink with the support. The minimum of u (the primary vortex's return flow) set
 reduce, so the remaining error is not only resolution (the weak compressibility at
 c0 = 10 U, the shifting and the Shepard average are the candidates; not separated here).
 
-Re 1000, wcsph: no valid result. The kinetic energy stays near 0.01 J/m until t = 11 L/U
-(L/36) or 14 L/U (L/25), then jumps to about 0.04 and swings by tens of percent: the runs
-do not settle (KE spread 0.5 and 1.3 over the window), and an earlier run of this script to
-t = 30 L/U blew up at t = 27.9 L/U at L/25 (a particle above the speed bound 10 U), hence
-the end time of 20. The profiles averaged over that window are far from Ghia's (RMS 0.2 of
-U, barely changing with refinement): the layers under the lid and along the right wall
-are a few particles thick at these resolutions. The rows are what the runs give, not a
-convergence claim; Re 1000 needs L/100 or finer, which this machine could not run within
-the time available.
+Re 1000, wcsph, L/25 and L/36 to t = 20 L/U: no valid result. The kinetic energy stays
+near 0.01 J/m until t = 11 L/U (L/36) or 14 L/U (L/25), then jumps to about 0.04 and swings
+by tens of percent: the runs do not settle (KE spread 0.5 and 1.3 over the window), and an
+earlier run of this script to t = 30 L/U blew up at t = 27.9 L/U at L/25 (a particle above
+the speed bound 10 U), hence the end time of 20. The profiles averaged over that window are
+far from Ghia's (RMS 0.2 of U, barely changing with refinement): the layers under the lid
+and along the right wall are a few particles thick at these resolutions.
+
+Re 1000, wcsph, L/100 to t = 30 L/U (11,236 particles, 87,470 steps, 836 s on two idle
+cores): it completes and the window is steadier (KE spread 0.11), but the profiles are still
+far from Ghia's: u RMS 0.149 and v RMS 0.192 of U, and the primary vortex is weak (min u
+-0.18 against -0.383). Its last frame passes the density-error bound (6.6 % against 5 %).
+The energy flag the run also reported is the health check's, not the flow's: the budget did
+not count the lid's work; it now skips the energy check for walls with a wall_velocity.
+Whether the error comes from too short a spin-up at Re 1000 or from the scheme
+(weak compressibility at c0 = 10 U, Lind shifting) is not separated here.
 
 Re 100, isph_three_step: with its default alpha = 0.25 the closed cavity blows up within 15
 steps (with wall_pressure = "ppe" and alpha = 0.1 it ran but blew up at t = 8.6 L/U at L/25);

@@ -264,8 +264,9 @@ class HealthMonitor:
 
     # -- energy ----------------------------------------------------------------------------
     def _energy_applicable(self) -> bool:
-        """False (with a note) where work enters that is not accounted: moving walls or
-        bodies. A body force along a periodic axis is accounted as work."""
+        """False (with a note) where work enters that is not accounted: moving walls, walls
+        with a prescribed wall velocity (a lid) or bodies. A body force along a periodic axis
+        is accounted as work."""
         sim = self.sim
         ps = sim.particles
         solid = np.flatnonzero(ps.kind != FLUID)
@@ -274,6 +275,11 @@ class HealthMonitor:
             return False
         if len(solid) and np.any(ps.vel[solid] != 0.0):
             self.notes.append("energy: not checked (moving walls do work on the fluid)")
+            return False
+        # a lid: walls that stay in place but show the fluid a velocity (Block.wall_velocity)
+        if ps.has("wall_velocity") and np.any(ps.fields["wall_velocity"][solid] != 0.0):
+            self.notes.append("energy: not checked (walls with a wall_velocity, such as a "
+                              "lid, do work on the fluid)")
             return False
         return True
 
