@@ -168,22 +168,16 @@ def _cmd_export(args: argparse.Namespace) -> int:
 def _plot_study(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from sphkit.api.errors import ConfigError
     from sphkit.study.merge import open_metrics, open_study, open_trade
     from sphkit.study.scoring import format_costs, format_metrics
     from sphkit.study.trade import format_trade
 
-    path = Path(args.dataset)
-    if not path.is_file():
-        raise ConfigError(f"study dataset {str(path)!r} does not exist")
+    path = Path(args.dataset)  # _dataset_kind has checked it is a study dataset
     try:
         from sphkit.study.plots import plot_study
     except ImportError:
         raise SphkitError("sphkit plot needs matplotlib: pip install 'sphkit[plot]'") from None
     ds = open_study(path)
-    if "case" not in ds.dims:
-        raise ConfigError(f"{str(path)!r} is not a study dataset (no case dimension); "
-                          "sphkit plot redraws the output of sphkit compare")
     met = open_metrics(path)
     trade = open_trade(path)
     out_dir = Path(args.output_dir) if args.output_dir else path.parent
