@@ -62,7 +62,10 @@ def _cmd_compare(args: argparse.Namespace) -> int:
                  overwrite=args.overwrite)
     if args.quiet:
         print(ds.attrs["summary"])
-    return 0 if completed_mask(ds).all() else 1
+    if not completed_mask(ds).all():  # the reasons belong on stderr, quiet or not
+        print(f"sphkit: {ds.attrs['summary']}", file=sys.stderr)
+        return 1
+    return 0
 
 
 def _dataset_kind(path: str) -> str:

@@ -63,10 +63,10 @@ def local(tmp_path_factory):
     d = tmp_path_factory.mktemp("study")
     path = d / "tiny.toml"
     path.write_text(STUDY.format(base=(EXAMPLES / "dam_break.toml").as_posix()))
-    out = io.StringIO()
-    with contextlib.redirect_stdout(out):
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
         rc = main(["compare", str(path), "-o", str(d / "tiny.nc"), "--processes", "2"])
-    return {"dir": d, "study": path, "rc": rc, "log": out.getvalue(),
+    return {"dir": d, "study": path, "rc": rc, "log": out.getvalue(), "err": err.getvalue(),
             "ds": open_study(d / "tiny.nc")}
 
 
@@ -80,6 +80,19 @@ def test_one_command_reports_each_case_and_a_broken_case_does_not_stop_the_other
     assert any("broken: FAILED" in ln and "unstable at step" in ln for ln in lines)
     assert sum("completed, 500 steps" in ln for ln in lines) == 2
     assert "3 cases: 2 completed, 1 failed (broken: unstable at step" in log
+    # the reason a study exits 1 is on stderr too, so `-q` or a silenced stdout still says it
+    assert local["err"].startswith("sphkit: 3 cases: 2 completed, 1 failed (broken: unstable")
+
+
+def test_stepping_time_is_positive_with_compilation_inside_the_run(local):
+    """step_time is the run call's time minus the compilation inside that same call, so it
+    is positive even for the case that compiled the loops (the file's wall time starts after
+    the first compilations; subtracting from it gave negative stepping and rates)."""
+    ds = local["ds"]
+    ok = np.array([not str(s).startswith("unstable") for s in ds.status.values])
+    assert ok.sum() == 2
+    assert (ds.step_time.values[ok] > 0).all() and (ds.compile_time.values[ok] >= 0).all()
+    assert (ds.particle_steps_per_second.values[ok] > 0).all()
 
 
 def test_the_dataset_has_a_case_dim_with_coords_naming_what_varied(local):
