@@ -57,3 +57,26 @@ def test_plugin_guide_documents_the_contract():
                  "moving_bodies", plugins.WALL_EXTRAPOLATED, plugins.WALL_CONTINUITY,
                  plugins.BODY_PARTICLES):
         assert name in text, f"docs/plugins.md does not document {name!r}"
+
+
+def _code_lines(path: Path) -> int:
+    """Lines of a Python file that are not blank, a comment or part of a docstring."""
+    import ast
+
+    src = path.read_text()
+    doc: set[int] = set()
+    for node in ast.walk(ast.parse(src)):
+        if isinstance(node, ast.Module | ast.ClassDef | ast.FunctionDef):
+            first = node.body[0] if node.body else None
+            if isinstance(first, ast.Expr) and isinstance(first.value, ast.Constant) \
+                    and isinstance(first.value.value, str):
+                doc.update(range(first.lineno, first.end_lineno + 1))
+    return sum(1 for i, line in enumerate(src.splitlines(), 1)
+               if line.strip() and not line.strip().startswith("#") and i not in doc)
+
+
+def test_the_guide_states_the_example_schemes_size():
+    """docs/plugins.md quotes the EDAC example's size; the number must be the file's."""
+    root = Path(__file__).resolve().parents[1]
+    n = _code_lines(root / "examples/plugins/sphkit_example_plugins/edac.py")
+    assert f"The whole scheme is {n} lines of code" in (root / "docs/plugins.md").read_text()

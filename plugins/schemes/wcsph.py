@@ -466,9 +466,6 @@ class WCSPH(Scheme):
         sim.neighbors.update(ps)
         self._evaluate()
 
-    def speed_limit(self) -> float:
-        return self.c0
-
     def elastic_energy(self) -> float:
         """Energy stored by the Tait equation in the fluid, J per m of width:
         sum m e(rho), e = B / rho_0 [(r^(gamma-1) - 1) / (gamma - 1) + 1/r - 1], r = rho / rho_0,

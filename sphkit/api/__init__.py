@@ -44,6 +44,7 @@ from sphkit.api.plugins import (
     ShearRateOptions,
     Stage,
     Transform,
+    explicit_stages,
     model_rate,
     wall_requirements,
 )
@@ -57,5 +58,5 @@ __all__ = [
     "Kernel", "MaterialNeeds", "Needs", "NoOptions", "Options", "ParticleSet", "Plugin",
     "PluginError", "Probe", "Requirement", "Rheology", "Scene", "SceneContext", "SceneSetup",
     "Scheme", "ShearRateOptions", "Simulation", "SolverError", "SphkitError", "Stage",
-    "Transform", "hookimpl", "model_rate", "wall_requirements",
+    "Transform", "explicit_stages", "hookimpl", "model_rate", "wall_requirements",
 ]

@@ -220,6 +220,20 @@ def wall_requirements(*capabilities: str, purpose: str) -> tuple[Requirement, ..
                         purpose="the velocity walls show the viscous terms"))
 
 
+def explicit_stages(needs: Needs, forces: tuple[str, ...], integrator: str = "kdk"
+                    ) -> list[Stage]:
+    """The stage list of an explicit scheme whose rate evaluation starts with
+    :meth:`Scheme.walls_and_viscosity` and then runs one force loop: the neighbour list, the
+    wall update (only with walls), the strain rate and viscosity (only when a material needs
+    it), ``"forces"`` with the pair ``forces`` it sums, and ``"integrate"`` with
+    ``integrator``. A scheme's ``stages`` may return it as it is or extend it."""
+    return [Stage("neighbour list", ("verlet_list",)),
+            *([Stage(WALL_STAGE, ("boundary plugin",))] if needs.walls else []),
+            *([Stage(VISCOSITY_STAGE, ("velocity_gradient", "rheology"))]
+              if needs.strain_rate else []),
+            Stage("forces", forces), Stage("integrate", (integrator,))]
+
+
 class Scheme(Plugin):
     """A time integrator for the fluid. Instances are built per simulation by assembly."""
 
@@ -234,10 +248,15 @@ class Scheme(Plugin):
     #: Verlet skin of the neighbour list as a fraction of the kernel support, used unless
     #: the config sets run.neighbor_skin: the trade between pairs per loop and rebuilds
     neighbor_skin: ClassVar[float] = 0.1
+    #: per-particle fields the base ``__init__`` allocates (name -> shape of one row, () for
+    #: a scalar), e.g. the rates a force loop writes; the default :meth:`fields` lists them
+    allocates: ClassVar[dict[str, tuple[int, ...]]] = {}
 
     def __init__(self, options: Options, sim: Simulation) -> None:
         self.options = options
         self.sim = sim
+        for name, shape in self.allocates.items():
+            sim.particles.add_field(name, shape)
         #: the stages of this run, built once from the method ``sphkit plan`` prints
         self.pipeline: tuple[Stage, ...] = tuple(self.stages(options, sim.needs))
         self._planned = frozenset(st.name for st in self.pipeline)
@@ -255,8 +274,9 @@ class Scheme(Plugin):
     @classmethod
     def fields(cls, options: Options, needs: Needs) -> tuple[str, ...]:
         """Per-particle fields the scheme allocates beyond the base set (exactly these:
-        tests compare them with a run's particle set)."""
-        return ()
+        tests compare them with a run's particle set). Default: the keys of
+        :attr:`allocates`."""
+        return tuple(cls.allocates)
 
     @classmethod
     def body_terms(cls, options: Options, needs: Needs
@@ -380,8 +400,11 @@ class Scheme(Plugin):
         raise NotImplementedError
 
     def speed_limit(self) -> float:
-        """A speed (m/s) that no particle may exceed in a sound run; inf if none."""
-        return float("inf")
+        """A speed (m/s) that no particle may exceed in a sound run. Default: the
+        :meth:`sound_speed` (a particle faster than c0 is a blow-up of a weakly-compressible
+        scheme), inf for a scheme without one."""
+        c0 = self.sound_speed()
+        return float("inf") if c0 is None else float(c0)
 
     def diagnostics(self) -> dict[str, float]:
         """Scalars recorded per output frame (solver iterations, density error ...)."""

@@ -21,14 +21,17 @@ from numba.extending import register_jitable
 from sphkit.api.plugins import Kernel
 from sphkit.sph.jit import jit, prange
 from sphkit.sph.neighbors import min_image
+from sphkit.sph.terms import pair_geometry
 
 
 class KernelOps(NamedTuple):
-    """Jitted W(r, h) and dW/dr(r, h) of one kernel, and its support in units of h."""
+    """Jitted W(r, h) and dW/dr(r, h) of one kernel, its support in units of h, and
+    ``pair(pos, a, b, px, py, h)``: the neighbour walk's first line (see :func:`kernel_ops`)."""
 
     w: object
     dwdr: object
     support: float
+    pair: object
 
 
 def _inlinable(fn):
@@ -56,7 +59,20 @@ def kernel_ops(kernel: type[Kernel]) -> KernelOps:
     def dwdr(r, h):
         return sigma / (h * h * h) * df(r / h)
 
-    return KernelOps(w, dwdr, float(kernel.support))
+    support = float(kernel.support)
+
+    @register_jitable
+    def pair(pos, a, b, px, py, h):
+        # (dx, dy, r2, fr) of r_ab (shortest image) with fr = dW/dr / r (m^-4 in 2D), so
+        # grad_a W_ab = fr (dx, dy); fr = 0 outside the support and for a = b (r = 0),
+        # which a loop skips with `if fr == 0.0: continue`
+        dx, dy, r2 = pair_geometry(pos, a, b, px, py)
+        if r2 >= (support * h) ** 2 or r2 == 0.0:
+            return dx, dy, r2, 0.0
+        r = math.sqrt(r2)
+        return dx, dy, r2, dwdr(r, h) / r
+
+    return KernelOps(w, dwdr, support, pair)
 
 
 @functools.cache

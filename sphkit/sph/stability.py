@@ -9,6 +9,11 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
+from sphkit.api.particles import FLUID
+from sphkit.api.state import Simulation
+
 #: Monaghan's artificial viscosity alpha h c / K is a kinematic viscosity with K = 8 in 2D
 #: and 10 in 3D (Monaghan 2005, Rep. Prog. Phys. 68:1703-1759, section 4.2 ff.)
 MONAGHAN_DIVISOR = {2: 8.0, 3: 10.0}
@@ -54,6 +59,20 @@ def shear_viscosity(alpha: float, h: float, c: float, dim: int = 2) -> float:
     physical viscosity). The full :func:`monaghan_viscosity` is its strength on
     approaching pairs, the one a viscous time-step limit must take."""
     return SHEAR_SHARE * monaghan_viscosity(alpha, h, c, dim)
+
+
+def explicit_limits(sim: Simulation, cfl: float, c0: float, viscous_factor: float = 0.125
+                    ) -> dict[str, float]:
+    """The limits (s) of an explicit weakly-compressible scheme at the current state: the
+    acoustic CFL ``cfl`` h / (c0 + u_max), u_max over the fluid rows, and the viscous
+    ``viscous_factor`` h^2 / nu_max of the materials' largest kinematic viscosity (only the
+    finite ones, named as ``sphkit plan`` prints them)."""
+    ps = sim.particles
+    vel = ps.vel[ps.kind == FLUID]
+    vmax = float(np.sqrt((vel * vel).sum(axis=1).max())) if len(vel) else 0.0
+    nu = sim.viscosity.max_kinematic() if sim.viscosity is not None else 0.0
+    return finite({"acoustic CFL": acoustic_limit(cfl, sim.h, c0, vmax),
+                   "viscous": viscous_limit(viscous_factor, sim.h, nu)})
 
 
 def finite(limits: dict[str, float]) -> dict[str, float]:

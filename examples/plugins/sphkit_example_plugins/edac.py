@@ -16,23 +16,10 @@ pressure.
 from __future__ import annotations
 
 import functools
-import math
 
-import numpy as np
 from pydantic import Field
 
-from sphkit.api import (
-    FLUID,
-    VISCOSITY_STAGE,
-    WALL_EXTRAPOLATED,
-    WALL_STAGE,
-    Needs,
-    Options,
-    Requirement,
-    Scheme,
-    Stage,
-    wall_requirements,
-)
+from sphkit.api import WALL_EXTRAPOLATED, Needs, Options, Scheme, explicit_stages, wall_requirements
 from sphkit.sph import stability, terms
 from sphkit.sph.integrate import KickDriftKick
 from sphkit.sph.jit import jit, prange
@@ -42,14 +29,12 @@ from sphkit.sph.kernel_ops import kernel_ops
 @functools.cache
 def edac_rates(kernel, viscous):
     """Pair loop writing du/dt (m/s^2), drho/dt (kg/m^3/s) and dp/dt (Pa/s) of fluid rows."""
-    dwdr, support = kernel_ops(kernel).dwdr, kernel_ops(kernel).support
-    pair, cont = terms.pair_geometry, terms.continuity
-    press, visc, lap = terms.pressure_symmetric, terms.viscous_mass, terms.laplacian_mass
+    pair, cont, press = kernel_ops(kernel).pair, terms.continuity, terms.pressure_symmetric
+    visc, lap = terms.viscous_mass, terms.laplacian_mass
 
     @jit(parallel=True)
     def rates(pos, vel, vwall, rho, p, m, mu, kind, start, index, h, px, py, eta2, c0, nu_e,
               gx, gy, acc, drho, dp):
-        rc2 = (support * h) ** 2
         for a in prange(pos.shape[0]):
             acc[a, 0], acc[a, 1], drho[a], dp[a] = 0.0, 0.0, 0.0, 0.0
             if kind[a] != 0:
@@ -57,23 +42,20 @@ def edac_rates(kernel, viscous):
             ax, ay, div, lp = gx, gy, 0.0, 0.0
             for k in range(start[a], start[a + 1]):
                 b = index[k]
-                dx, dy, r2 = pair(pos, a, b, px, py)
-                if r2 >= rc2 or r2 == 0.0:
+                dx, dy, r2, fr = pair(pos, a, b, px, py, h)
+                if fr == 0.0:
                     continue
-                fr = dwdr(math.sqrt(r2), h) / math.sqrt(r2)
                 div += cont(m[b] / rho[b], vel[a, 0] - vel[b, 0], vel[a, 1] - vel[b, 1],
                             fr * dx, fr * dy)
                 lp += lap(m[b], rho[a], rho[b], fr * r2, r2, eta2) * (p[b] - p[a])
                 c = press(m[b], rho[a], rho[b], p[a], p[b])
-                ax -= c * fr * dx
-                ay -= c * fr * dy
-                if viscous:
+                ax, ay = ax - c * fr * dx, ay - c * fr * dy
+                if viscous:  # walls show the boundary's velocity and the fluid's viscosity
                     wall = kind[b] != 0
                     ub = vwall[b] if wall else vel[b]
                     kv = visc(m[b], rho[a], rho[b], mu[a], mu[a] if wall else mu[b], fr * r2,
                               r2, eta2)
-                    ax += kv * (vel[a, 0] - ub[0])
-                    ay += kv * (vel[a, 1] - ub[1])
+                    ax, ay = ax + kv * (vel[a, 0] - ub[0]), ay + kv * (vel[a, 1] - ub[1])
             acc[a, 0], acc[a, 1] = ax, ay
             drho[a] = rho[a] * div
             dp[a] = rho[a] * (c0 * c0 * div + nu_e * lp)
@@ -95,31 +77,25 @@ class EDAC(Scheme):
     description = "entropically damped artificial compressibility (EDAC)"
     citation = "Ramachandran & Puri (2019), Comput. Fluids 179:579-594"
     Options = EDACOptions
+    allocates = {"acc": (2,), "drho": (), "dp": ()}
     INTEGRATED = (("vel", "acc"), ("rho", "drho"), ("p", "dp"))
 
     @classmethod
-    def stages(cls, options: EDACOptions, needs: Needs) -> list[Stage]:
-        forces = ("continuity", "edac_pressure", "pressure_gradient", "gravity")
-        return [Stage("neighbour list", ("verlet_list",)),
-                *([Stage(WALL_STAGE, ("boundary plugin",))] if needs.walls else []),
-                *([Stage(VISCOSITY_STAGE, ("velocity_gradient", "rheology"))]
-                  if needs.strain_rate else []),
-                Stage("forces", forces + (("viscous_shao_lo",) if needs.viscous else ())),
-                Stage("integrate", ("kdk",))]
+    def stages(cls, options: EDACOptions, needs: Needs):
+        viscous = ("viscous_shao_lo",) if needs.viscous else ()
+        return explicit_stages(needs, ("continuity", "edac_pressure", "pressure_gradient",
+                                       "gravity", *viscous))
 
     @classmethod
-    def requires(cls, options: EDACOptions, needs: Needs) -> tuple[Requirement, ...]:
-        return wall_requirements(WALL_EXTRAPOLATED, purpose="wall pressure from the fluid"
-                                 ) if needs.walls else ()
+    def requires(cls, options: EDACOptions, needs: Needs):
+        return wall_requirements(WALL_EXTRAPOLATED, purpose="wall pressure") if needs.walls else ()
 
     @classmethod
     def fields(cls, options: EDACOptions, needs: Needs) -> tuple[str, ...]:
-        return ("acc", "drho", "dp", *KickDriftKick.fields(cls.INTEGRATED))
+        return (*super().fields(options, needs), *KickDriftKick.fields(cls.INTEGRATED))
 
     def __init__(self, options: EDACOptions, sim) -> None:
         super().__init__(options, sim)
-        for name, shape in (("acc", (2,)), ("drho", ()), ("dp", ())):
-            sim.particles.add_field(name, shape)
         self.c0 = options.sound_speed_factor * sim.setup.velocity_scale
         self.nu_e = options.alpha_e * self.c0 * sim.h / 8.0
         self._rates = edac_rates(sim.kernel, sim.needs.viscous)
@@ -133,17 +109,10 @@ class EDAC(Scheme):
                     sim.gravity[0], sim.gravity[1], ps.acc, ps.drho, ps.dp)
 
     def time_step_limits(self) -> dict[str, float]:
-        ps, h = self.sim.particles, self.sim.h
-        vmax = float(np.sqrt((ps.vel[ps.kind == FLUID] ** 2).sum(axis=1).max()))
-        nu = self.sim.viscosity.max_kinematic() if self.sim.viscosity is not None else 0.0
-        return stability.finite({"acoustic CFL": stability.acoustic_limit(
-            self.options.cfl, h, self.c0, vmax), "viscous": stability.viscous_limit(0.125, h, nu)})
+        return stability.explicit_limits(self.sim, self.options.cfl, self.c0)
 
     def sound_speed(self) -> float:
         return self.c0
 
     def step(self, dt: float) -> None:
         self._kdk.step(dt, self.initialise)
-
-    def speed_limit(self) -> float:
-        return self.c0
