@@ -44,10 +44,7 @@ def force_loop(kernel, viscous, artificial, delta_sph, wall_continuity,
     (n_a + n_b) / 2 of the Laplacian moments ``lnorm`` of :func:`renormalisation_loop`
     (n_a alone for a wall neighbour), :func:`sphkit.sph.terms.laplacian_moment`.
     """
-    ops = kernel_ops(kernel)
-    dwdr = ops.dwdr
-    support = ops.support
-    geometry = terms.pair_geometry
+    pair = kernel_ops(kernel).pair
     continuity = terms.continuity
     diffusion = terms.density_diffusion
     artificial_term = terms.artificial_viscosity
@@ -58,7 +55,6 @@ def force_loop(kernel, viscous, artificial, delta_sph, wall_continuity,
     @jit(parallel=True)
     def forces(pos, vel, vwall, rho, p, m, mu, kind, material, start, index, h, px, py, eta2,
                alpha, c0, delta, gx, gy, acc, drho, kinv, lnorm):
-        rc = support * h
         n = pos.shape[0]
         # per-particle volumes once, not once per pair
         vol = np.empty(n)
@@ -78,11 +74,9 @@ def force_loop(kernel, viscous, artificial, delta_sph, wall_continuity,
             pi = p[i]
             for k in range(start[i], start[i + 1]):
                 j = index[k]
-                dx, dy, r2 = geometry(pos, i, j, px, py)
-                if r2 >= rc * rc or r2 == 0.0:
+                dx, dy, r2, fr = pair(pos, i, j, px, py, h)
+                if fr == 0.0:
                     continue
-                r = math.sqrt(r2)
-                fr = dwdr(r, h) / r
                 gwx = fr * dx
                 gwy = fr * dy
                 uxij = vel[i, 0] - vel[j, 0]
@@ -198,10 +192,7 @@ def transport_loop(kernel):
 
     (:func:`sphkit.sph.terms.transport_stress`, :func:`sphkit.sph.terms.transport_background`);
     neighbours of every kind count, walls with w = 0 and their own velocity."""
-    ops = kernel_ops(kernel)
-    dwdr = ops.dwdr
-    support = ops.support
-    geometry = terms.pair_geometry
+    pair = kernel_ops(kernel).pair
     continuity = terms.continuity
     background = terms.transport_background
     stress = terms.transport_stress
@@ -209,7 +200,6 @@ def transport_loop(kernel):
     @jit(parallel=True)
     def transport(pos, vel, dvel, rho, m, kind, start, index, h, px, py, pb, acc, drho,
                   acc_bg):
-        rc2 = (support * h) ** 2
         for i in prange(pos.shape[0]):
             acc_bg[i, 0] = 0.0
             acc_bg[i, 1] = 0.0
@@ -223,11 +213,9 @@ def transport_loop(kernel):
             dr = 0.0
             for k in range(start[i], start[i + 1]):
                 j = index[k]
-                dx, dy, r2 = geometry(pos, i, j, px, py)
-                if r2 >= rc2 or r2 == 0.0:
+                dx, dy, r2, fr = pair(pos, i, j, px, py, h)
+                if fr == 0.0:
                     continue
-                r = math.sqrt(r2)
-                fr = dwdr(r, h) / r
                 gwx = fr * dx
                 gwy = fr * dy
                 vol_j = m[j] / rho[j]

@@ -10,7 +10,6 @@ asks each body plugin for its new velocity.
 from __future__ import annotations
 
 import functools
-import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -42,17 +41,13 @@ def body_force_loop(kernel, momentum, viscous):
     (``terms.MASS_FORMS``) this is -sum_f m_b m_f (p_b/rho_b^2 + p_f/rho_f^2) grad_b W_bf
     minus the reaction of the Shao-Lo term (21); for the volume forms the same with V = m/rho.
     """
-    ops = kernel_ops(kernel)
-    dwdr = ops.dwdr
-    support = ops.support
-    geometry = terms.pair_geometry
+    pair = kernel_ops(kernel).pair
     pressure, viscous_term = momentum
     reaction = terms.body_reaction(pressure, viscous_term if viscous else None)
 
     @jit(parallel=True)
     def body_force(rows, pos, vel, vwall, rho, p, m, mu, kind, start, index, h, px, py, eta2,
                    out):
-        rc = support * h
         for t in prange(rows.shape[0]):
             b = rows[t]
             fx = 0.0
@@ -61,11 +56,9 @@ def body_force_loop(kernel, momentum, viscous):
                 f = index[k]
                 if kind[f] != 0:
                     continue
-                dx, dy, r2 = geometry(pos, f, b, px, py)  # r_fb
-                if r2 >= rc * rc or r2 == 0.0:
+                dx, dy, r2, fr = pair(pos, f, b, px, py, h)  # r_fb
+                if fr == 0.0:
                     continue
-                r = math.sqrt(r2)
-                fr = dwdr(r, h) / r
                 mu_f = mu[f] if viscous else 0.0
                 gx, gy = reaction(m[f], m[b], rho[f], rho[b], p[f], p[b], mu_f, fr * dx,
                                   fr * dy, fr * r2, r2, eta2, vel[f, 0] - vwall[b, 0],

@@ -161,11 +161,14 @@ def room_left(path: Path) -> tuple[float, str]:
 class RunWriter:
     """Creates the file, appends frames and probe samples, records the run's status."""
 
-    def __init__(self, path: str | Path, sim: Simulation) -> None:
+    def __init__(self, path: str | Path, sim: Simulation, started: float | None = None
+                 ) -> None:
+        """``started``: the perf_counter time the run's wall time counts from (default:
+        now)."""
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self.sim = sim
-        self._t0 = _time.perf_counter()
+        self._t0 = _time.perf_counter() if started is None else started
         self.frames = 0  # complete frames
         self._failed = False  # a write failed: nothing more may reach the file
         self._superblock = b""  # the HDF5 superblock as of the last complete frame

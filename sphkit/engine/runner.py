@@ -238,11 +238,13 @@ def _run_locked(sim: Simulation, output: Path, progress: bool | None, stop: Stop
     eps = 1e-9 * end
     frame_dt = cfg.output_interval
     probe_dt = cfg.probe_interval or cfg.output_interval
+    # the wall time starts before the first compilation (the guard asks the scheme's time
+    # step), so that a study's stepping time, wall time minus compilation, stays >= 0
+    wall0 = _time.perf_counter()
     guard(sim)  # [run.limits], the time-step floor and the scheme's warnings, before any file
-    writer = RunWriter(output, sim)
+    writer = RunWriter(output, sim, started=wall0)
     scheme = sim.scheme
     status = "completed"
-    wall0 = _time.perf_counter()
     bar = _Progress(cfg.progress if progress is None else progress, end)
     health: HealthMonitor | None = None
     try:

@@ -39,14 +39,12 @@ def run_case(name: str, raw: dict[str, Any], source: str, output: str,
     The wall time returned is the one the run's file records. Compilation is timed with
     numba's event API (the time its compiler lock is held: compiling, or loading a compiled
     loop from the cache), separately during assembly and during the run, so the stepping
-    cost is the wall time of the run call minus the compilation inside it (the same window,
-    so it cannot come out negative as the file's wall time, which starts after the first
-    compilations, could). The peak memory is the
-    process's peak resident set while it ran this case. ``overwrite`` lets the run replace
-    an existing sphkit run file at ``output``."""
+    cost is the run's wall time minus the compilation inside the run call (the run's clock
+    starts before its first compilation, so both windows hold the same compilations). The
+    peak memory is the process's peak resident set while it ran this case. ``overwrite``
+    lets the run replace an existing sphkit run file at ``output``."""
     t0 = _time.perf_counter()
     steps = None
-    loop_wall = float("nan")
     watermark = _reset_peak_memory()
     setup, loop = _CompileTimer(), _CompileTimer()
     try:
@@ -61,10 +59,8 @@ def run_case(name: str, raw: dict[str, Any], source: str, output: str,
         cfg = validate_config(raw, source=source)
         with setup:
             sim = assemble(cfg)
-        t_loop = _time.perf_counter()
         with loop:
             run_simulation(sim, output, progress=False, overwrite=overwrite or None)
-        loop_wall = _time.perf_counter() - t_loop
         steps = sim.step
         status = _file_attrs(output).get("status", "completed")
     except RunInterruptedError:
@@ -77,7 +73,7 @@ def run_case(name: str, raw: dict[str, Any], source: str, output: str,
     wall = float(_file_attrs(output).get("wall_time", float("nan")))
     return CaseResult(name, output, status, steps, wall, _time.perf_counter() - t0,
                       _peak_memory(watermark), compile_time=setup.seconds + loop.seconds,
-                      step_time=loop_wall - loop.seconds)
+                      step_time=wall - loop.seconds)
 
 
 class _CompileTimer:

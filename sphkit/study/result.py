@@ -12,12 +12,12 @@ from dataclasses import dataclass
 class CaseResult:
     """A case's outcome.
 
-    ``wall_time`` (s) is the run's own wall time as its file records it (the time loop,
-    from the output file's creation to its close), so the console line and the study dataset
-    show the same number. ``compile_time`` (s) is the time numba spent compiling (or loading
-    from its cache) while the case was assembled and run, and ``step_time`` (s) the time of the run
-    call (set-up of the output included) without the compilation inside that call: the
-    stepping cost. ``total_time``
+    ``wall_time`` (s) is the run's own wall time as its file records it (from the run's
+    first checks, before the output file is created, to the file's close), so the console
+    line and the study dataset show the same number. ``compile_time`` (s) is the time numba
+    spent compiling (or loading from its cache) while the case was assembled and run, and
+    ``step_time`` (s) the run's wall time without the compilation that happened inside it:
+    the stepping cost. ``total_time``
     (s) is the worker's whole time for the case (validation, assembly and the run);
     ``peak_memory`` (MiB) the worker process's peak resident memory while it ran this case.
     NaN where a value could not be measured.
