@@ -22,6 +22,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from sphkit.api.errors import ConfigError
+from sphkit.sph.blas_threads import blas_threads
 from sphkit.sph.solvers.amg import (
     POST_SWEEPS,
     _remap,
@@ -33,55 +34,6 @@ from sphkit.sph.solvers.amg import (
 )
 from sphkit.sph.solvers.krylov import bicgstab_jacobi, residual_norm
 from sphkit_plugins.schemes._isph_loops import jacobi_solve, ppe_loops
-
-
-def _openblas_thread_setters():
-    """ctypes handles (get, set) of the thread count of numpy's bundled OpenBLAS, or None.
-
-    numba's worker threads and OpenBLAS's threads share the cores; while a Krylov solver runs
-    OpenBLAS dot products on short vectors, the two thread pools contend and the solve runs
-    about ten times slower on two cores (measured: 1020 ms against 106 ms per step of a
-    12k-particle dam break). The solves therefore run with one OpenBLAS thread.
-    """
-    import ctypes
-    import glob
-    import os
-
-    libdir = os.path.join(os.path.dirname(np.__file__), os.pardir, "numpy.libs")
-    for path in sorted(glob.glob(os.path.join(libdir, "libscipy_openblas*.so"))):
-        try:
-            lib = ctypes.CDLL(path)
-        except OSError:
-            continue
-        for suffix in ("64_", ""):
-            get = getattr(lib, f"scipy_openblas_get_num_threads{suffix}", None)
-            put = getattr(lib, f"scipy_openblas_set_num_threads{suffix}", None)
-            if get is not None and put is not None:
-                get.restype = ctypes.c_int
-                put.argtypes = [ctypes.c_int]
-                return get, put
-    return None
-
-
-_BLAS = _openblas_thread_setters()
-
-
-class _OneBlasThread:
-    """Context manager: numpy's OpenBLAS on one thread (a no-op if it is not found)."""
-
-    def __enter__(self):
-        self.saved = None
-        if _BLAS is not None:
-            self.saved = _BLAS[0]()
-            if self.saved != 1:
-                _BLAS[1](1)
-        return self
-
-    def __exit__(self, *exc):
-        if _BLAS is not None and self.saved not in (None, 1):
-            _BLAS[1](self.saved)
-        return False
-
 
 #: a multigrid-preconditioned solve with one smoothing sweep that has not converged after
 #: this many iterations is restarted with two, and the system keeps two from then on
@@ -237,7 +189,7 @@ class PressureSystem:
         if backend not in ("numba", "scipy"):
             raise ValueError(f"PressureSystem.solve: backend {backend!r}; allowed: numba, "
                              "scipy")
-        with _OneBlasThread():
+        with blas_threads(1):  # BLAS and numba threads contend: sphkit.sph.blas_threads
             return self._solve(x, options or self.options, backend, reuse=options is None)
 
     def _hierarchy(self, indptr: np.ndarray, indices: np.ndarray, data: np.ndarray,

@@ -324,6 +324,16 @@ def _compare_locked(study: Study, scheduler: str | Any | None, plots: bool | Non
     report(study.describe(sched))
     results = run_cases(study, report, scheduler=sched, overwrite=overwrite)
     ds = merge_cases(study, results)
+    try:
+        _score_write_plot(study, ds, plots, report, overwrite)
+    finally:
+        ds.close()  # the case files that the lazy particle fields read
+    return open_study(study.output)
+
+
+def _score_write_plot(study: Study, ds: xr.Dataset, plots: bool | None, report: Report,
+                      overwrite: bool) -> None:
+    """Score the merged study, write its file and metrics CSV, report, and plot."""
     met = study_metrics(ds, study.references)
     trade = study_trade(ds, met, study.trade) if study.trade is not None else None
     write_study(ds, study.output, met, trade, overwrite=overwrite)
@@ -349,7 +359,6 @@ def _compare_locked(study: Study, scheduler: str | Any | None, plots: bool | Non
             report("plots skipped: matplotlib is not installed (pip install 'sphkit[plot]')")
         else:
             report(f"wrote {len(files)} plots: " + ", ".join(str(f.name) for f in files))
-    return open_study(study.output)
 
 
 __all__ = ["CaseResult", "check_study_outputs", "compare", "run_case", "run_cases", "summary"]

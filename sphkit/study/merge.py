@@ -21,6 +21,12 @@ import xarray as xr
 
 from sphkit.api.errors import SphkitError
 from sphkit.engine.output import complete_part
+from sphkit.study.lazy_fields import (
+    header_template,
+    lazy_case_stack,
+    streamed_names,
+    write_streamed,
+)
 from sphkit.study.quantities import COSTS
 from sphkit.study.result import CaseResult, summary
 from sphkit.study.spec import Study, value_label
@@ -81,19 +87,56 @@ def _coord_values(values: list[Any]) -> np.ndarray:
     return np.asarray([value_label(v) for v in values], dtype=str)
 
 
-def merge_cases(study: Study, results: Sequence[CaseResult]) -> xr.Dataset:
-    """One dataset of every case along ``case``; failed cases hold NaN and their status."""
-    with contextlib.ExitStack() as stack:
+def merge_cases(study: Study, results: Sequence[CaseResult], *, dask: bool | None = None
+                ) -> xr.Dataset:
+    """One dataset of every case along ``case``; failed cases hold NaN and their status.
+
+    Probe series, frame diagnostics and run statistics are read into memory (they are small:
+    case x time x probe points). The per-particle fields stay in the case files: each is a
+    lazy ``(case, time, particle)`` array that reads only the part indexed, a dask array
+    when ``dask`` is true or, by default, when dask is installed, else an xarray lazily
+    indexed array. So neither merging nor :func:`write_study` holds every case's particles
+    at once. The case files stay open until ``ds.close()`` (or until the dataset is
+    garbage-collected); a dataset without particle fields has closed them already."""
+    use_dask = _want_dask(dask)
+    opened: list[xr.Dataset] = []
+    try:
         runs: dict[int, xr.Dataset] = {}
         for i, res in enumerate(results):
             if res.ok:  # opened lazily: only what the study keeps is read; complete frames
-                runs[i] = complete_part(
-                    stack.enter_context(xr.open_dataset(res.path, engine="netcdf4")))
-        return _merge(study, results, runs)
+                opened.append(xr.open_dataset(res.path, engine="netcdf4"))
+                runs[i] = complete_part(opened[-1])
+        merged = _merge(study, results, runs, use_dask)
+    except BaseException:
+        _close_all(opened)
+        raise
+    if not any("particle" in v.dims for v in merged.data_vars.values()):
+        _close_all(opened)
+    else:
+        merged.set_close(lambda: _close_all(opened))
+    return merged
 
 
-def _merge(study: Study, results: Sequence[CaseResult], runs: dict[int, xr.Dataset]
-           ) -> xr.Dataset:
+def _close_all(datasets: Sequence[xr.Dataset]) -> None:
+    for ds in datasets:
+        ds.close()
+
+
+def _want_dask(asked: bool | None) -> bool:
+    """Whether to make the particle fields dask arrays: as ``asked`` if given (True needs
+    dask installed), else whether dask is installed."""
+    try:
+        import dask.array  # noqa: F401
+    except ImportError:
+        if asked:
+            raise SphkitError("merge_cases(dask=True): dask is not installed; pip install "
+                              "'sphkit[cluster]' or pass dask=False") from None
+        return False
+    return True if asked is None else bool(asked)
+
+
+def _merge(study: Study, results: Sequence[CaseResult], runs: dict[int, xr.Dataset],
+           use_dask: bool) -> xr.Dataset:
     names = [c.name for c in study.cases]
     n = len(results)
     ok_runs = list(runs.values())
@@ -157,12 +200,8 @@ def _merge(study: Study, results: Sequence[CaseResult], runs: dict[int, xr.Datas
                     arr[i] = ds[label].values
                 coords[label] = (("case", "particle"), arr.astype(str))
         for var in pvars:
-            shape = ok_runs[0][var].shape
-            stack = np.full((n, *shape), np.nan)
-            for i, ds in runs.items():
-                if var in ds:
-                    stack[i] = ds[var].values
-            data_vars[var] = xr.Variable(("case", "time", "particle"), stack,
+            data_vars[var] = xr.Variable(("case", "time", "particle"),
+                                         lazy_case_stack(runs, var, n, use_dask),
                                          attrs=dict(ok_runs[0][var].attrs))
 
     for stat, (units, long) in RUN_STATS.items():
@@ -272,15 +311,27 @@ def write_study(ds: xr.Dataset, path: str | Path, metrics: xr.Dataset | None = N
     An existing file at ``path`` is replaced only if ``overwrite`` is set and it is an sphkit
     study file (else OutputError, :func:`sphkit.engine.output_policy.check_output`). The file
     is written beside ``path`` under a temporary name and renamed into place, so a failure
-    while writing leaves any previous study file whole."""
+    while writing leaves any previous study file whole.
+
+    Memory: the per-particle fields are written a block at a time (one case, a few frames:
+    :mod:`sphkit.study.lazy_fields`), dask-backed ones by xarray chunk by chunk on dask's
+    synchronous scheduler, the others by :func:`~sphkit.study.lazy_fields.write_streamed`;
+    the file is the one xarray writes from the dataset held in memory, variable for
+    variable (the streamed variables come last in the file's order)."""
     from sphkit.engine.output_policy import check_output
 
     path = Path(path)
     check_output(path, kind="study", overwrite=overwrite)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.{os.getpid()}.part")
+    header = path.with_name(f".{path.name}.{os.getpid()}.header")
+    streamed = streamed_names(ds)
     try:
-        ds.to_netcdf(tmp, engine="netcdf4")
+        with _dask_in_this_thread():
+            ds.drop_vars(streamed).to_netcdf(tmp, engine="netcdf4")
+        if streamed:
+            header_template(ds, streamed, header)
+            write_streamed(ds, streamed, tmp, header)
         if metrics is not None:
             metrics.to_netcdf(tmp, mode="a", group="metrics", engine="netcdf4")
         if trade is not None:
@@ -288,13 +339,35 @@ def write_study(ds: xr.Dataset, path: str | Path, metrics: xr.Dataset | None = N
         os.replace(tmp, path)
     finally:
         tmp.unlink(missing_ok=True)
+        header.unlink(missing_ok=True)
     return path
 
 
+def _dask_in_this_thread() -> contextlib.AbstractContextManager[Any]:
+    """dask's synchronous scheduler, where dask is installed: dask-backed particle fields
+    are then read and written one chunk at a time, in this process (never on a
+    dask.distributed client a user has made the default)."""
+    try:
+        import dask
+    except ImportError:
+        return contextlib.nullcontext()
+    return dask.config.set(scheduler="synchronous")
+
+
 def open_study(path: str | Path) -> xr.Dataset:
-    """Load a saved study dataset fully into memory (and close the file)."""
-    with xr.open_dataset(path, engine="netcdf4") as ds:
-        return ds.load()
+    """Open a saved study dataset: everything but the per-particle fields is read into
+    memory; the per-particle fields ``(case, time, particle)`` stay on disk and are read
+    where they are used (``ds["x"].isel(case=0, time=-1).values`` reads one frame of one
+    case; ``.load()`` reads them all). The file is closed at once if the study has no
+    per-particle fields, else by ``ds.close()`` or when the dataset is garbage-collected."""
+    ds = xr.open_dataset(path, engine="netcdf4")
+    lazy = {str(v) for v in ds.data_vars if "particle" in ds[v].dims and "case" in ds[v].dims}
+    for name, var in ds.variables.items():
+        if name not in lazy:
+            var.load()
+    if not lazy:
+        ds.close()
+    return ds
 
 
 def _open_group(path: str | Path, group: str) -> xr.Dataset | None:
