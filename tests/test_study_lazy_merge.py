@@ -133,7 +133,6 @@ def test_the_lazy_study_file_equals_the_eager_one_variable_by_variable(study, re
     assert (merged["x"].chunks is not None) == use_dask
     write_study(merged, tmp_path / "lazy.nc")
     eager = _eager_file(merged, results, tmp_path / "eager.nc")
-    merged.close()
     with netCDF4.Dataset(eager) as e, netCDF4.Dataset(tmp_path / "lazy.nc") as g:
         assert set(g.variables) == set(e.variables)
         assert {k: g.getncattr(k) for k in g.ncattrs()} == {k: e.getncattr(k)
@@ -154,17 +153,24 @@ def test_the_lazy_study_file_equals_the_eager_one_variable_by_variable(study, re
         assert np.isnan(g["x"].values[2]).all()
 
 
+def _append(path):
+    """The file opened for writing: netCDF-C refuses a file that this process holds open
+    for reading, so this also shows that nothing holds it open."""
+    return netCDF4.Dataset(path, "a")
+
+
 @pytest.mark.parametrize("use_dask", [_dask_param(True), _dask_param(False)])
 def test_merged_particle_fields_are_read_from_the_case_files_when_used(study, results,
                                                                         use_dask):
     merged = merge_cases(study, results, dask=use_dask)
-    merged.close()  # the case files are reopened on the next read
-    # change case d's file after the merge: the merged field shows the new values, so it
-    # was never copied into memory
-    with netCDF4.Dataset(results[3].path, "a") as nc:
+    # change case d's file after the merge (no case file is held open): the merged field
+    # shows the new values, so it was never copied into memory
+    with _append(results[3].path) as nc:
         nc["p"][1, :] = 123.0
     got = merged["p"].isel(case=3).values
     assert (got[1] == 123.0).all() and not (got[0] == 123.0).any()
+    with _append(results[3].path):  # the read closed the file again
+        pass
     # probe series were read at the merge (small): b's front, sampled every 0.25 s, is
     # interpolated onto the union of the grids (exact for a line)
     t = merged["probe_time"].values
@@ -172,44 +178,70 @@ def test_merged_particle_fields_are_read_from_the_case_files_when_used(study, re
     np.testing.assert_allclose(merged["front"].values[1], 1.0 + 2.0 * t, rtol=0, atol=1e-12)
 
 
-def test_writing_a_study_holds_one_block_of_particle_data_not_the_stack(study, tmp_path,
-                                                                        monkeypatch):
-    """Allocations traced while the study file is written (numpy reports its buffers to
-    tracemalloc): the eager merge held the whole stack, the lazy write one case's block."""
-    n, frames = 2000, 20
-    res = [CaseResult(c, _case_file(tmp_path / f"{c}.nc", k, n_particles=n, n_frames=frames),
-                      "completed", 7, 1.0) for k, c in enumerate("abcd")]
-    total = 4 * frames * n * 8 * len(FIELDS)  # bytes of every case's particle fields
-    monkeypatch.setattr(lazy_fields, "BLOCK_BYTES", 5 * 8 * n)  # five frames a block
-    merged = merge_cases(study, res, dask=False)
+def _write_peak(tmp_path, k, use_dask, n=10000, frames=20):
+    """Peak of the allocations traced while the study of ``k`` cases (``n`` particles,
+    ``frames`` frames, blocks of five frames) is merged and written (numpy reports its
+    buffers to tracemalloc), and the bytes of every case's particle fields."""
+    d = tmp_path / f"k{k}"
+    d.mkdir()
+    (d / "base.toml").write_text(BASE)
+    st = study_from_dict({"base": "base.toml",
+                          "vary": {"scheme.artificial_viscosity": [0.1 * i for i in range(k)]}},
+                         d, output=d / "s.nc")
+    res = [CaseResult(c.name, _case_file(d / f"{j}.nc", j, n_particles=n, n_frames=frames),
+                      "completed", 7, 1.0) for j, c in enumerate(st.cases)]
     tracemalloc.start()
     try:
-        write_study(merged, tmp_path / "s.nc")
+        write_study(merge_cases(st, res, dask=use_dask), d / "s.nc")
         peak = tracemalloc.get_traced_memory()[1]
     finally:
         tracemalloc.stop()
-        merged.close()
-    assert peak < total / 8, (peak, total)
-    with xr.open_dataset(tmp_path / "s.nc") as g:
-        np.testing.assert_array_equal(g["y"].values, np.stack(
-            [xr.open_dataset(r.path)["y"].values for r in res]))
+    with xr.open_dataset(d / "s.nc") as g:  # and the file holds every case's fields
+        np.testing.assert_array_equal(g["y"].values[-1], xr.open_dataset(res[-1].path)["y"])
+    return peak, k * frames * n * 8 * len(FIELDS)
 
 
-def test_open_study_reads_all_but_the_particle_fields(study, results, tmp_path):
-    merged = merge_cases(study, results)
-    write_study(merged, tmp_path / "s.nc")
-    merged.close()
+@pytest.mark.parametrize("use_dask", [_dask_param(True), _dask_param(False)])
+def test_writing_a_study_holds_a_block_of_particle_data_not_every_case(tmp_path, monkeypatch,
+                                                                       use_dask):
+    """The eager merge stacked every case's fields (np.full over case x time x particle):
+    its peak was at least their total and grew by a case's fields per case. The lazy merge
+    and write hold a block of frames, plus per case its file's metadata while merging
+    (the particle index: tens of bytes per particle, against 480 here)."""
+    monkeypatch.setattr(lazy_fields, "BLOCK_BYTES", 5 * 8 * 10000)
+    peak2, total2 = _write_peak(tmp_path, 2, use_dask)
+    peak6, total6 = _write_peak(tmp_path, 6, use_dask)
+    assert peak6 < total6 / 4, (peak6, total6)
+    assert peak6 - peak2 < (total6 - total2) / 4, (peak2, peak6)
+
+
+def test_open_study_reads_all_but_the_particle_fields_and_closes_the_file(study, results,
+                                                                          tmp_path):
+    write_study(merge_cases(study, results), tmp_path / "s.nc")
     ds = open_study(tmp_path / "s.nc")
-    ds.close()
-    with netCDF4.Dataset(tmp_path / "s.nc", "a") as nc:
+    with _append(tmp_path / "s.nc") as nc:  # not held open
         nc["x"][0, 0, :] = 7.0
         nc["front"][0, :] = 7.0
     assert (ds["x"].values[0, 0] == 7.0).all()  # read now, from the file
     assert not (ds["front"].values[0] == 7.0).any()  # read by open_study
     assert ds["status"].values.tolist()[2] == "failed: SolverError: no"
+    np.testing.assert_array_equal(ds["y"].values, _eager_fields(results)["y"])
+    assert ds["x"].attrs == {"units": "m", "long_name": "x position"}
 
 
-def test_a_study_without_particle_fields_closes_its_case_files(tmp_path):
+def test_a_study_file_held_by_open_study_can_be_opened_again(study, results, tmp_path):
+    """netCDF-C crashed the process when a study file that open_study held open was opened
+    again (as `sphkit plot` does); open_study now holds no handle."""
+    path = tmp_path / "s.nc"
+    write_study(merge_cases(study, results), path)
+    held = open_study(path)
+    for _ in range(3):
+        again = open_study(path)
+        assert again["x"].shape == held["x"].shape == (4, 3, 7)
+        np.testing.assert_array_equal(again["x"].values, held["x"].values, strict=True)
+
+
+def test_case_files_are_closed_after_merging_without_particle_fields(tmp_path):
     (tmp_path / "base.toml").write_text(BASE)
     st = study_from_dict({"base": "base.toml", "particle_fields": False,
                           "vary": {"scheme.artificial_viscosity": [0.0, 0.1]},
@@ -218,8 +250,6 @@ def test_a_study_without_particle_fields_closes_its_case_files(tmp_path):
            for k, c in enumerate("ab")]
     merged = merge_cases(st, res)
     assert "particle" not in merged.dims
-    # closed: a writer can open the case file (HDF5 refuses to reopen a file that this
-    # process holds open for reading)
-    with netCDF4.Dataset(res[0].path, "a") as nc:
+    with _append(res[0].path) as nc:
         nc["front"][0] = 5.0
     assert merged["front"].values[0, 0] != 5.0

@@ -323,11 +323,7 @@ def _compare_locked(study: Study, scheduler: str | Any | None, plots: bool | Non
     sched = scheduler if scheduler is not None else study.scheduler
     report(study.describe(sched))
     results = run_cases(study, report, scheduler=sched, overwrite=overwrite)
-    ds = merge_cases(study, results)
-    try:
-        _score_write_plot(study, ds, plots, report, overwrite)
-    finally:
-        ds.close()  # the case files that the lazy particle fields read
+    _score_write_plot(study, merge_cases(study, results), plots, report, overwrite)
     return open_study(study.output)
 
 

@@ -18,10 +18,13 @@ from typing import Any
 
 import numpy as np
 import xarray as xr
+from xarray.core import indexing
 
 from sphkit.api.errors import SphkitError
 from sphkit.engine.output import complete_part
 from sphkit.study.lazy_fields import (
+    FileField,
+    files_kept_open,
     header_template,
     lazy_case_stack,
     streamed_names,
@@ -96,30 +99,17 @@ def merge_cases(study: Study, results: Sequence[CaseResult], *, dask: bool | Non
     lazy ``(case, time, particle)`` array that reads only the part indexed, a dask array
     when ``dask`` is true or, by default, when dask is installed, else an xarray lazily
     indexed array. So neither merging nor :func:`write_study` holds every case's particles
-    at once. The case files stay open until ``ds.close()`` (or until the dataset is
-    garbage-collected); a dataset without particle fields has closed them already."""
+    at once. No case file is left open: each read opens and closes its file
+    (:func:`sphkit.study.lazy_fields.read_field`), so a case file must stay where it is
+    while the dataset is used."""
     use_dask = _want_dask(dask)
-    opened: list[xr.Dataset] = []
-    try:
+    with contextlib.ExitStack() as stack:
         runs: dict[int, xr.Dataset] = {}
         for i, res in enumerate(results):
             if res.ok:  # opened lazily: only what the study keeps is read; complete frames
-                opened.append(xr.open_dataset(res.path, engine="netcdf4"))
-                runs[i] = complete_part(opened[-1])
-        merged = _merge(study, results, runs, use_dask)
-    except BaseException:
-        _close_all(opened)
-        raise
-    if not any("particle" in v.dims for v in merged.data_vars.values()):
-        _close_all(opened)
-    else:
-        merged.set_close(lambda: _close_all(opened))
-    return merged
-
-
-def _close_all(datasets: Sequence[xr.Dataset]) -> None:
-    for ds in datasets:
-        ds.close()
+                runs[i] = complete_part(
+                    stack.enter_context(xr.open_dataset(res.path, engine="netcdf4")))
+        return _merge(study, results, runs, use_dask)
 
 
 def _want_dask(asked: bool | None) -> bool:
@@ -189,11 +179,12 @@ def _merge(study: Study, results: Sequence[CaseResult], runs: dict[int, xr.Datas
         note = "omitted: frame times differ"
     else:
         npart = ok_runs[0].sizes["particle"]
+        paths = {i: str(results[i].path) for i in runs}
         coords["particle"] = np.arange(npart)
         for label in ("kind", "material"):
-            vals = [ds[label].values for ds in ok_runs]
-            if all(np.array_equal(v, vals[0]) for v in vals):
-                coords[label] = ("particle", vals[0].astype(str))
+            first = ok_runs[0][label].values  # compared one case at a time
+            if all(np.array_equal(ds[label].values, first) for ds in ok_runs[1:]):
+                coords[label] = ("particle", first.astype(str))
             else:
                 arr = np.full((n, npart), "", dtype=object)
                 for i, ds in runs.items():
@@ -201,7 +192,7 @@ def _merge(study: Study, results: Sequence[CaseResult], runs: dict[int, xr.Datas
                 coords[label] = (("case", "particle"), arr.astype(str))
         for var in pvars:
             data_vars[var] = xr.Variable(("case", "time", "particle"),
-                                         lazy_case_stack(runs, var, n, use_dask),
+                                         lazy_case_stack(runs, paths, var, n, use_dask),
                                          attrs=dict(ok_runs[0][var].attrs))
 
     for stat, (units, long) in RUN_STATS.items():
@@ -327,11 +318,11 @@ def write_study(ds: xr.Dataset, path: str | Path, metrics: xr.Dataset | None = N
     header = path.with_name(f".{path.name}.{os.getpid()}.header")
     streamed = streamed_names(ds)
     try:
-        with _dask_in_this_thread():
+        with files_kept_open(), _dask_in_this_thread():
             ds.drop_vars(streamed).to_netcdf(tmp, engine="netcdf4")
-        if streamed:
-            header_template(ds, streamed, header)
-            write_streamed(ds, streamed, tmp, header)
+            if streamed:
+                header_template(ds, streamed, header)
+                write_streamed(ds, streamed, tmp, header)
         if metrics is not None:
             metrics.to_netcdf(tmp, mode="a", group="metrics", engine="netcdf4")
         if trade is not None:
@@ -356,18 +347,21 @@ def _dask_in_this_thread() -> contextlib.AbstractContextManager[Any]:
 
 def open_study(path: str | Path) -> xr.Dataset:
     """Open a saved study dataset: everything but the per-particle fields is read into
-    memory; the per-particle fields ``(case, time, particle)`` stay on disk and are read
-    where they are used (``ds["x"].isel(case=0, time=-1).values`` reads one frame of one
-    case; ``.load()`` reads them all). The file is closed at once if the study has no
-    per-particle fields, else by ``ds.close()`` or when the dataset is garbage-collected."""
-    ds = xr.open_dataset(path, engine="netcdf4")
-    lazy = {str(v) for v in ds.data_vars if "particle" in ds[v].dims and "case" in ds[v].dims}
-    for name, var in ds.variables.items():
-        if name not in lazy:
-            var.load()
-    if not lazy:
-        ds.close()
-    return ds
+    memory and the file is closed; the per-particle fields ``(case, time, particle)`` are
+    lazy, read from the file where they are used (``ds["x"].isel(case=0, time=-1).values``
+    reads one frame of one case; ``.load()`` reads them all), so the file must stay where
+    it is while they are used."""
+    path = str(path)
+    with xr.open_dataset(path, engine="netcdf4") as ds:
+        lazy = [str(v) for v in ds.data_vars
+                if "particle" in ds[v].dims and "case" in ds[v].dims]
+        fields = {v: (ds[v].dims, ds[v].shape, ds[v].dtype, dict(ds[v].attrs),
+                      dict(ds[v].encoding)) for v in lazy}
+        out = ds.drop_vars(lazy).load()
+    for v, (dims, shape, dtype, attrs, encoding) in fields.items():
+        out[v] = xr.Variable(dims, indexing.LazilyIndexedArray(FileField(path, v, shape, dtype)),
+                             attrs=attrs, encoding=encoding)
+    return out
 
 
 def _open_group(path: str | Path, group: str) -> xr.Dataset | None:
