@@ -91,7 +91,8 @@ def study_of(d: Path):
 
 
 def merge_child(d: Path, method: str, rev: str) -> None:
-    """Merge and write the study of ``d`` with ``method`` (``baseline``: import only)."""
+    """Merge and write the study of ``d`` with ``method`` (``baseline``: the same imports
+    and one case file opened, nothing merged)."""
     import xarray  # noqa: F401
 
     from sphkit.study import merge as _now  # noqa: F401  (the same imports for every method)
@@ -99,6 +100,7 @@ def merge_child(d: Path, method: str, rev: str) -> None:
     with contextlib.suppress(ImportError):
         import dask.array  # noqa: F401
     study, results = study_of(d)
+    xarray.open_dataset(results[0].path).close()  # netCDF4 and HDF5 loaded, as a merge has
     if method == "baseline":
         return
     mod = merge_module(method, rev)
