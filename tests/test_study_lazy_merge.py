@@ -3,6 +3,7 @@ used, and the study file written from them is the file the eager merge (every ca
 stacked in memory, as sphkit did before) writes, variable for variable. Hand-made case files
 in the run files' layout, no simulation."""
 
+import sys
 import tracemalloc
 
 import netCDF4
@@ -10,6 +11,7 @@ import numpy as np
 import pytest
 import xarray as xr
 
+from sphkit.api.errors import SphkitError
 from sphkit.study import lazy_fields
 from sphkit.study.merge import merge_cases, open_study, write_study
 from sphkit.study.result import CaseResult
@@ -171,6 +173,14 @@ def test_merged_particle_fields_are_read_from_the_case_files_when_used(study, re
     assert (got[1] == 123.0).all() and not (got[0] == 123.0).any()
     with _append(results[3].path):  # the read closed the file again
         pass
+    # any basic selection reads the same values as the eager stack (xarray turns a
+    # reversed slice into a forward read)
+    want = _eager_fields(results)["p"]
+    want[3, 1] = 123.0
+    sel = {"case": slice(None, None, -1), "time": slice(1, None), "particle": [6, 0, 3]}
+    np.testing.assert_array_equal(merged["p"].isel(sel).values,
+                                  want[::-1, 1:][:, :, [6, 0, 3]])
+    np.testing.assert_array_equal(merged["p"].isel(case=2).values, np.nan * want[0])
     # probe series were read at the merge (small): b's front, sampled every 0.25 s, is
     # interpolated onto the union of the grids (exact for a line)
     t = merged["probe_time"].values
@@ -253,3 +263,12 @@ def test_case_files_are_closed_after_merging_without_particle_fields(tmp_path):
     with _append(res[0].path) as nc:
         nc["front"][0] = 5.0
     assert merged["front"].values[0, 0] != 5.0
+
+
+def test_asking_for_dask_without_dask_is_a_clear_error(study, results, monkeypatch):
+    monkeypatch.setitem(sys.modules, "dask.array", None)  # import dask.array fails
+    with pytest.raises(SphkitError, match=r"merge_cases\(dask=True\): dask is not installed"):
+        merge_cases(study, results, dask=True)
+    merged = merge_cases(study, results)  # the default falls back to the lazily indexed array
+    assert merged["x"].chunks is None
+    np.testing.assert_array_equal(merged["x"].values, _eager_fields(results)["x"])

@@ -5,6 +5,10 @@ The merged study dataset holds what a study compares: probe series on a shared
 plus the per-particle fields when every case has the same particles and frames. Coordinates
 on ``case`` name the value each varied key takes (numbers stay numbers; tables become text).
 The metrics and the trade are written as netCDF groups of the same file.
+
+The per-particle fields are lazy, read from the case files (or the study file) where they
+are used and written a block at a time (:mod:`sphkit.study.lazy_fields`), so a study whose
+particle fields exceed the memory still merges, writes and opens.
 """
 
 from __future__ import annotations
