@@ -319,7 +319,13 @@ def _compare_locked(study: Study, scheduler: str | Any | None, plots: bool | Non
     sched = scheduler if scheduler is not None else study.scheduler
     report(study.describe(sched))
     results = run_cases(study, report, scheduler=sched, overwrite=overwrite)
-    ds = merge_cases(study, results)
+    _score_write_plot(study, merge_cases(study, results), plots, report, overwrite)
+    return open_study(study.output)
+
+
+def _score_write_plot(study: Study, ds: xr.Dataset, plots: bool | None, report: Report,
+                      overwrite: bool) -> None:
+    """Score the merged study, write its file and metrics CSV, report, and plot."""
     met = study_metrics(ds, study.references)
     trade = study_trade(ds, met, study.trade) if study.trade is not None else None
     write_study(ds, study.output, met, trade, overwrite=overwrite)
@@ -345,7 +351,6 @@ def _compare_locked(study: Study, scheduler: str | Any | None, plots: bool | Non
             report("plots skipped: matplotlib is not installed (pip install 'sphkit[plot]')")
         else:
             report(f"wrote {len(files)} plots: " + ", ".join(str(f.name) for f in files))
-    return open_study(study.output)
 
 
 __all__ = ["CaseResult", "check_study_outputs", "compare", "run_case", "run_cases", "summary"]

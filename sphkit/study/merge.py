@@ -5,6 +5,10 @@ The merged study dataset holds what a study compares: probe series on a shared
 plus the per-particle fields when every case has the same particles and frames. Coordinates
 on ``case`` name the value each varied key takes (numbers stay numbers; tables become text).
 The metrics and the trade are written as netCDF groups of the same file.
+
+The per-particle fields are lazy, read from the case files (or the study file) where they
+are used and written a block at a time (:mod:`sphkit.study.lazy_fields`), so a study whose
+particle fields exceed the memory still merges, writes and opens.
 """
 
 from __future__ import annotations
@@ -18,9 +22,18 @@ from typing import Any
 
 import numpy as np
 import xarray as xr
+from xarray.core import indexing
 
 from sphkit.api.errors import SphkitError
 from sphkit.engine.output import complete_part
+from sphkit.study.lazy_fields import (
+    FileField,
+    files_kept_open,
+    header_template,
+    lazy_case_stack,
+    streamed_names,
+    write_streamed,
+)
 from sphkit.study.quantities import COSTS
 from sphkit.study.result import CaseResult, summary
 from sphkit.study.spec import Study, value_label
@@ -81,19 +94,43 @@ def _coord_values(values: list[Any]) -> np.ndarray:
     return np.asarray([value_label(v) for v in values], dtype=str)
 
 
-def merge_cases(study: Study, results: Sequence[CaseResult]) -> xr.Dataset:
-    """One dataset of every case along ``case``; failed cases hold NaN and their status."""
+def merge_cases(study: Study, results: Sequence[CaseResult], *, dask: bool | None = None
+                ) -> xr.Dataset:
+    """One dataset of every case along ``case``; failed cases hold NaN and their status.
+
+    Probe series, frame diagnostics and run statistics are read into memory (they are small:
+    case x time x probe points). The per-particle fields stay in the case files: each is a
+    lazy ``(case, time, particle)`` array that reads only the part indexed, a dask array
+    when ``dask`` is true or, by default, when dask is installed, else an xarray lazily
+    indexed array. So neither merging nor :func:`write_study` holds every case's particles
+    at once. No case file is left open: each read opens and closes its file
+    (:func:`sphkit.study.lazy_fields.read_field`), so a case file must stay where it is
+    while the dataset is used."""
+    use_dask = _want_dask(dask)
     with contextlib.ExitStack() as stack:
         runs: dict[int, xr.Dataset] = {}
         for i, res in enumerate(results):
             if res.ok:  # opened lazily: only what the study keeps is read; complete frames
                 runs[i] = complete_part(
                     stack.enter_context(xr.open_dataset(res.path, engine="netcdf4")))
-        return _merge(study, results, runs)
+        return _merge(study, results, runs, use_dask)
 
 
-def _merge(study: Study, results: Sequence[CaseResult], runs: dict[int, xr.Dataset]
-           ) -> xr.Dataset:
+def _want_dask(asked: bool | None) -> bool:
+    """Whether to make the particle fields dask arrays: as ``asked`` if given (True needs
+    dask installed), else whether dask is installed."""
+    try:
+        import dask.array  # noqa: F401
+    except ImportError:
+        if asked:
+            raise SphkitError("merge_cases(dask=True): dask is not installed; pip install "
+                              "'sphkit[cluster]' or pass dask=False") from None
+        return False
+    return True if asked is None else bool(asked)
+
+
+def _merge(study: Study, results: Sequence[CaseResult], runs: dict[int, xr.Dataset],
+           use_dask: bool) -> xr.Dataset:
     names = [c.name for c in study.cases]
     n = len(results)
     ok_runs = list(runs.values())
@@ -146,23 +183,20 @@ def _merge(study: Study, results: Sequence[CaseResult], runs: dict[int, xr.Datas
         note = "omitted: frame times differ"
     else:
         npart = ok_runs[0].sizes["particle"]
+        paths = {i: str(results[i].path) for i in runs}
         coords["particle"] = np.arange(npart)
         for label in ("kind", "material"):
-            vals = [ds[label].values for ds in ok_runs]
-            if all(np.array_equal(v, vals[0]) for v in vals):
-                coords[label] = ("particle", vals[0].astype(str))
+            first = ok_runs[0][label].values  # compared one case at a time
+            if all(np.array_equal(ds[label].values, first) for ds in ok_runs[1:]):
+                coords[label] = ("particle", first.astype(str))
             else:
                 arr = np.full((n, npart), "", dtype=object)
                 for i, ds in runs.items():
                     arr[i] = ds[label].values
                 coords[label] = (("case", "particle"), arr.astype(str))
         for var in pvars:
-            shape = ok_runs[0][var].shape
-            stack = np.full((n, *shape), np.nan)
-            for i, ds in runs.items():
-                if var in ds:
-                    stack[i] = ds[var].values
-            data_vars[var] = xr.Variable(("case", "time", "particle"), stack,
+            data_vars[var] = xr.Variable(("case", "time", "particle"),
+                                         lazy_case_stack(runs, paths, var, n, use_dask),
                                          attrs=dict(ok_runs[0][var].attrs))
 
     for stat, (units, long) in RUN_STATS.items():
@@ -272,15 +306,27 @@ def write_study(ds: xr.Dataset, path: str | Path, metrics: xr.Dataset | None = N
     An existing file at ``path`` is replaced only if ``overwrite`` is set and it is an sphkit
     study file (else OutputError, :func:`sphkit.engine.output_policy.check_output`). The file
     is written beside ``path`` under a temporary name and renamed into place, so a failure
-    while writing leaves any previous study file whole."""
+    while writing leaves any previous study file whole.
+
+    Memory: the per-particle fields are written a block at a time (one case, a few frames:
+    :mod:`sphkit.study.lazy_fields`), dask-backed ones by xarray chunk by chunk on dask's
+    synchronous scheduler, the others by :func:`~sphkit.study.lazy_fields.write_streamed`;
+    the file is the one xarray writes from the dataset held in memory, variable for
+    variable (the streamed variables come last in the file's order)."""
     from sphkit.engine.output_policy import check_output
 
     path = Path(path)
     check_output(path, kind="study", overwrite=overwrite)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.{os.getpid()}.part")
+    header = path.with_name(f".{path.name}.{os.getpid()}.header")
+    streamed = streamed_names(ds)
     try:
-        ds.to_netcdf(tmp, engine="netcdf4")
+        with files_kept_open(), _dask_in_this_thread():
+            ds.drop_vars(streamed).to_netcdf(tmp, engine="netcdf4")
+            if streamed:
+                header_template(ds, streamed, header)
+                write_streamed(ds, streamed, tmp, header)
         if metrics is not None:
             metrics.to_netcdf(tmp, mode="a", group="metrics", engine="netcdf4")
         if trade is not None:
@@ -288,13 +334,38 @@ def write_study(ds: xr.Dataset, path: str | Path, metrics: xr.Dataset | None = N
         os.replace(tmp, path)
     finally:
         tmp.unlink(missing_ok=True)
+        header.unlink(missing_ok=True)
     return path
 
 
+def _dask_in_this_thread() -> contextlib.AbstractContextManager[Any]:
+    """dask's synchronous scheduler, where dask is installed: dask-backed particle fields
+    are then read and written one chunk at a time, in this process (never on a
+    dask.distributed client a user has made the default)."""
+    try:
+        import dask
+    except ImportError:
+        return contextlib.nullcontext()
+    return dask.config.set(scheduler="synchronous")
+
+
 def open_study(path: str | Path) -> xr.Dataset:
-    """Load a saved study dataset fully into memory (and close the file)."""
+    """Open a saved study dataset: everything but the per-particle fields is read into
+    memory and the file is closed; the per-particle fields ``(case, time, particle)`` are
+    lazy, read from the file where they are used (``ds["x"].isel(case=0, time=-1).values``
+    reads one frame of one case; ``.load()`` reads them all), so the file must stay where
+    it is while they are used."""
+    path = str(path)
     with xr.open_dataset(path, engine="netcdf4") as ds:
-        return ds.load()
+        lazy = [str(v) for v in ds.data_vars
+                if "particle" in ds[v].dims and "case" in ds[v].dims]
+        fields = {v: (ds[v].dims, ds[v].shape, ds[v].dtype, dict(ds[v].attrs),
+                      dict(ds[v].encoding)) for v in lazy}
+        out = ds.drop_vars(lazy).load()
+    for v, (dims, shape, dtype, attrs, encoding) in fields.items():
+        out[v] = xr.Variable(dims, indexing.LazilyIndexedArray(FileField(path, v, shape, dtype)),
+                             attrs=attrs, encoding=encoding)
+    return out
 
 
 def _open_group(path: str | Path, group: str) -> xr.Dataset | None:
