@@ -265,6 +265,22 @@ def _cmd_stability(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_examples(args: argparse.Namespace) -> int:
+    from sphkit.engine.examples import copy_examples, list_examples
+
+    if not args.names and not args.all:
+        examples = list_examples()
+        width = max(len(e.name) for e in examples)
+        for e in examples:
+            print(f"{e.name.ljust(width)}  {e.kind:<6}  {e.description}")
+        print("copy one with: sphkit examples NAME [-d DIR] (a study brings its base config)")
+        return 0
+    names = [e.name for e in list_examples()] if args.all else args.names
+    for path in copy_examples(names, args.directory, overwrite=args.overwrite):
+        print(path)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="sphkit", description=__doc__)
     sub = p.add_subparsers(dest="command", required=True)
@@ -377,6 +393,16 @@ def build_parser() -> argparse.ArgumentParser:
                     help="keep every probe's netCDF file in <output>_runs/")
     st.add_argument("--no-plot", action="store_true", help="write no PNG")
     st.set_defaults(func=_cmd_stability)
+    eg = sub.add_parser("examples", help="list the example configs shipped with sphkit, or "
+                                         "copy some into a folder")
+    eg.add_argument("names", nargs="*", metavar="NAME",
+                    help="examples to copy, e.g. dam_break (none: list them all)")
+    eg.add_argument("--all", action="store_true", help="copy every example")
+    eg.add_argument("-d", "--directory", default=".",
+                    help="folder to copy into (default: the current one; created if missing)")
+    eg.add_argument("--overwrite", action="store_true",
+                    help="replace files of the same name that differ from the example")
+    eg.set_defaults(func=_cmd_examples)
     return p
 
 

@@ -12,6 +12,9 @@ Usage (from the repository root)::
     python docs/scripts/example_pictures.py dam_break    # some (the page keeps the others)
     python docs/scripts/example_pictures.py --page-only  # the page from examples.json
 
+The docs site build (``mkdocs build``, docs/hooks/site.py) runs every example the same way
+into a build folder and shows those fresh pictures, so a broken example breaks the build.
+
 Every example, run one after another in one process, took 10 to 20 minutes on a loaded
 shared machine (numba compilation included); examples.json records each run's particles,
 steps and last frame time, and the page is rendered from it.
@@ -55,6 +58,8 @@ SETTINGS: dict[str, tuple[dict[str, object], str]] = {
                    "u"),
     "poiseuille_carreau": ({"scene.dx": 1.0e-4, "run.end_time": 3.0e-3,
                             "run.output_interval": 1.0e-3}, "mu"),
+    "geometry_obstacle": ({"scene.dx": 0.02, "run.end_time": 0.6, "run.output_interval": 0.1},
+                          "speed"),
     "couette": ({"scene.dx": 1.0e-4, "run.end_time": 2.0e-3, "run.output_interval": 5.0e-4},
                 "u"),
     "taylor_green": ({"scene.dx": 0.05, "run.end_time": 0.5, "run.output_interval": 0.1},
@@ -85,13 +90,17 @@ def _set_args(over: dict[str, object]) -> str:
     return " ".join(f"--set {k}={v!r}" for k, v in over.items())
 
 
-def picture(name: str, workdir: Path) -> dict:
-    """Run one example coarsely and draw its last frame; return what the page reports."""
+def picture(name: str, workdir: Path, out: Path = OUT) -> dict:
+    """Run one example coarsely and draw its last frame as ``out/<name>.png``; return what the
+    page reports (particles, steps, status, last time, field, overrides, wall time in s)."""
+    import time
+
     import sphkit
     from sphkit.post.snapshots import plot_snapshots
 
     over, field = SETTINGS[name]
     nc = workdir / f"{name}.nc"
+    t0 = time.perf_counter()
     ds = sphkit.run(EXAMPLES / f"{name}.toml", output=nc,
                     overrides={**over, "run.progress": False})
     t_last = float(ds["time"].values[-1])
@@ -99,15 +108,29 @@ def picture(name: str, workdir: Path) -> dict:
             "status": str(ds.attrs["status"]), "time": t_last, "field": field,
             "overrides": over}
     ds.close()
-    for old in OUT.glob(f"{name}_*.png"):
+    for old in out.glob(f"{name}_*.png"):
         old.unlink()
-    (png,) = plot_snapshots(nc, field=field, times=[t_last], directory=OUT, dpi=DPI)
-    final = OUT / f"{name}.png"
+    (png,) = plot_snapshots(nc, field=field, times=[t_last], directory=out, dpi=DPI)
+    final = out / f"{name}.png"
     _small_png(png, final)
     png.unlink()
     info["png"] = final.name
     info["png_bytes"] = final.stat().st_size
+    info["seconds"] = round(time.perf_counter() - t0, 1)
     return info
+
+
+def run_examples(names: list[str], out: Path, log=print) -> dict[str, dict]:
+    """Run the named examples one after another (in this process, so numba's compiled loops
+    are shared) and draw their pictures into ``out``; ``log`` gets one line per example."""
+    out.mkdir(parents=True, exist_ok=True)
+    results = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for name in names:
+            r = results[name] = picture(name, Path(tmp), out)
+            log(f"{name}: {r['particles']} particles, {r['steps']} steps, {r['status']}, "
+                f"{r['png_bytes']} bytes, {r['seconds']:.0f} s")
+    return results
 
 
 def _small_png(src: Path, dst: Path) -> None:
@@ -118,18 +141,22 @@ def _small_png(src: Path, dst: Path) -> None:
         im.convert("RGB").quantize(256).save(dst, optimize=True)
 
 
-def render(results: dict[str, dict]) -> str:
-    """docs/examples.md from the recorded results."""
+def render(results: dict[str, dict], *, site: bool = False) -> str:
+    """docs/examples.md from the recorded results; ``site``: the docs site's version, with
+    each config shown verbatim and links into the site instead of the repository."""
+    examples = "`sphkit examples`" if site else "[examples/](../examples/)"
     out = ["# Examples",
            "",
-           "Every run config in [examples/](../examples/), with one picture of its particles",
+           f"Every run config in {examples}, with one picture of its particles",
            "(fluid and body particles coloured by a field, wall particles grey). The pictures",
            "come from coarse, short runs, so they show what each scene is, not its validated",
            "result: [validation/](validation/README.md) has those. They are made by",
            "`python docs/scripts/example_pictures.py`, which runs each example with the",
            "overrides listed under its picture, draws the last frame with `sphkit plot` and",
            "saves it as a 256-colour PNG ([visualise.md](visualise.md) tells how to draw,",
-           "animate and export any run).",
+           "animate and export any run); the docs site's build runs them all again, so every",
+           "picture there comes from the example as it is. `sphkit examples NAME` copies an",
+           "example out of an installed sphkit.",
            "The studies (`sphkit compare` files naming a `base`) are in [studies.md](studies.md).",
            ""]
     for path in run_configs():
@@ -137,6 +164,10 @@ def render(results: dict[str, dict]) -> str:
         r = results.get(name)
         out += [f"## {name}", "", header(path), "", "```bash",
                 f"sphkit run examples/{name}.toml", "```", ""]
+        if site:
+            out += [f'??? note "{name}.toml"', "", "    ```toml",
+                    *[f"    {line}".rstrip() for line in path.read_text().splitlines()],
+                    "    ```", ""]
         if r is None:
             out += ["(no picture yet: run `python docs/scripts/example_pictures.py "
                     f"{name}`)", ""]
@@ -159,29 +190,28 @@ def main() -> None:
     ap.add_argument("--page-only", action="store_true", help="rewrite the page from JSON")
     args = ap.parse_args()
     os.environ.setdefault("HDF5_USE_FILE_LOCKING", "FALSE")
-    OUT.mkdir(parents=True, exist_ok=True)
     results = json.loads(RESULTS.read_text()) if RESULTS.is_file() else {}
-    configs = [p.stem for p in run_configs()]
-    missing = sorted(set(configs) - set(SETTINGS))
-    if missing:
-        raise SystemExit(f"no picture settings for {missing}: add them to SETTINGS")
+    configs = check_settings()
     names = args.names or configs
     unknown = sorted(set(names) - set(configs))
     if unknown:
         raise SystemExit(f"not a run example: {unknown}; run examples are {configs}")
     if not args.page_only:
-        import time
-
-        with tempfile.TemporaryDirectory() as tmp:
-            for name in names:
-                t0 = time.perf_counter()
-                results[name] = picture(name, Path(tmp))
-                print(f"{name}: {results[name]['particles']} particles, "
-                      f"{results[name]['steps']} steps, {results[name]['png_bytes']} bytes, "
-                      f"{time.perf_counter() - t0:.0f} s", flush=True)
-                RESULTS.write_text(json.dumps(results, indent=1, sort_keys=True) + "\n")
+        for name, r in run_examples(names, OUT).items():
+            r.pop("seconds")  # a timing on a shared machine: printed, not recorded
+            results[name] = r
+        RESULTS.write_text(json.dumps(results, indent=1, sort_keys=True) + "\n")
     PAGE.write_text(render(results))
     print(f"wrote {PAGE}")
+
+
+def check_settings() -> list[str]:
+    """The run examples' names; every one must have its coarse settings in SETTINGS."""
+    configs = [p.stem for p in run_configs()]
+    missing = sorted(set(configs) - set(SETTINGS))
+    if missing:
+        raise SystemExit(f"no picture settings for {missing}: add them to SETTINGS")
+    return configs
 
 
 if __name__ == "__main__":

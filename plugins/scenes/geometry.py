@@ -7,11 +7,13 @@ from typing import Annotated, Literal
 import numpy as np
 from pydantic import Field, model_validator
 
+from sphkit.api.errors import ConfigError
 from sphkit.api.plugins import Block, Options, Scene, SceneContext, SceneSetup
 from sphkit.scenes.lattice import (
     box_walls,
     distance_to_polygon,
     fill_polygon,
+    inside_polygon,
     lattice,
     remove_overlaps,
 )
@@ -83,9 +85,11 @@ class GeometryOptions(Options):
 
 
 class Geometry(Scene):
-    """Fluid blocks and walls from primitives. Solid rectangles and polygons keep the
-    particle rows within ``layers`` x dx of their surface; fluid overlapping a wall is
-    removed."""
+    """Fluid blocks and walls from primitives (docs/geometry.md). Solid rectangles and
+    polygons keep the particle rows within ``layers`` x dx of their surface. Overlaps: fluid
+    inside a solid wall or within dx/2 of a wall particle is removed; where blocks of the same
+    kind overlap, the one listed first keeps its particles (a later block loses those within
+    dx/2 of an earlier one), so no two particles share a place."""
 
     name = "geometry"
     description = "fluid and walls from rectangles, polygons and open boxes"
@@ -96,20 +100,31 @@ class Geometry(Scene):
     def build(cls, options: GeometryOptions, ctx: SceneContext) -> SceneSetup:
         dx = options.dx
         depth = ctx.wall_layers * dx
-        wall_pts = []
+        walls = np.zeros((0, 2))
+        solids = []  # outlines of solid walls: fluid inside them is removed
         for w in options.walls:
             if isinstance(w, Box):
-                wall_pts.append(box_walls(w.x0, w.y0, w.x1, w.y1, dx, ctx.wall_layers,
-                                          tuple(w.sides)))
+                pts = box_walls(w.x0, w.y0, w.x1, w.y1, dx, ctx.wall_layers, tuple(w.sides))
             else:
                 verts = w.vertices() if isinstance(w, Rectangle) else w.verts()
+                solids.append(verts)
                 pts = w.points(dx)
-                wall_pts.append(pts[distance_to_polygon(pts, verts) < depth])
-        walls = np.concatenate(wall_pts) if wall_pts else np.zeros((0, 2))
+                pts = pts[distance_to_polygon(pts, verts) < depth]
+            walls = np.concatenate([walls, remove_overlaps(pts, walls, dx)])
         blocks = []
         fluid_all = []
-        for f in options.fluids:
+        placed = np.zeros((0, 2))
+        for i, f in enumerate(options.fluids):
             pts = remove_overlaps(f.points(dx), walls, dx)
+            for verts in solids:
+                pts = pts[~inside_polygon(pts, verts)]
+            pts = remove_overlaps(pts, placed, dx)
+            if len(pts) == 0:
+                raise ConfigError(
+                    f"scene.fluids.{i} ({f.shape}) lays no fluid particle at dx = {dx:g} m: "
+                    "it is smaller than dx, inside a wall or covered by fluid blocks listed "
+                    "before it (geometry scene)")
+            placed = np.concatenate([placed, pts])
             blocks.append(Block(pts, "fluid", f.material))
             fluid_all.append(pts)
         blocks.append(Block(walls, "wall"))
