@@ -1,5 +1,5 @@
 # The docs site: python -m mkdocs build --strict (pip install -e ".[docs]"). The pages are the
-# Markdown files of docs/ as they are; docs/hooks/site.py makes the home page from README.md,
+# Markdown files of docs/ as they are; docs/hooks/sphkit_site.py makes the home page from README.md,
 # serves the repository files that pages link to, and runs every example coarsely for its
 # picture (SPHKIT_DOCS_EXAMPLES=committed shows the committed pictures instead: quicker).
 site_name: sphkit
@@ -32,7 +32,7 @@ markdown_extensions:
   - toc:
       permalink: true
 hooks:
-  - docs/hooks/site.py
+  - docs/hooks/sphkit_site.py
 plugins:
   - search
   - mkdocstrings:

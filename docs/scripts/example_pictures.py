@@ -12,7 +12,7 @@ Usage (from the repository root)::
     python docs/scripts/example_pictures.py dam_break    # some (the page keeps the others)
     python docs/scripts/example_pictures.py --page-only  # the page from examples.json
 
-The docs site build (``mkdocs build``, docs/hooks/site.py) runs every example the same way
+The docs site build (``mkdocs build``, docs/hooks/sphkit_site.py) runs every example the same way
 into a build folder and shows those fresh pictures, so a broken example breaks the build.
 
 Every example, run one after another in one process, took 10 to 20 minutes on a loaded
@@ -87,7 +87,7 @@ def header(path: Path) -> str:
 
 
 def _set_args(over: dict[str, object]) -> str:
-    return " ".join(f"--set {k}={v!r}" for k, v in over.items())
+    return " ".join(f"--set {k}={v!r}" for k, v in sorted(over.items()))
 
 
 def picture(name: str, workdir: Path, out: Path = OUT) -> dict:
