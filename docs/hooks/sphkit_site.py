@@ -8,7 +8,8 @@ in the repository, readable on their own; this adds what a site needs on top:
 - the executed examples: every run example in examples/ is run at the coarse settings of
   docs/scripts/example_pictures.py during the build and its fresh picture replaces the
   committed one, on a page that also shows each config verbatim. An example that raises or
-  does not complete fails the build. ``SPHKIT_DOCS_EXAMPLES=committed`` skips the runs and
+  does not complete fails the build; the study examples are loaded and validated, case by
+  case, not run. ``SPHKIT_DOCS_EXAMPLES=committed`` skips the runs and
   shows the committed pictures (for quick builds while writing).
 """
 
@@ -99,10 +100,25 @@ def _examples() -> tuple[dict[str, dict], dict[str, bytes]] | None:
                if not r["status"].startswith("completed")}
         if bad:
             raise RuntimeError(f"examples that did not complete: {bad}")
+        _check_studies()
         LOG.info("ran %d examples in %.0f s", len(results), time.perf_counter() - t0)
         _state["examples"] = (results, pngs, pictures["render"])
     results, pngs, _ = _state["examples"]
     return results, pngs
+
+
+def _check_studies() -> None:
+    """Load every study example (each case expanded and validated, nothing run): a study
+    runs many cases, too long for a build, but a broken one still fails it."""
+    import tomllib
+
+    from sphkit.study.spec import load_study
+
+    for path in sorted((ROOT / "examples").glob("*.toml")):
+        if "base" in tomllib.loads(path.read_text()):
+            study = load_study(path)
+            LOG.info("%s: a study of %d cases, validated (not run)", path.stem,
+                     len(study.cases))
 
 
 def on_files(files: Files, config: Any) -> Files:

@@ -157,7 +157,9 @@ def render(results: dict[str, dict], *, site: bool = False) -> str:
            "animate and export any run); the docs site's build runs them all again, so every",
            "picture there comes from the example as it is. `sphkit examples NAME` copies an",
            "example out of an installed sphkit.",
-           "The studies (`sphkit compare` files naming a `base`) are in [studies.md](studies.md).",
+           "The studies (`sphkit compare` files naming a `base`) are in [studies.md](studies.md)"
+           + ("; the site's build validates each of their cases without running them." if site
+              else "."),
            ""]
     for path in run_configs():
         name = path.stem
