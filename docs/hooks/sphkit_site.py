@@ -8,9 +8,9 @@ in the repository, readable on their own; this adds what a site needs on top:
 - the executed examples: every run example in examples/ is run at the coarse settings of
   docs/scripts/example_pictures.py during the build and its fresh picture replaces the
   committed one, on a page that also shows each config verbatim. An example that raises or
-  does not complete fails the build; the study examples are loaded and validated, case by
-  case, not run. ``SPHKIT_DOCS_EXAMPLES=committed`` skips the runs and
-  shows the committed pictures (for quick builds while writing).
+  does not complete fails the build. ``SPHKIT_DOCS_EXAMPLES=committed`` skips the runs and
+  shows the committed pictures (for quick builds while writing);
+- the study examples are loaded and validated, every case, but not run (in both modes).
 """
 
 from __future__ import annotations
@@ -100,7 +100,6 @@ def _examples() -> tuple[dict[str, dict], dict[str, bytes]] | None:
                if not r["status"].startswith("completed")}
         if bad:
             raise RuntimeError(f"examples that did not complete: {bad}")
-        _check_studies()
         LOG.info("ran %d examples in %.0f s", len(results), time.perf_counter() - t0)
         _state["examples"] = (results, pngs, pictures["render"])
     results, pngs, _ = _state["examples"]
@@ -131,6 +130,9 @@ def on_files(files: Files, config: Any) -> Files:
         if f.abs_src_path:
             _rewrite(Path(f.abs_src_path).read_text(), Path(f.abs_src_path).parent,
                      f.src_uri, linked)
+    if "studies" not in _state:
+        _check_studies()
+        _state["studies"] = True
     fresh = _examples()
     if fresh is not None:
         for name, content in fresh[1].items():
