@@ -21,9 +21,14 @@ def _cmd_run(args: argparse.Namespace) -> int:
     check_run_output(cfg, out, overwrite)  # before compiling anything
     sim = assemble(cfg)
     path = run_simulation(sim, out, progress=False if args.no_progress else None,
-                          overwrite=overwrite)
+                          overwrite=overwrite, profile=True if args.profile else None)
     print(f"wrote {path} ({sim.step} steps to t = {sim.t:.6g} s, "
           f"{len(sim.particles)} particles)")
+    prof = sim.scheme.profile
+    if prof is not None and prof.summary is not None:
+        from sphkit.engine.profile import format_profile
+
+        print(format_profile(prof.summary))
     return 0
 
 
@@ -277,6 +282,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--overwrite", action="store_true",
                    help="write over an existing sphkit run file at the output path "
                         "(as run.overwrite = true; never the config or a non-sphkit file)")
+    r.add_argument("--profile", action="store_true",
+                   help="time each section of the step and print the table at the end (as "
+                        "run.profile = true; also in the run file's profile attribute)")
     r.set_defaults(func=_cmd_run)
     pl = sub.add_parser("plan", help="print the stages, terms and fields a config needs")
     pl.add_argument("config")

@@ -593,6 +593,7 @@ class ISPHThreeStep(Scheme):
         nb.wrap(ps.pos)
         t0 = self._tick("viscosity", t0)
         # 3. density at x*, PPE, projection
+        self.ran(NEIGHBOURS)
         nb.update(ps)
         t0 = self._tick("neighbours", t0)
         fluid = ps.indices(FLUID)
@@ -600,7 +601,7 @@ class ISPHThreeStep(Scheme):
         self._density_pass()
         self._flag_surface()
         t0 = self._tick("density", t0)
-        self.ran(PPE)
+        self.ran(PPE, "assembly")
         self._pressure(dt)
         self.ran(PROJECTION)
         t0 = time.perf_counter()
@@ -802,6 +803,7 @@ class ISPHThreeStep(Scheme):
                           float(sim.gravity[0]), float(sim.gravity[1]), ids=ps.id[rowpart],
                           row_scale=scale)
         t0 = self._tick("assembly", t0)
+        self.ran(PPE, "solve")
         x = ps.p[rowpart].copy()
         self.ppe_guess = x.copy()
         res = self.ppe.solve(x)

@@ -18,7 +18,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any, ClassVar, Literal
+from typing import TYPE_CHECKING, Any, ClassVar, Literal, Protocol
 
 import numpy as np
 from pydantic import ConfigDict, Field
@@ -143,6 +143,14 @@ class Rheology(Plugin):
         return float(np.asarray(cls.viscosity(np.zeros(1), params))[0])
 
 
+class StageClock(Protocol):
+    """What :meth:`Scheme.ran` marks a stage on when a run is profiled (the engine's
+    :class:`sphkit.engine.profile.StageProfile`)."""
+
+    def enter(self, name: str) -> None:
+        """End the section in progress and start the one called ``name``."""
+
+
 @dataclass(frozen=True)
 class Stage:
     """One entry of a scheme's pipeline: what ``sphkit plan`` prints and ``step`` runs.
@@ -244,6 +252,9 @@ class Scheme(Plugin):
         #: set to a list to record the stage names each step runs (tests, ``sphkit plan``
         #: checks); None (the default) records nothing
         self.trace: list[str] | None = None
+        #: set by the engine when a run is profiled (``run.profile``): :meth:`ran` marks
+        #: the start of each stage on it (:mod:`sphkit.engine.profile`); None: no timing
+        self.profile: StageClock | None = None
 
     @classmethod
     def stages(cls, options: Options, needs: Needs) -> list[Stage]:
@@ -281,14 +292,20 @@ class Scheme(Plugin):
         """Whether ``stage`` is in this run's pipeline (the stage list the plan prints)."""
         return stage in self._planned
 
-    def ran(self, stage: str) -> None:
-        """Record that the step just ran ``stage`` (only while ``trace`` is a list); a stage
-        missing from the pipeline is an error, so the plan cannot omit what a step does."""
+    def ran(self, stage: str, part: str = "") -> None:
+        """Mark the start of ``stage`` (call it just before the stage's work): recorded
+        while ``trace`` is a list, where a stage missing from the pipeline is an error, so
+        the plan cannot omit what a step does; and timed while ``profile`` is set, the
+        stage lasting until the next mark. ``part`` names a piece of a stage in the profile
+        (e.g. ``ran(PPE, "solve")``: timed as "pressure Poisson equation: solve")."""
         if self.trace is not None:
             if stage not in self._planned:
                 raise RuntimeError(f"scheme {self.name!r} ran stage {stage!r}, which its "
                                    f"plan omits (planned: {', '.join(sorted(self._planned))})")
-            self.trace.append(stage)
+            if not part or not self.trace or self.trace[-1] != stage:
+                self.trace.append(stage)
+        if self.profile is not None:
+            self.profile.enter(f"{stage}: {part}" if part else stage)
 
     def wall_velocity(self) -> np.ndarray:
         """The (n, 2) velocity (m/s) that wall and body rows show the viscous terms: the

@@ -150,6 +150,10 @@ class RunConfig(_Strict):
         False, description="write over an existing sphkit run file at the output path (never "
         "over the config itself or a file sphkit did not write)")
     progress: bool = Field(True, description="show a progress bar")
+    profile: bool = Field(
+        False, description="time each section of the step (the scheme's stages, output, "
+        "probes, health checks) and write the table to the run file's profile attribute "
+        "(JSON); sphkit run --profile sets it and prints the table")
     neighbor_skin: float | None = Field(
         None, ge=0.0, le=1.0,
         description="Verlet skin of the neighbour list as a fraction of the kernel support "

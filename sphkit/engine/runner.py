@@ -25,6 +25,17 @@ from sphkit.engine.interrupts import StopFlag
 from sphkit.engine.limits import guard
 from sphkit.engine.output import RunWriter, complete_part
 from sphkit.engine.output_policy import OutputLock, check_output, lock_path
+from sphkit.engine.profile import (
+    HEALTH,
+    OUTPUT,
+    PROBES,
+    PROGRESS,
+    STARTUP,
+    STATE_CHECK,
+    STEP_START,
+    TIME_STEP,
+    StageProfile,
+)
 from sphkit.engine.registry import Registry
 from sphkit.sph.jit import jit
 
@@ -209,7 +220,7 @@ class _ProbeSchedule:
 
 
 def run_simulation(sim: Simulation, output: str | Path, progress: bool | None = None,
-                   overwrite: bool | None = None) -> Path:
+                   overwrite: bool | None = None, profile: bool | None = None) -> Path:
     """Step ``sim`` to ``run.end_time``, writing frames and probes to ``output``.
 
     The schedule: frames land on multiples of ``run.output_interval`` (only the step that
@@ -218,7 +229,10 @@ def run_simulation(sim: Simulation, output: str | Path, progress: bool | None = 
     (:mod:`sphkit.engine.health`) run on every frame.
 
     The output follows the overwrite policy (``overwrite`` defaults to ``run.overwrite``) and
-    is locked while the run writes it (:mod:`sphkit.engine.output_policy`). SIGINT or SIGTERM
+    is locked while the run writes it (:mod:`sphkit.engine.output_policy`). With ``profile``
+    (default ``run.profile``) each section of the loop is timed (:mod:`sphkit.engine.profile`):
+    the table lands in the file's ``profile`` attribute (JSON) and in
+    ``sim.scheme.profile.summary``. SIGINT or SIGTERM
     end the run after the step in progress (RunInterruptedError, status ``interrupted at t = ...
     s (SIGINT)``); a failed write ends it with OutputWriteError, the file keeping its complete
     frames.
@@ -227,13 +241,16 @@ def run_simulation(sim: Simulation, output: str | Path, progress: bool | None = 
     try:
         check_run_output(sim.config, output, overwrite)
         with StopFlag() as stop:
-            return _run_locked(sim, Path(output), progress, stop)
+            return _run_locked(sim, Path(output), progress, stop, profile)
     finally:
         lock.release()
 
 
-def _run_locked(sim: Simulation, output: Path, progress: bool | None, stop: StopFlag) -> Path:
+def _run_locked(sim: Simulation, output: Path, progress: bool | None, stop: StopFlag,
+                profile: bool | None = None) -> Path:
     cfg = sim.config.run
+    prof = StageProfile() if (cfg.profile if profile is None else profile) else None
+    mark = prof.enter if prof is not None else None
     end = cfg.end_time
     eps = 1e-9 * end
     frame_dt = cfg.output_interval
@@ -245,7 +262,11 @@ def _run_locked(sim: Simulation, output: Path, progress: bool | None, stop: Stop
     wall0 = _time.perf_counter()
     bar = _Progress(cfg.progress if progress is None else progress, end)
     health: HealthMonitor | None = None
+    scheme.profile = prof
+    builds0, build_s0 = sim.neighbors.builds, getattr(sim.neighbors, "build_seconds", 0.0)
     try:
+        if mark:
+            mark(STARTUP)
         scheme.initialise()
         limit = cfg.max_speed or scheme.speed_limit()
         check_state(sim, limit)
@@ -268,6 +289,8 @@ def _run_locked(sim: Simulation, output: Path, progress: bool | None, stop: Stop
             if cfg.max_steps is not None and sim.step >= cfg.max_steps:
                 status = f"stopped after max_steps = {cfg.max_steps}"
                 break
+            if mark:
+                mark(TIME_STEP)
             next_frame = min(n_frame * frame_dt, end)
             dt = cfg.dt if cfg.dt is not None else scheme.time_step()
             if not np.isfinite(dt) or dt <= 0:
@@ -277,23 +300,45 @@ def _run_locked(sim: Simulation, output: Path, progress: bool | None, stop: Stop
             dt = min(dt, next_frame - sim.t)
             t_old = sim.t
             t_new = next_frame if abs(t_old + dt - next_frame) <= eps else t_old + dt
+            if mark:
+                mark(PROBES)
             before = probes.before_step(t_new)
+            if mark:
+                mark(STEP_START)
             scheme.step(dt)
             sim.t = t_new
             sim.step += 1
             dt_sum += dt
+            if mark:
+                mark(OUTPUT)
             writer.add_step(sim.t, scheme.step_diagnostics())
+            if mark:
+                mark(STATE_CHECK)
             check_state(sim, limit)
+            if mark:
+                mark(HEALTH)
             if per_step:
                 health.after_step(dt)
+            if mark:
+                mark(PROBES)
             probes.after_step(t_old, before)
             if sim.t >= n_frame * frame_dt - eps or sim.t >= end - eps:
+                if mark:
+                    mark(HEALTH)
                 diag = scheme.diagnostics()
                 values = health.measure(diag)
+                if mark:
+                    mark(OUTPUT)
                 writer.write_frame(sim, diag, values)
+                if mark:
+                    mark(HEALTH)
                 health.judge(values)
                 n_frame = int(np.floor(sim.t / frame_dt + 1e-6)) + 1
+            if mark:
+                mark(PROGRESS)
             bar.update(sim.t, sim.step)
+        if prof is not None:
+            prof.stop()
     except InstabilityError as exc:
         writer.close(f"unstable: {exc}", steps=sim.step)
         bar.close(sim.t, sim.step)
@@ -318,6 +363,14 @@ def _run_locked(sim: Simulation, output: Path, progress: bool | None, stop: Stop
                              signum=stop.signum, time=sim.t)
     bar.close(sim.t, sim.step)
     wall = _time.perf_counter() - wall0
+    extra = {}
+    if prof is not None:
+        builds = sim.neighbors.builds - builds0
+        prof.summary = prof.as_dict(sim.step, {
+            "neighbor_builds": builds,
+            "neighbor_build_s": getattr(sim.neighbors, "build_seconds", 0.0) - build_s0,
+            "steps_per_build": sim.step / builds if builds else float("inf")})
+        extra["profile"] = json.dumps(prof.summary)
     summary = health.summary()
     if summary:
         status = f"{status} with health warnings: {summary}"
@@ -327,7 +380,7 @@ def _run_locked(sim: Simulation, output: Path, progress: bool | None, stop: Stop
                  particle_steps_per_second=len(sim.particles) * sim.step / max(wall, 1e-9),
                  health_notes="; ".join(health.notes),
                  health_settings=json.dumps({k: [s.mode, s.bound]
-                                             for k, s in health.settings.items()}))
+                                             for k, s in health.settings.items()}), **extra)
     return Path(output)
 
 

@@ -10,6 +10,7 @@ pair loops get the period lengths ``(px, py)`` (0 for a non-periodic axis).
 from __future__ import annotations
 
 import math
+import time
 
 import numpy as np
 
@@ -182,6 +183,8 @@ class NeighborList:
         self.start = np.zeros(1, dtype=np.int64)
         self.index = np.zeros(0, dtype=np.int64)
         self.builds = 0
+        #: wall seconds spent in :meth:`build` (the rebuilds), s
+        self.build_seconds = 0.0
         self._ref: np.ndarray | None = None
         # one-pass builds: a buffer of ``_stride`` slots per particle, sized from the last
         # build's largest neighbour count; a particle with more falls back to two passes
@@ -215,6 +218,7 @@ class NeighborList:
     def build(self, ps: ParticleSet) -> None:
         """Build the pair list; at every ``reorder_every``-th build (the first included) the
         particles are first sorted into cell order, in place."""
+        t0 = time.perf_counter()
         pos = ps.pos
         self.wrap(pos)
         rc = self.cutoff + self.skin
@@ -271,6 +275,7 @@ class NeighborList:
         self.start, self.index = start, index
         self._ref = pos.copy()
         self.builds += 1
+        self.build_seconds += time.perf_counter() - t0
 
     @property
     def pair_count(self) -> int:
