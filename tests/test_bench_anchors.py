@@ -182,3 +182,10 @@ def test_page_refuses_a_disturbed_measurement():
 def test_rebuild_rates_per_third_of_the_run():
     # 30 steps: rebuilds at steps 1, 2, 3 (first third), 15 (middle), none in the last
     assert rebuild_rates([1, 2, 3, 15], 30) == [pytest.approx(10 / 3), 10.0, float("inf")]
+
+
+def test_page_takes_only_the_setup_differences_from_a_smoke_run():
+    smoke = _results(kept=True)  # even an undisturbed smoke run shows no figure
+    text = page.render([], setups=[smoke])
+    assert "| CFL factor | 0.25 | 0.3 |" in text and "2.00 (" not in text
+    assert "Fake CPU" not in text and text.count(page.NOT_MEASURED) >= 6

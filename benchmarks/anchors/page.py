@@ -1,6 +1,7 @@
 """Write docs/benchmarks.md from the JSON files of benchmarks/bench_anchors.py.
 
-Usage: python benchmarks/anchors/page.py [results.json ...] [-o docs/benchmarks.md]
+Usage: python benchmarks/anchors/page.py [results.json ...] [--setups smoke.json ...]
+                                         [-o docs/benchmarks.md]
 
 Every figure on the page comes from one of the JSON files, with its date, commit, machine
 and the load during its runs; a comparison whose pairs were all disturbed (or that has no
@@ -74,8 +75,9 @@ def _load(case: dict) -> str:
     return f"{max(loads):.3f}" if loads else ""
 
 
-def render(results: list[dict]) -> str:
-    """The page's markdown for these result files."""
+def render(results: list[dict], setups: list[dict] | None = None) -> str:
+    """The page's markdown for these result files; ``setups``: result files read for the
+    setup differences only (a smoke test's: its timings are never shown)."""
     lines = [HEADER.format(nm=NOT_MEASURED), "## sphkit / anchor", ""]
     lines.append("| comparison | settings | particles | pairs kept | sim s / wall s | "
                  "particle-steps / s | sim s / CPU s | particle-steps / CPU s | "
@@ -96,10 +98,14 @@ def render(results: list[dict]) -> str:
                      f"{len(c['pairs'])} | " + " | ".join(_ratio_cells(c))
                      + f" | {_load(c)} | {when} |")
     lines += ["", "## What differs between the setups", ""]
-    if not cases:
-        lines.append(f"{NOT_MEASURED}: the benchmark reads each setting from the runs "
-                     "themselves and lists every difference here.")
-    for _, c in cases:
+    differ = cases or _cases(setups or [])
+    if setups and not cases:
+        lines += ["Read from the settings a smoke run of the benchmark reported (its timings, "
+                  "from a loaded machine, are not shown):", ""]
+    if not differ:
+        lines += [f"{NOT_MEASURED}: the benchmark reads each setting from the runs "
+                  "themselves and lists every difference here.", ""]
+    for _, c in differ:
         lines += [f"### {c['label']}, {c['variant']} settings", "",
                   "| setting | sphkit | anchor | how it tilts |", "|---|---|---|---|"]
         lines += [f"| {d['setting']} | {d['sphkit']} | {d['anchor']} | {d['tilt']} |"
@@ -111,8 +117,8 @@ def render(results: list[dict]) -> str:
     lines += ["## Where sphkit's time goes", ""]
     measured = [(r, c) for r, c in cases if c["summary"]["kept"]]
     if not measured:
-        lines.append(f"{NOT_MEASURED}. `sphkit run CONFIG --profile` prints the same table "
-                     "for any run (docs/output.md).")
+        lines += [f"{NOT_MEASURED}. `sphkit run CONFIG --profile` prints the same table "
+                  "for any run (docs/output.md).", ""]
     for _, c in measured:
         prof = c["pairs"][0]["sphkit"]["profile"]
         lines += [f"### {c['label']}, {c['variant']} settings", "",
@@ -127,10 +133,13 @@ def render(results: list[dict]) -> str:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("results", nargs="*", type=Path)
+    ap.add_argument("--setups", nargs="*", type=Path, default=[],
+                    help="result files read for the setup differences only (a smoke test)")
     ap.add_argument("-o", "--output", type=Path, default=OUT)
     args = ap.parse_args(argv)
     results = [json.loads(p.read_text()) for p in args.results]
-    args.output.write_text(render(results))
+    setups = [json.loads(p.read_text()) for p in args.setups]
+    args.output.write_text(render(results, setups))
     print(f"wrote {args.output}")
     return 0
 
