@@ -6,6 +6,7 @@ Usage:
   python benchmarks/bench_anchors.py isph --pairs 2 --particles 12000 --threads 2
   options: --variants stock equal   --end-time S   --max-other-cores 0.05
            --json results.json      --pysph PYTHON (default: install on demand)
+           --sphkit-set KEY=VALUE   (a sphkit config override in every variant, repeatable)
 
 The case is PySPH's stock ``dam_break_2d``: the Koshizuka & Oka column (H = 2 L, tank 4 L)
 at L = 1 m, at the spacing that gives about --particles particles (with 4 wall rows, the
@@ -52,6 +53,8 @@ from report import (  # noqa: E402
 )
 
 ANCHORS = {"wcsph": ("wcsph",), "isph": ("sisph", "iisph")}
+#: the kernel of each sphkit example (examples/dam_break.toml, dam_break_isph.toml)
+SPHKIT_KERNEL = {"wcsph": "wendland_c2", "isph": "cubic_spline"}
 #: default simulated time, s: wcsph 0.5 s; isph to T = t sqrt(2 g / L) = 3 at L = 1 m
 END_TIME = {"wcsph": 0.5, "isph": 3.0 / math.sqrt(2 * 9.81)}
 ANCHOR_HOME = Path(os.environ.get("SPHKIT_ANCHORS", Path.home() / ".cache" / "sphkit-anchors"))
@@ -74,6 +77,19 @@ def dx_for(n_target: int, scheme: str, layers: int = 4) -> float:
         n = sum(plan(cfg).counts.values())
         lo, hi = (lo, mid) if n < n_target else (mid, hi)
     return math.sqrt(lo * hi)
+
+
+def parse_set(item: str) -> tuple[str, object]:
+    """``KEY=VALUE`` with VALUE read as TOML (a bare word is a string)."""
+    import tomllib
+
+    key, sep, value = item.partition("=")
+    if not sep or not key.strip():
+        raise SystemExit(f"--sphkit-set {item!r}: expected KEY=VALUE, e.g. scheme.cfl=0.3")
+    try:
+        return key.strip(), tomllib.loads(f"v = {value}")["v"]
+    except tomllib.TOMLDecodeError:
+        return key.strip(), value
 
 
 def _result(out: str) -> dict:
@@ -170,7 +186,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--max-other-cores", type=float, default=MAX_OTHER_CORES)
     ap.add_argument("--json", type=Path, help="write the results here")
     ap.add_argument("--pysph", help="PySPH's python (default: the cached venv)")
+    ap.add_argument("--sphkit-set", action="append", default=[], metavar="KEY=VALUE",
+                    help="override a sphkit config key in every variant (TOML value), e.g. "
+                         "run.neighbor_skin=0.2; repeatable")
     args = ap.parse_args(argv)
+    user = dict(parse_set(item) for item in args.sphkit_set)
     if args.pairs < 1 or args.particles < 100 or args.threads < 1:
         ap.error("--pairs and --threads must be >= 1 and --particles >= 100")
     end = args.end_time or END_TIME[args.scheme]
@@ -185,11 +205,12 @@ def main(argv: list[str] | None = None) -> int:
     for anchor in ANCHORS[args.scheme]:
         stock = None
         for variant in args.variants:
-            extra = {}
+            extra = dict(user)
             if variant == "equal":
                 ref = (stock["pairs"][0]["anchor"] if stock else
                        pysph_run(py, anchor, dx, end, args.threads))
-                extra = equal_overrides(args.scheme, ref)
+                extra = {**equal_overrides(args.scheme, ref, SPHKIT_KERNEL[args.scheme]),
+                         **user}
             case = compare(args.scheme, anchor, variant, extra, args, dx, py, end)
             info["cases"].append(case)
             if variant == "stock":

@@ -125,10 +125,13 @@ def test_equal_overrides_take_the_anchors_settings():
     assert report.equal_overrides("wcsph", anc) == {
         "kernel.name": "wendland_c2", "kernel.h_over_dx": 1.3, "boundary.layers": 4,
         "scheme.cfl": 0.3}
-    fixed = run(settings={**SETTINGS_PYSPH, "kernel": "QuinticSpline", "cfl": None},
-                dt_min=5e-4, dt_max=5e-4)
-    over = report.equal_overrides("isph", fixed)
+    # a kernel sphkit lacks: its own kept, at the anchor's support radius in dx (quintic
+    # spline, support 3 h at h = dx: cubic spline at h = 1.5 dx)
+    fixed = run(settings={**SETTINGS_PYSPH, "kernel": "QuinticSpline", "h_over_dx": 1.0,
+                          "cfl": None}, dt_min=5e-4, dt_max=5e-4)
+    over = report.equal_overrides("isph", fixed, sphkit_kernel="cubic_spline")
     assert over["run.dt"] == 5e-4 and "kernel.name" not in over and "scheme.cfl" not in over
+    assert over["kernel.h_over_dx"] == 1.5
 
 
 def test_report_marks_disturbed_pairs_and_says_when_nothing_is_left():

@@ -160,18 +160,26 @@ def _show(v: object) -> str:
 #: sphkit's kernel for an anchor's kernel class (PySPH's WendlandQuintic is Wendland C2 in
 #: 2D); an anchor kernel missing here keeps sphkit's own in the equal variant
 KERNELS = {"WendlandQuintic": "wendland_c2", "CubicSpline": "cubic_spline"}
+#: support radius in h of the anchors' kernels and of sphkit's
+ANCHOR_SUPPORT = {"WendlandQuintic": 2.0, "CubicSpline": 2.0, "QuinticSpline": 3.0}
+SPHKIT_SUPPORT = {"wendland_c2": 2.0, "cubic_spline": 2.0}
 
 
-def equal_overrides(scheme: str, anchor: dict) -> dict:
+def equal_overrides(scheme: str, anchor: dict, sphkit_kernel: str = "wendland_c2") -> dict:
     """sphkit config overrides that match the anchor run's settings where sphkit has the
-    knob: kernel and h/dx, wall rows, the CFL factor (wcsph) and a fixed step (when the
-    anchor's step did not vary)."""
+    knob: the kernel and h/dx (a kernel sphkit lacks: ``sphkit_kernel`` kept, at the h/dx
+    that gives the anchor's support radius in dx), wall rows, the CFL factor (wcsph) and a
+    fixed step (when the anchor's step did not vary)."""
     s = anchor["settings"]
     out: dict = {}
-    if s.get("kernel") in KERNELS:
-        out["kernel.name"] = KERNELS[s["kernel"]]
-    if s.get("h_over_dx"):
-        out["kernel.h_over_dx"] = round(float(s["h_over_dx"]), 6)
+    kernel, hdx = s.get("kernel"), s.get("h_over_dx")
+    if kernel in KERNELS:
+        out["kernel.name"] = KERNELS[kernel]
+        if hdx:
+            out["kernel.h_over_dx"] = round(float(hdx), 6)
+    elif hdx and kernel in ANCHOR_SUPPORT and sphkit_kernel in SPHKIT_SUPPORT:
+        out["kernel.h_over_dx"] = round(
+            float(hdx) * ANCHOR_SUPPORT[kernel] / SPHKIT_SUPPORT[sphkit_kernel], 6)
     if s.get("wall_rows"):
         out["boundary.layers"] = int(s["wall_rows"])
     if scheme == "wcsph" and isinstance(s.get("cfl"), (int, float)):
