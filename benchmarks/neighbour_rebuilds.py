@@ -1,12 +1,13 @@
 """How often the neighbour list is rebuilt over a dam break, and why: steps per rebuild,
 the largest displacement per step and the pairs listed, per span of T = t sqrt(2 g / L).
 
-Usage: python benchmarks/neighbour_rebuilds.py [--scheme wcsph|isph] [--dx 0.0060833333]
-                                               [--skin F] [--spans 6]
+Usage: python benchmarks/neighbour_rebuilds.py [--scheme wcsph|isph] [--dx DX] [--skin F]
+                                               [--end-time S] [--spans 6]
 
-Counts only (no timing): the rebuilds follow from the rule (a particle moved skin / 2 since
-the last build) and the flow, the same on any machine. The dam break is
-examples/dam_break.toml (wcsph) or examples/dam_break_isph.toml, the Koshizuka & Oka column.
+Counts only (no timing): the rebuilds follow from the rule (sphkit.sph.neighbors: the two
+largest displacements since the last build add up to the skin) and the flow, the same on any
+machine. The dam break is examples/dam_break.toml (wcsph) or examples/dam_break_isph.toml,
+the Koshizuka & Oka column.
 """
 
 from __future__ import annotations
@@ -58,8 +59,7 @@ def report(m: dict, spans: int) -> str:
     tt = r[:, 0] * m["T_per_s"]  # T = t sqrt(2 g / L)
     edges = np.linspace(0.0, tt[-1], spans + 1)
     lines = [f"{m['scheme']}, {m['particles']} particles, dx = {m['dx']:.5g} m, skin "
-             f"{m['skin_over_support']:g} x support = {m['skin_over_dx']:.3f} dx (rebuilt when "
-             f"a particle moved {0.5 * m['skin_over_dx']:.3f} dx)",
+             f"{m['skin_over_support']:g} x support = {m['skin_over_dx']:.3f} dx",
              f"  {'T span':>11} {'steps':>6} {'rebuilds':>8} {'steps/rebuild':>13} "
              f"{'max u dt/dx':>11} {'mean u dt/dx':>12} {'pairs/particle':>14}"]
     for a, b in zip(edges[:-1], edges[1:], strict=True):

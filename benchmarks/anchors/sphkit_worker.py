@@ -52,6 +52,7 @@ def setup_of(sim) -> dict:
     """The settings of a sphkit run that the report compares with the anchor's."""
     cfg = sim.config
     o = cfg.scheme.options
+    nb = sim.neighbors
     return {"code": "sphkit", "scheme": cfg.scheme.name, "kernel": cfg.kernel.name,
             "h_over_dx": cfg.kernel.h_over_dx, "h_varies": False,
             "cfl": getattr(o, "cfl", None), "alpha_dt": getattr(o, "alpha", None),
@@ -64,8 +65,9 @@ def setup_of(sim) -> dict:
                                                         sim.kops.support * sim.h / sim.dx),
             "output": "2 frames (t = 0, end), probes every probe_interval, per-step "
                       "diagnostics",
-            "neighbour_rebuild": f"Verlet list, skin {sim.neighbors.skin / sim.neighbors.cutoff:g}"
-                                 " x support, rebuilt when a particle moved skin / 2"}
+            "neighbour_rebuild": f"Verlet list, skin {nb.skin / nb.cutoff:g} x support, "
+                                 "rebuilt when the two largest displacements add up to the "
+                                 "skin"}
 
 
 def run(scheme: str, dx: float, end: float, extra: dict) -> dict:
