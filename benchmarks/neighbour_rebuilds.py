@@ -54,6 +54,24 @@ def measure(scheme: str, dx: float | None, skin: float | None, end: float | None
             "particles": len(ps), "scheme": scheme, "dx": sim.dx}
 
 
+def spans_of(m: dict, spans: int) -> list[dict]:
+    """Per span of T: steps, rebuilds, steps per rebuild, the largest and the mean of the
+    per-step largest fluid displacement (in dx) and the listed pairs per particle."""
+    r = m["rows"]
+    tt = r[:, 0] * m["T_per_s"]  # T = t sqrt(2 g / L)
+    edges = np.linspace(0.0, tt[-1], spans + 1)
+    out = []
+    for a, b in zip(edges[:-1], edges[1:], strict=True):
+        sel = (tt > a) & (tt <= b)
+        n, k = int(sel.sum()), int(r[sel, 2].sum())
+        out.append({"T": [float(a), float(b)], "steps": n, "rebuilds": k,
+                    "steps_per_rebuild": n / k if k else None,
+                    "max_u_dt_over_dx": float(r[sel, 3].max()),
+                    "mean_u_dt_over_dx": float(r[sel, 3].mean()),
+                    "pairs_per_particle": float(r[sel, 4].mean() / m["particles"])})
+    return out
+
+
 def report(m: dict, spans: int) -> str:
     r = m["rows"]
     tt = r[:, 0] * m["T_per_s"]  # T = t sqrt(2 g / L)
@@ -80,8 +98,18 @@ def main() -> None:
     ap.add_argument("--skin", type=float, help="run.neighbor_skin (fraction of the support)")
     ap.add_argument("--end-time", type=float, help="s (default: the example's)")
     ap.add_argument("--spans", type=int, default=6)
+    ap.add_argument("--json", type=Path, help="also write the spans here (for "
+                    "benchmarks/anchors/page.py --rebuilds)")
     args = ap.parse_args()
-    print(report(measure(args.scheme, args.dx, args.skin, args.end_time), args.spans))
+    m = measure(args.scheme, args.dx, args.skin, args.end_time)
+    print(report(m, args.spans))
+    if args.json:
+        import json
+
+        keep = {k: v for k, v in m.items() if k != "rows"}
+        args.json.write_text(json.dumps({**keep, "steps": len(m["rows"]),
+                                         "rebuilds": int(m["rows"][:, 2].sum()),
+                                         "spans": spans_of(m, args.spans)}, indent=1))
 
 
 if __name__ == "__main__":

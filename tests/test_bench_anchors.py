@@ -192,3 +192,17 @@ def test_page_takes_only_the_setup_differences_from_a_smoke_run():
     text = page.render([], setups=[smoke])
     assert "| CFL factor | 0.25 | 0.3 |" in text and "2.00 (" not in text
     assert "Fake CPU" not in text and text.count(page.NOT_MEASURED) >= 6
+
+
+def test_page_rebuild_section_from_the_counts():
+    counts = {"scheme": "wcsph", "particles": 1806, "dx": 0.006083, "skin_over_support": 0.1,
+              "skin_over_dx": 0.26, "steps": 30, "rebuilds": 3,
+              "spans": [{"T": [0.0, 1.0], "steps": 20, "rebuilds": 1, "steps_per_rebuild": 20.0,
+                         "max_u_dt_over_dx": 0.015, "mean_u_dt_over_dx": 0.01,
+                         "pairs_per_particle": 20.0},
+                        {"T": [1.0, 2.0], "steps": 10, "rebuilds": 0, "steps_per_rebuild": None,
+                         "max_u_dt_over_dx": 0.03, "mean_u_dt_over_dx": 0.02,
+                         "pairs_per_particle": 20.7}]}
+    text = page.render([], rebuilds=[counts])
+    assert "| 0.00-1.00 | 20 | 1 | 20.0 | 0.0150 | 20.0 |" in text
+    assert "| 1.00-2.00 | 10 | 0 | none | 0.0300 | 20.7 |" in text

@@ -1,7 +1,7 @@
 """Write docs/benchmarks.md from the JSON files of benchmarks/bench_anchors.py.
 
 Usage: python benchmarks/anchors/page.py [results.json ...] [--setups smoke.json ...]
-                                         [-o docs/benchmarks.md]
+                                         [--rebuilds rebuilds.json ...] [-o docs/benchmarks.md]
 
 Every figure on the page comes from one of the JSON files, with its date, commit, machine
 and the load during its runs; a comparison whose pairs were all disturbed (or that has no
@@ -75,9 +75,11 @@ def _load(case: dict) -> str:
     return f"{max(loads):.3f}" if loads else ""
 
 
-def render(results: list[dict], setups: list[dict] | None = None) -> str:
+def render(results: list[dict], setups: list[dict] | None = None,
+           rebuilds: list[dict] | None = None) -> str:
     """The page's markdown for these result files; ``setups``: result files read for the
-    setup differences only (a smoke test's: its timings are never shown)."""
+    setup differences only (a smoke test's: its timings are never shown); ``rebuilds``:
+    files of benchmarks/neighbour_rebuilds.py --json."""
     lines = [HEADER.format(nm=NOT_MEASURED), "## sphkit / anchor", ""]
     lines.append("| comparison | settings | particles | pairs kept | sim s / wall s | "
                  "particle-steps / s | sim s / CPU s | particle-steps / CPU s | "
@@ -127,7 +129,33 @@ def render(results: list[dict], setups: list[dict] | None = None) -> str:
                   f"| {s['ms_per_step']:.3f} |" for s in prof["sections"]]
         lines.append("")
     lines += ["## A third anchor", "", THIRD_ANCHOR, ""]
+    if rebuilds:
+        lines += rebuild_section(rebuilds)
     return "\n".join(lines)
+
+
+def rebuild_section(runs: list[dict]) -> list[str]:
+    """How often the neighbour list is rebuilt over the dam break (counts, not timings:
+    the same on any machine), from benchmarks/neighbour_rebuilds.py --json."""
+    lines = ["## Neighbour-list rebuilds over the dam break", "",
+             "Counts from `python benchmarks/neighbour_rebuilds.py --json FILE` (no timing: "
+             "they follow from the rule and the flow). The list holds the pairs within the "
+             "support plus a skin and is rebuilt when the two largest displacements since "
+             "the last build add up to the skin (sphkit.sph.neighbors).", ""]
+    for m in runs:
+        lines += [f"{m['scheme']}, {m['particles']} particles, dx = {m['dx']:.5g} m, skin "
+                  f"{m['skin_over_support']:g} x support ({m['skin_over_dx']:.3f} dx): "
+                  f"{m['steps']} steps, {m['rebuilds']} rebuilds"
+                  + (f" ({m['label']})" if m.get("label") else ""), "",
+                  "| T | steps | rebuilds | steps per rebuild | largest u dt / dx | "
+                  "pairs per particle |", "|---|---|---|---|---|---|"]
+        for sp in m["spans"]:
+            rate = f"{sp['steps_per_rebuild']:.1f}" if sp["steps_per_rebuild"] else "none"
+            lines.append(f"| {sp['T'][0]:.2f}-{sp['T'][1]:.2f} | {sp['steps']} | "
+                         f"{sp['rebuilds']} | {rate} | {sp['max_u_dt_over_dx']:.4f} | "
+                         f"{sp['pairs_per_particle']:.1f} |")
+        lines.append("")
+    return lines
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -135,11 +163,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("results", nargs="*", type=Path)
     ap.add_argument("--setups", nargs="*", type=Path, default=[],
                     help="result files read for the setup differences only (a smoke test)")
+    ap.add_argument("--rebuilds", nargs="*", type=Path, default=[],
+                    help="files of benchmarks/neighbour_rebuilds.py --json")
     ap.add_argument("-o", "--output", type=Path, default=OUT)
     args = ap.parse_args(argv)
     results = [json.loads(p.read_text()) for p in args.results]
     setups = [json.loads(p.read_text()) for p in args.setups]
-    args.output.write_text(render(results, setups))
+    rebuilds = [json.loads(p.read_text()) for p in args.rebuilds]
+    args.output.write_text(render(results, setups, rebuilds))
     print(f"wrote {args.output}")
     return 0
 

@@ -49,6 +49,19 @@ def _wall_rows(app, dx):
     return int(len(np.unique(np.round(below / (0.5 * dx)))))
 
 
+def _equations(app):
+    """Every equation object of the run (PySPH's Groups flattened)."""
+    out, todo = [], list(getattr(app, "equations", None) or [])
+    while todo:
+        e = todo.pop(0)
+        inner = getattr(e, "equations", None)
+        if isinstance(inner, list):
+            todo[:0] = inner
+        else:
+            out.append(e)
+    return out
+
+
 def _settings(app, dx):
     """What the run uses, read from PySPH's objects (None where an attribute is absent)."""
     import numpy as np
@@ -57,6 +70,8 @@ def _settings(app, dx):
     scheme = getattr(app.scheme, "scheme", app.scheme)  # a SchemeChooser wraps the scheme
     fluid = [pa for pa in app.particles if pa.name == "fluid"][0]
     kernel = getattr(solver, "kernel", None)
+    eqs = _equations(app)
+    xsph = [float(getattr(e, "eps", 0.5)) for e in eqs if type(e).__name__ == "XSPHCorrection"]
 
     def attr(obj, *names):
         for n in names:
@@ -71,10 +86,13 @@ def _settings(app, dx):
         "h_over_dx": float(np.mean(fluid.h)) / dx,
         "h_varies": bool(np.ptp(np.asarray(fluid.h)) > 1e-12 * float(np.mean(fluid.h))),
         "cfl": attr(solver, "cfl"), "adaptive_dt": attr(solver, "adaptive_timestep"),
-        "fixed_dt": attr(solver, "dt"),
+        "fixed_dt": None if getattr(solver, "adaptive_timestep", False) else attr(solver, "dt"),
+        "dt_ramp_steps": attr(solver, "n_damp"),
         "integrator": type(solver.integrator).__name__,
-        "xsph_eps": attr(scheme, "eps", "xsph_eps"), "update_h": attr(scheme, "update_h"),
-        "alpha": attr(scheme, "alpha"), "c0": attr(scheme, "c0"),
+        "xsph_eps": xsph[0] if xsph else None, "update_h": attr(scheme, "update_h"),
+        "artificial_viscosity": attr(scheme, "alpha"), "delta_sph": attr(scheme, "delta_sph"),
+        "c0": attr(scheme, "c0"),
+        "equations": sorted({type(e).__name__ for e in eqs}),
         "wall_rows": _wall_rows(app, dx),
         "output": "none" if getattr(solver, "disable_output", False)
         else f"every {attr(solver, 'pfreq')} steps",
@@ -108,6 +126,7 @@ def main():
     dts = []
     app.solver.add_post_step_callback(lambda s: dts.append(s.dt))
     t_start = float(app.solver.t)
+    settings = _settings(app, dx)  # before solve(): h varies in the run
     with Timed() as timed:
         app.solver.solve(show_progress=False)
     w = timed.window
@@ -132,7 +151,7 @@ def main():
         sim_time=float(app.solver.t) - t_start,
         dt_min=min(dts) if dts else None, dt_max=max(dts) if dts else None,
         evaluations_per_step=(max(groups.values()) / steps if groups and steps else None),
-        **w.as_dict(), settings=_settings(app, dx))
+        **w.as_dict(), settings=settings)
     print("RESULT " + json.dumps(res))
 
 

@@ -106,7 +106,13 @@ SETTINGS = (
     ("cfl", "CFL factor", "a larger factor takes fewer steps per simulated second"),
     ("fixed_dt", "fixed dt (s)", "a fixed step against an adaptive one"),
     ("integrator", "integrator", "force evaluations per step"),
+    ("dt_ramp_steps", "time step ramped up over the first steps", "smaller steps at the "
+                                                                   "start of the code that "
+                                                                   "ramps"),
     ("xsph_eps", "XSPH", "an extra velocity-averaging pass in the code that has it"),
+    ("artificial_viscosity", "artificial viscosity alpha", "a term in the force loop"),
+    ("delta_sph", "delta-SPH", "a density-diffusion term in the pair loop of the code that "
+                               "has it"),
     ("wall_rows", "wall rows", "more wall particles: more work, counted in particle-steps "
                                "but not in simulated s per wall s"),
     ("output", "output in the timed window", "writing costs the code that writes"),

@@ -56,7 +56,7 @@ def setup_of(sim) -> dict:
     return {"code": "sphkit", "scheme": cfg.scheme.name, "kernel": cfg.kernel.name,
             "h_over_dx": cfg.kernel.h_over_dx, "h_varies": False,
             "cfl": getattr(o, "cfl", None), "alpha_dt": getattr(o, "alpha", None),
-            "fixed_dt": cfg.run.dt,
+            "fixed_dt": cfg.run.dt, "dt_ramp_steps": 0,
             "integrator": getattr(o, "integrator", "three-step projection"),
             "xsph_eps": None, "artificial_viscosity": getattr(o, "artificial_viscosity", None),
             "delta_sph": getattr(o, "delta", None),
