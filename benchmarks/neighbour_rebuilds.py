@@ -4,10 +4,10 @@ the largest displacement per step and the pairs listed, per span of T = t sqrt(2
 Usage: python benchmarks/neighbour_rebuilds.py [--scheme wcsph|isph] [--dx DX] [--skin F]
                                                [--end-time S] [--spans 6]
 
-Counts only (no timing): the rebuilds follow from the rule (sphkit.sph.neighbors: the two
-largest displacements since the last build add up to the skin) and the flow, the same on any
-machine. The dam break is examples/dam_break.toml (wcsph) or examples/dam_break_isph.toml,
-the Koshizuka & Oka column.
+Counts only (no timing): the rebuilds follow from the rule (sphkit.sph.neighbors: a
+particle moved half the skin since the last build) and the flow, the same on any machine.
+The dam break is examples/dam_break.toml (wcsph) or examples/dam_break_isph.toml, the
+Koshizuka & Oka column.
 """
 
 from __future__ import annotations

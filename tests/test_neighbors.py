@@ -57,16 +57,14 @@ def test_build_sorts_particles_in_place_and_keeps_ids():
     np.testing.assert_array_equal(ps.in_id_order("pos"), pos)
 
 
-def test_rebuild_only_when_two_displacements_reach_the_skin():
+def test_rebuild_only_after_half_skin():
     rng = np.random.default_rng(3)
     ps = particle_set(rng.random((400, 2)))
     nl = NeighborList(0.05, 0.02)
     nl.build(ps)
-    ps.pos[0, 0] += 0.011  # past half the skin, alone: no pair closed by the skin
+    ps.pos[0, 0] += 0.009
     assert not nl.update(ps)
-    ps.pos[1, 0] += 0.008  # 0.011 + 0.008 < 0.02
-    assert not nl.update(ps)
-    ps.pos[1, 0] += 0.002  # 0.011 + 0.010 >= 0.02
+    ps.pos[0, 0] += 0.002
     assert nl.update(ps)
 
 
@@ -157,34 +155,11 @@ def _by_id(ps, pairs):
     return {(int(ps.id[i]), int(ps.id[j])) for i, j in pairs}
 
 
-def test_rebuild_rule_is_the_sum_of_the_two_largest_displacements():
-    """No rebuild while the two largest displacements add up to less than the skin, and a
-    rebuild at the skin: a pair just outside the list's reach that closes by exactly the skin
-    must be found."""
-    cutoff, skin = 0.1, 0.02
-    pos = np.array([[0.0, 0.0], [cutoff + skin + 1e-9, 0.0], [0.5, 0.5], [0.5, 0.55]])
-    ps = particle_set(pos.copy())
-    nl = NeighborList(cutoff, skin)
-    nl.build(ps)
-    row = {int(i): r for r, i in enumerate(ps.id)}
-    # one particle moves 0.9 skin (the old rule, twice the largest, would rebuild): no
-    # pair can have closed by more than 0.9 skin, so the list stays exact
-    ps.pos[row[2], 1] += 0.9 * skin
-    assert not nl.update(ps)
-    # the two end particles close on each other by just over half the skin each: now
-    # within the support, so the list must be rebuilt and list them
-    ps.pos[row[2], 1] -= 0.9 * skin
-    ps.pos[row[0], 0] += 0.5 * skin + 1e-6
-    ps.pos[row[1], 0] -= 0.5 * skin + 1e-6
-    assert np.hypot(*(ps.pos[row[0]] - ps.pos[row[1]])) < cutoff
-    assert nl.update(ps)
-    assert (0, 1) in pair_set(nl, ps) and (1, 0) in pair_set(nl, ps)
-
-
 @pytest.mark.parametrize("skin", [0.0, 0.005, 0.02, 0.05])
 def test_pairs_within_the_support_do_not_depend_on_the_skin(skin):
     """Random motions over many updates: with any skin the listed pairs closer than the
-    support are exactly the k-d tree's at the current positions (the Verlet list is exact)."""
+    support are exactly the k-d tree's at the current positions (the Verlet list is exact),
+    so the skin and the rebuild rule change which pairs are listed, never which interact."""
     rng = np.random.default_rng(7)
     cutoff = 0.03
     pos = rng.random((2000, 2))
@@ -198,3 +173,4 @@ def test_pairs_within_the_support_do_not_depend_on_the_skin(skin):
         ref = _by_id(ps, reference_pairs(ps.pos, cutoff))
         assert _within(nl, ps, cutoff) == ref
     assert nl.builds >= 2  # the motion outgrew every skin at least once
+

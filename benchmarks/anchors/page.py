@@ -140,8 +140,8 @@ def rebuild_section(runs: list[dict]) -> list[str]:
     lines = ["## Neighbour-list rebuilds over the dam break", "",
              "Counts from `python benchmarks/neighbour_rebuilds.py --json FILE` (no timing: "
              "they follow from the rule and the flow). The list holds the pairs within the "
-             "support plus a skin and is rebuilt when the two largest displacements since "
-             "the last build add up to the skin (sphkit.sph.neighbors).", ""]
+             "support plus a skin and is rebuilt when a particle has moved half the skin "
+             "since the last build (sphkit.sph.neighbors).", ""]
     for m in runs:
         lines += [f"{m['scheme']}, {m['particles']} particles, dx = {m['dx']:.5g} m, skin "
                   f"{m['skin_over_support']:g} x support ({m['skin_over_dx']:.3f} dx): "

@@ -50,13 +50,19 @@ def _wall_rows(app, dx):
 
 
 def _equations(app):
-    """Every equation object of the run (PySPH's Groups flattened)."""
-    out, todo = [], list(getattr(app, "equations", None) or [])
+    """Every equation object of the run: PySPH's Groups, lists of them and the stages of a
+    MultiStageEquations (SISPH) flattened."""
+    out, todo = [], [getattr(app, "equations", None)]
     while todo:
         e = todo.pop(0)
-        inner = getattr(e, "equations", None)
-        if isinstance(inner, list):
-            todo[:0] = inner
+        if e is None:
+            continue
+        if isinstance(e, (list, tuple)):
+            todo[:0] = list(e)
+        elif isinstance(getattr(e, "equations", None), list):
+            todo[:0] = e.equations
+        elif isinstance(getattr(e, "groups", None), list):
+            todo[:0] = e.groups
         else:
             out.append(e)
     return out

@@ -66,8 +66,7 @@ def setup_of(sim) -> dict:
             "output": "2 frames (t = 0, end), probes every probe_interval, per-step "
                       "diagnostics",
             "neighbour_rebuild": f"Verlet list, skin {nb.skin / nb.cutoff:g} x support, "
-                                 "rebuilt when the two largest displacements add up to the "
-                                 "skin"}
+                                 "rebuilt when a particle moved skin / 2"}
 
 
 def run(scheme: str, dx: float, end: float, extra: dict) -> dict:

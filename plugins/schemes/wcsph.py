@@ -142,8 +142,7 @@ class WCSPH(Scheme):
     @classmethod
     def stages(cls, options: WCSPHOptions, needs: Needs) -> list[Stage]:
         evals = 1 if options.integrator == "kdk" else 2
-        st = [Stage(NEIGHBOURS, ("verlet_list",),
-                    "rebuilt when two displacements add up to the skin"),
+        st = [Stage(NEIGHBOURS, ("verlet_list",), "rebuilt when a particle moves skin/2"),
               Stage(EOS, ("tait",))]
         if needs.moving_bodies:
             st.insert(0, Stage(BODIES, ("body plugins", "body_force")))

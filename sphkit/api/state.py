@@ -31,8 +31,7 @@ class Neighbors(Protocol):
         """Put positions back into the periodic interval, in place."""
 
     def update(self, ps: ParticleSet) -> bool:
-        """Rebuild the list if some pair may have come within the support unlisted (the two
-        largest displacements since the last build add up to the skin); True if rebuilt."""
+        """Rebuild the list if some particle moved more than half the skin; True if rebuilt."""
 
 
 class KernelOperators(Protocol):

@@ -1,14 +1,10 @@
 """Cell-linked-list neighbour search (numba), giving a CSR pair list reused by every term.
 
-The list is built with a cut-off ``support + skin`` and rebuilt only when the two largest
-displacements since the last build add up to the skin (a Verlet list): a pair's separation
-changes by at most the sum of its two particles' displacements, so no pair can have come
-within the support unlisted. The usual rule, twice the largest displacement, is the same
-bound loosened (walls never move, and the fastest particle of a splash may have no partner
-as fast). Pair loops check ``r < support`` themselves. At each rebuild the particles are
-sorted into cell order, in place, so neighbours sit close in memory. Periodic axes use the
-minimum-image convention: pair loops get the period lengths ``(px, py)`` (0 for a
-non-periodic axis).
+The list is built with a cut-off ``support + skin`` and rebuilt only when some particle has
+moved more than half the skin since the last build (a Verlet list), so pair loops check
+``r < support`` themselves. At each rebuild the particles are sorted into cell order, in
+place, so neighbours sit close in memory. Periodic axes use the minimum-image convention:
+pair loops get the period lengths ``(px, py)`` (0 for a non-periodic axis).
 """
 
 from __future__ import annotations
@@ -142,22 +138,16 @@ def _cell_sort(pos, lo0, lo1, size0, size1, ncx, ncy):
 
 
 @jit
-def _two_largest_displacements(pos, ref, px, py):
-    """The sum (m) of the two largest distances of particles from where they were at the
-    last build: the most any pair's separation can have changed. Serial: a parallel region
-    cost more to start than this loop takes (0.5 ms against ~20 us at 12k particles)."""
-    first = 0.0
-    second = 0.0
+def _max_displacement(pos, ref, px, py):
+    """Largest distance (m) of a particle from where it was at the last build. Serial: a
+    parallel region cost more to start than this loop takes (0.5 ms against ~20 us at 12k
+    particles)."""
+    most = 0.0
     for i in range(pos.shape[0]):
         dx = min_image(pos[i, 0] - ref[i, 0], px)
         dy = min_image(pos[i, 1] - ref[i, 1], py)
-        d2 = dx * dx + dy * dy
-        if d2 > first:
-            second = first
-            first = d2
-        elif d2 > second:
-            second = d2
-    return math.sqrt(first) + math.sqrt(second)
+        most = max(most, dx * dx + dy * dy)
+    return math.sqrt(most)
 
 
 class NeighborList:
@@ -217,11 +207,10 @@ class NeighborList:
                 pos[:, axis] = lo + np.mod(pos[:, axis] - lo, length)
 
     def update(self, ps: ParticleSet, force: bool = False) -> bool:
-        """Rebuild (reordering ``ps``) if needed: when the two largest displacements since
-        the last build add up to the skin; True when a rebuild happened."""
+        """Rebuild (reordering ``ps``) if needed; True when a rebuild happened."""
         pos = ps.pos
         if (not force and self._ref is not None and len(self._ref) == len(pos)
-                and _two_largest_displacements(pos, self._ref, self.px, self.py) < self.skin):
+                and _max_displacement(pos, self._ref, self.px, self.py) < 0.5 * self.skin):
             return False
         self.build(ps)
         return True
