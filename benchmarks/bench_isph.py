@@ -5,11 +5,11 @@ Usage:  python benchmarks/bench_isph.py [--size 12234] [--threads 2] [--sim-time
                                         [--geometry pysph|ko] [--solvers]
 
 The dam break is bench_wcsph.py's: by default PySPH's stock 2D case (column 1 m x 2 m in a
-4 m x 4 m tank), at the spacing that gives --size particles (fluid + 3 wall rows), so the
-simulated seconds per wall second compare directly with PySPH 1.0b2's incompressible
-schemes on its 12,234-particle dam break with 2 threads: IISPH 0.014, SISPH 0.027. WCSPH
-runs examples/dam_break.toml, ISPH examples/dam_break_isph.toml (each scheme's own kernel
-and settings), with the geometry and spacing overridden. Each scheme runs in a fresh
+4 m x 4 m tank), at the spacing that gives --size particles (fluid + 3 wall rows); the
+comparison with PySPH 1.0b2's incompressible schemes on the same case is
+benchmarks/bench_anchors.py isph, which runs them side by side. WCSPH runs
+examples/dam_break.toml, ISPH examples/dam_break_isph.toml (each scheme's own kernel and
+settings), with the geometry and spacing overridden. Each scheme runs in a fresh
 process and, by default, goes to T = t sqrt(2 g / L) = 3 (the front's validation span,
 whose statistics against Koshizuka & Oka are printed, so speed is read at known accuracy);
 the first step (numba compilation or cache load) is timed apart. With --solvers the PPE of
@@ -35,7 +35,9 @@ GEOMETRY = {
               "scene.tank_length": 4.0, "scene.tank_height": 4.0},
     "ko": {},
 }
-PYSPH = {"particles": 12234, "IISPH": 0.014, "SISPH": 0.027}
+#: the particle count of PySPH 1.0b2's stock dam break at dx = 0.015; ratios against PySPH
+#: come only from benchmarks/bench_anchors.py isph, which runs it beside sphkit
+PYSPH = {"particles": 12234}
 WARM_STEPS = 5
 
 
@@ -315,12 +317,8 @@ def main() -> None:
     print(f"\nISPH / WCSPH: dt x{i['mean_dt'] / w['mean_dt']:.1f}, cost per step "
           f"x{i['ms_per_step'] / w['ms_per_step']:.1f}, simulated s per wall s "
           f"x{i['sim_s_per_wall_s'] / w['sim_s_per_wall_s']:.2f}")
-    if args.geometry == "pysph" and abs(i["particles"] / PYSPH["particles"] - 1) < 0.05:
-        for name in ("IISPH", "SISPH"):
-            ref = PYSPH[name]
-            print(f"  vs PySPH 1.0b2 {name} ({PYSPH['particles']} particles, 2 threads, "
-                  f"{ref} sim s/wall s): ISPH {i['sim_s_per_wall_s'] / ref:.2f}x "
-                  f"(target 2x), WCSPH {w['sim_s_per_wall_s'] / ref:.2f}x")
+    if args.geometry == "pysph":
+        print("  against PySPH's SISPH and IISPH: python benchmarks/bench_anchors.py isph")
     if args.solvers:
         info, *rows = child(["--solver-worker", repr(dx), args.geometry], args.threads)
         results["solvers"] = [info, *rows]

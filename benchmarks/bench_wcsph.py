@@ -7,7 +7,7 @@ Each configuration runs in a fresh process (so the thread count and the peak mem
 own). Compile time is reported separately: the first evaluation of every loop (numba
 compiles or loads its cache) is timed apart from the steady stepping. The default geometry
 is PySPH's stock 2D dam break (column 1 m x 2 m in a 4 m x 4 m tank, h = 1.3 dx, c0 = 10
-sqrt(2 g H)), so simulated seconds per wall second compare directly with PySPH's figures;
+sqrt(2 g H)), the case benchmarks/bench_anchors.py runs beside PySPH;
 `--geometry ko` uses the Koshizuka & Oka column of examples/dam_break.toml.
 """
 
@@ -27,8 +27,9 @@ GEOMETRY = {
               "scene.tank_length": 4.0, "scene.tank_height": 4.0},
     "ko": {},
 }
-PYSPH_REFERENCE = {"particles": 12234, "steps_per_s_1": 1.5e6, "steps_per_s_2": 2.5e6,
-                   "sim_s_per_wall_s": 0.019}
+#: the particle count of PySPH 1.0b2's stock dam break at dx = 0.015 (4 wall rows); ratios
+#: against PySPH come only from benchmarks/bench_anchors.py, which runs it beside sphkit
+PYSPH_PARTICLES = 12234
 
 
 def dx_for(n_target: int, geometry: str) -> float:
@@ -116,12 +117,8 @@ def main() -> None:
             ratio = by[(size, 2)]["particle_steps_per_s"] / by[(size, 1)]["particle_steps_per_s"]
             print(f"  {size} particles: 2 threads / 1 thread = {ratio:.2f}")
     if args.geometry == "pysph":
-        ref = PYSPH_REFERENCE
-        near = min(rows, key=lambda r: abs(r["particles"] - ref["particles"]) - r["threads"])
-        print(f"  vs PySPH 1.0b2 ({ref['particles']} particles, 2 threads, "
-              f"{ref['sim_s_per_wall_s']} sim s/wall s): "
-              f"{near['sim_s_per_wall_s'] / ref['sim_s_per_wall_s']:.2f}x at "
-              f"{near['particles']} particles, {near['threads']} threads (target 1.5x)")
+        print("  against PySPH: python benchmarks/bench_anchors.py wcsph (side by side, "
+              "alternated, with the load of each run)")
 
 
 if __name__ == "__main__":
