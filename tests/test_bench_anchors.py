@@ -189,8 +189,13 @@ def test_rebuild_rates_per_third_of_the_run():
 
 def test_page_takes_only_the_setup_differences_from_a_smoke_run():
     smoke = _results(kept=True)  # even an undisturbed smoke run shows no figure
+    smoke["cases"][0]["differences"].append({"setting": "mean dt (measured, s)",
+                                             "sphkit": "1e-3", "anchor": "2e-3", "tilt": "x"})
     text = page.render([], setups=[smoke])
     assert "| CFL factor | 0.25 | 0.3 |" in text and "2.00 (" not in text
+    assert "mean dt" not in text  # a measured row: not a setting
+    assert page.setups_only([smoke])[0]["cases"][0].keys() == {
+        "label", "variant", "sphkit_overrides", "differences"}
     assert "Fake CPU" not in text and text.count(page.NOT_MEASURED) >= 6
 
 

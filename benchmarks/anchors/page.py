@@ -1,7 +1,11 @@
 """Write docs/benchmarks.md from the JSON files of benchmarks/bench_anchors.py.
 
 Usage: python benchmarks/anchors/page.py [results.json ...] [--setups smoke.json ...]
+                                         [--save-setups setups.json]
                                          [--rebuilds rebuilds.json ...] [-o docs/benchmarks.md]
+
+The page as committed: python benchmarks/anchors/page.py --setups
+benchmarks/anchors/setups.json --rebuilds benchmarks/anchors/rebuilds_wcsph_L24.json
 
 Every figure on the page comes from one of the JSON files, with its date, commit, machine
 and the load during its runs; a comparison whose pairs were all disturbed (or that has no
@@ -36,6 +40,21 @@ measurement reads "{nm}".
 
 ## How it is measured
 
+```bash
+python benchmarks/bench_anchors.py wcsph --pairs 3 --particles 12000 --threads 1 --json w1.json
+python benchmarks/bench_anchors.py wcsph --pairs 3 --particles 12000 --threads 2 --json w2.json
+python benchmarks/bench_anchors.py isph --pairs 2 --particles 12000 --threads 2 --json i2.json
+python benchmarks/anchors/page.py w1.json w2.json i2.json \\
+    --rebuilds benchmarks/anchors/rebuilds_wcsph_L24.json
+```
+
+PySPH 1.0b2 is installed on first use into a cached venv
+(`benchmarks/anchors/pysph-install.sh`, under `$SPHKIT_ANCHORS` or
+`~/.cache/sphkit-anchors`, about 4 min on 2 cores); its first run of each scheme and thread
+setting compiles its Cython for a minute or more, outside the timed window.
+`--sphkit-set KEY=VALUE` changes a sphkit setting in every variant (e.g.
+`run.neighbor_skin=0.2` to try another skin).
+
 - The case: PySPH 1.0b2's stock `dam_break_2d`, the Koshizuka & Oka column (H = 2 L, tank
   4 L) at L = 1 m, at the same spacing in both codes (about the same particle count).
 - `wcsph` compares sphkit's wcsph with PySPH's WCSPH; `isph` compares isph_three_step with
@@ -51,6 +70,16 @@ measurement reads "{nm}".
 - Ratios are sphkit / anchor: simulated seconds per wall second, particle-steps per
   second, and both per CPU second; the median over the undisturbed pairs, with the range.
 """
+
+
+def setups_only(results: list[dict]) -> list[dict]:
+    """Result files cut to what a setup comparison needs: each case's label, variant,
+    sphkit overrides and its differences of settings (no timing, no measured row)."""
+    keep = ("label", "variant", "sphkit_overrides")
+    return [{"cases": [{**{k: c.get(k) for k in keep},
+                        "differences": [d for d in c["differences"]
+                                        if "measured" not in d["setting"]]}
+                       for c in r.get("cases", [])]} for r in results]
 
 
 def _cases(results: list[dict]) -> list[tuple[dict, dict]]:
@@ -100,7 +129,7 @@ def render(results: list[dict], setups: list[dict] | None = None,
                      f"{len(c['pairs'])} | " + " | ".join(_ratio_cells(c))
                      + f" | {_load(c)} | {when} |")
     lines += ["", "## What differs between the setups", ""]
-    differ = cases or _cases(setups or [])
+    differ = cases or _cases(setups_only(setups or []))
     if setups and not cases:
         lines += ["Read from the settings a smoke run of the benchmark reported (its timings, "
                   "from a loaded machine, are not shown):", ""]
@@ -163,12 +192,17 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("results", nargs="*", type=Path)
     ap.add_argument("--setups", nargs="*", type=Path, default=[],
                     help="result files read for the setup differences only (a smoke test)")
+    ap.add_argument("--save-setups", type=Path,
+                    help="write the --setups files cut to their setup differences (no "
+                         "timing) to this file, and read them from there next time")
     ap.add_argument("--rebuilds", nargs="*", type=Path, default=[],
                     help="files of benchmarks/neighbour_rebuilds.py --json")
     ap.add_argument("-o", "--output", type=Path, default=OUT)
     args = ap.parse_args(argv)
     results = [json.loads(p.read_text()) for p in args.results]
     setups = [json.loads(p.read_text()) for p in args.setups]
+    if args.save_setups:
+        args.save_setups.write_text(json.dumps(setups_only(setups), indent=1))
     rebuilds = [json.loads(p.read_text()) for p in args.rebuilds]
     args.output.write_text(render(results, setups, rebuilds))
     print(f"wrote {args.output}")

@@ -90,8 +90,12 @@ def _settings(app, dx):
         "code": "PySPH", "scheme": type(scheme).__name__,
         "kernel": type(kernel).__name__ if kernel is not None else None,
         "h_over_dx": float(np.mean(fluid.h)) / dx,
+        "support_over_dx": (float(kernel.radius_scale) * float(np.mean(fluid.h)) / dx
+                            if hasattr(kernel, "radius_scale") else None),
         "h_varies": bool(np.ptp(np.asarray(fluid.h)) > 1e-12 * float(np.mean(fluid.h))),
-        "cfl": attr(solver, "cfl"), "adaptive_dt": attr(solver, "adaptive_timestep"),
+        # the CFL factor only where the step is adaptive (a fixed step never reads it)
+        "cfl": attr(solver, "cfl") if getattr(solver, "adaptive_timestep", False) else None,
+        "adaptive_dt": attr(solver, "adaptive_timestep"),
         "fixed_dt": None if getattr(solver, "adaptive_timestep", False) else attr(solver, "dt"),
         "dt_ramp_steps": attr(solver, "n_damp"),
         "integrator": type(solver.integrator).__name__,

@@ -101,6 +101,7 @@ def format_case(case: dict) -> str:
 SETTINGS = (
     ("kernel", "kernel", "support and cost per pair differ by kernel"),
     ("h_over_dx", "h / dx", "pairs per particle grow as (h/dx)^2"),
+    ("support_over_dx", "kernel support / dx", "pairs per particle grow as its square"),
     ("h_varies", "variable h", "updating h from the density is extra work per step, and "
                                 "a varying h changes the pair count"),
     ("cfl", "CFL factor", "a larger factor takes fewer steps per simulated second"),

@@ -55,7 +55,9 @@ def setup_of(sim) -> dict:
     nb = sim.neighbors
     return {"code": "sphkit", "scheme": cfg.scheme.name, "kernel": cfg.kernel.name,
             "h_over_dx": cfg.kernel.h_over_dx, "h_varies": False,
-            "cfl": getattr(o, "cfl", None), "alpha_dt": getattr(o, "alpha", None),
+            "support_over_dx": sim.kops.support * sim.h / sim.dx,
+            "cfl": (getattr(o, "cfl", None) if not hasattr(o, "alpha") or cfg.run.dt else
+                    f"alpha = {o.alpha:g} (dt = alpha min(h / u_max, ...))"),
             "fixed_dt": cfg.run.dt, "dt_ramp_steps": 0,
             "integrator": getattr(o, "integrator", "three-step projection"),
             "xsph_eps": None, "artificial_viscosity": getattr(o, "artificial_viscosity", None),
