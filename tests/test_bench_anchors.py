@@ -108,7 +108,10 @@ def test_differences_list_every_setting_that_differs_and_the_measured_ones():
     anc = run(sim_time=1.0, steps=80, particles=1100, evaluations_per_step=2.0,
               settings=SETTINGS_PYSPH)
     d = {x["setting"]: x for x in report.differences(sph, anc)}
-    for what in ("kernel", "variable h", "CFL factor", "integrator", "XSPH", "wall rows",
+    assert "kernel" not in d  # PySPH's WendlandQuintic is sphkit's wendland_c2 in 2D
+    quintic = {**SETTINGS_PYSPH, "kernel": "QuinticSpline"}
+    assert "kernel" in {x["setting"] for x in report.differences(sph, run(settings=quintic))}
+    for what in ("variable h", "CFL factor", "integrator", "XSPH", "wall rows",
                  "output in the timed window", "neighbour rebuild rule",
                  "mean dt (measured, s)", "force evaluations per step (measured)",
                  "particles", "timed window"):
@@ -148,8 +151,9 @@ def test_report_marks_disturbed_pairs_and_says_when_nothing_is_left():
 
 # -- docs page ------------------------------------------------------------------------------
 def _results(kept: bool) -> dict:
-    pairs = [report.judge_pair(run(wall=1.0, profile=PROFILE), run(wall=2.0,
-                                                                     other=0.0 if kept else 1.0))]
+    pairs = [report.judge_pair(run(wall=1.0, profile=PROFILE),
+                               run(wall=2.0, steps=50, other=0.0 if kept else 1.0,
+                                   settings=SETTINGS_PYSPH))]
     pairs[0]["order"] = ["sphkit", "anchor"]
     case = {"label": "wcsph vs PySPH wcsph, 1 thread(s)", "variant": "stock", "pairs": pairs,
             "summary": report.summarise(pairs), "sphkit_overrides": {},

@@ -16,7 +16,12 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from report import differences  # noqa: E402
 
 OUT = Path(__file__).resolve().parents[2] / "docs" / "benchmarks.md"
 NOT_MEASURED = "not yet measured"
@@ -76,9 +81,14 @@ def setups_only(results: list[dict]) -> list[dict]:
     """Result files cut to what a setup comparison needs: each case's label, variant,
     sphkit overrides and its differences of settings (no timing, no measured row)."""
     keep = ("label", "variant", "sphkit_overrides")
-    return [{"cases": [{**{k: c.get(k) for k in keep},
-                        "differences": [d for d in c["differences"]
-                                        if "measured" not in d["setting"]]}
+
+    def settings_rows(c: dict) -> list[dict]:
+        # from the runs themselves where the file has them (today's rules of comparison)
+        rows = (differences(c["pairs"][0]["sphkit"], c["pairs"][0]["anchor"])
+                if c.get("pairs") else c["differences"])
+        return [d for d in rows if "measured" not in d["setting"]]
+
+    return [{"cases": [{**{k: c.get(k) for k in keep}, "differences": settings_rows(c)}
                        for c in r.get("cases", [])]} for r in results]
 
 
@@ -200,7 +210,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("-o", "--output", type=Path, default=OUT)
     args = ap.parse_args(argv)
     results = [json.loads(p.read_text()) for p in args.results]
-    setups = [json.loads(p.read_text()) for p in args.setups]
+    setups = []
+    for p in args.setups:  # a result file, or a --save-setups file (a list of them)
+        data = json.loads(p.read_text())
+        setups += data if isinstance(data, list) else [data]
     if args.save_setups:
         args.save_setups.write_text(json.dumps(setups_only(setups), indent=1))
     rebuilds = [json.loads(p.read_text()) for p in args.rebuilds]

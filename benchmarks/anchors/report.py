@@ -130,6 +130,8 @@ def differences(sphkit: dict, anchor: dict) -> list[dict]:
     out = []
     for key, what, tilt in SETTINGS:
         va, vb = a.get(key), b.get(key)
+        if key == "kernel" and KERNELS.get(vb) == va:  # one function, two names
+            continue
         same = (va == vb or (isinstance(va, float) and isinstance(vb, float)
                              and abs(va - vb) <= 1e-6 * max(abs(va), abs(vb))))
         if not same:
