@@ -89,7 +89,7 @@ def parse_set(item: str) -> tuple[str, object]:
     try:
         return key.strip(), tomllib.loads(f"v = {value}")["v"]
     except tomllib.TOMLDecodeError:
-        return key.strip(), value
+        return key.strip(), value.strip()
 
 
 def _result(out: str) -> dict:

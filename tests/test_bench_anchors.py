@@ -215,3 +215,13 @@ def test_page_rebuild_section_from_the_counts():
     text = page.render([], rebuilds=[counts])
     assert "| 0.00-1.00 | 20 | 1 | 20.0 | 0.0150 | 20.0 |" in text
     assert "| 1.00-2.00 | 10 | 0 | none | 0.0300 | 20.7 |" in text
+
+
+def test_sphkit_set_values_are_read_as_toml():
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+    from bench_anchors import parse_set
+
+    assert parse_set("run.neighbor_skin=0.2") == ("run.neighbor_skin", 0.2)
+    assert parse_set("kernel.name = cubic_spline") == ("kernel.name", "cubic_spline")
+    with pytest.raises(SystemExit, match="expected KEY=VALUE"):
+        parse_set("run.neighbor_skin")
