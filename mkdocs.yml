@@ -82,6 +82,7 @@ nav:
       - ISPH: validation/isph_validation.md
       - Submarine landslides: validation/landslide.md
       - Lid-driven cavity: validation/lid_driven_cavity.md
+  - Benchmarks: benchmarks.md
   - Writing plugins: plugins.md
   - API reference:
       - api/index.md

@@ -138,3 +138,39 @@ def test_particles_are_sorted_only_every_reorder_every_builds():
     assert np.diff(versions).tolist() == [0, 0, 1, 0]
     with pytest.raises(ConfigError, match="reorder_every = 0"):
         NeighborList(0.05, 0.01, reorder_every=0)
+
+
+def _within(nl, ps, rc):
+    """The listed pairs (by id) closer than rc."""
+    pos = ps.pos
+    out = set()
+    for i in range(len(ps)):
+        for j in nl.index[nl.start[i]:nl.start[i + 1]]:
+            if np.sum((pos[i] - pos[j]) ** 2) < rc * rc:
+                out.add((int(ps.id[i]), int(ps.id[j])))
+    return out
+
+
+def _by_id(ps, pairs):
+    return {(int(ps.id[i]), int(ps.id[j])) for i, j in pairs}
+
+
+@pytest.mark.parametrize("skin", [0.0, 0.005, 0.02, 0.05])
+def test_pairs_within_the_support_do_not_depend_on_the_skin(skin):
+    """Random motions over many updates: with any skin the listed pairs closer than the
+    support are exactly the k-d tree's at the current positions (the Verlet list is exact),
+    so the skin and the rebuild rule change which pairs are listed, never which interact."""
+    rng = np.random.default_rng(7)
+    cutoff = 0.03
+    pos = rng.random((2000, 2))
+    ps = particle_set(pos.copy())
+    nl = NeighborList(cutoff, skin)
+    nl.build(ps)
+    vel = rng.normal(0.0, 1.0, (2000, 2)) * (rng.random((2000, 1)) < 0.1)  # 10 % move
+    for _ in range(25):
+        ps.pos[:] += 2e-3 * vel[ps.id]  # rows are reordered at builds; ids are not
+        nl.update(ps)
+        ref = _by_id(ps, reference_pairs(ps.pos, cutoff))
+        assert _within(nl, ps, cutoff) == ref
+    assert nl.builds >= 2  # the motion outgrew every skin at least once
+
