@@ -19,6 +19,11 @@ def test_every_package_is_listed_in_pyproject():
             rel = init.parent.relative_to(base).parts
             if "__pycache__" in rel or any(p.endswith(".egg-info") for p in rel):
                 continue
+            # a folder with a pyproject.toml of its own is another distribution
+            # (examples/plugins, the external-style plugin package)
+            if any((base.joinpath(*rel[:i]) / "pyproject.toml").exists()
+                   for i in range(1, len(rel) + 1)):
+                continue
             found.add(".".join((top, *rel)))
     assert found - listed == set(), f"packages missing from pyproject.toml: {found - listed}"
     assert listed - found == set(), f"listed packages with no __init__.py: {listed - found}"
