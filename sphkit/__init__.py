@@ -27,12 +27,14 @@ _LAZY = {
     "Config": "sphkit.engine.config",
     "load_config": "sphkit.engine.config",
     "run": "sphkit.engine.runner",
+    "continue_run": "sphkit.engine.runner",
     "open_run": "sphkit.engine.runner",
     "compare": "sphkit.study.execution",
 }
 
-__all__ = ["Config", "ConfigError", "compare", "InstabilityError", "PluginError", "SolverError",
-           "SphkitError", "hookimpl", "load_config", "open_run", "run", "__version__"]
+__all__ = ["Config", "ConfigError", "compare", "continue_run", "InstabilityError", "PluginError",
+           "SolverError", "SphkitError", "hookimpl", "load_config", "open_run", "run",
+           "__version__"]
 
 
 def __getattr__(name: str) -> Any:

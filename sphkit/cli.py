@@ -7,7 +7,7 @@ import os
 import sys
 from collections.abc import Sequence
 
-from sphkit.api.errors import RunInterruptedError, SphkitError
+from sphkit.api.errors import ConfigError, RunInterruptedError, SphkitError
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
@@ -15,6 +15,13 @@ def _cmd_run(args: argparse.Namespace) -> int:
     from sphkit.engine.config import load_config
     from sphkit.engine.runner import check_run_output, default_output, run_simulation
 
+    if args.continue_from is not None:
+        return _continue(args)
+    if args.config is None:
+        raise ConfigError("sphkit run needs a config file, or --continue RUN.nc to continue "
+                          "a run")
+    if args.from_time is not None:
+        raise ConfigError("--from-time applies to --continue RUN.nc only")
     cfg = load_config(args.config, overrides=args.set or None)
     out = args.output or default_output(cfg)
     overwrite = True if args.overwrite else None
@@ -24,6 +31,25 @@ def _cmd_run(args: argparse.Namespace) -> int:
                           overwrite=overwrite)
     print(f"wrote {path} ({sim.step} steps to t = {sim.t:.6g} s, "
           f"{len(sim.particles)} particles)")
+    return 0
+
+
+def _continue(args: argparse.Namespace) -> int:
+    from sphkit.engine.continuation import default_continue_output
+    from sphkit.engine.runner import continue_run
+
+    if args.config is not None:
+        raise ConfigError(f"sphkit run --continue {args.continue_from}: give no config file "
+                          f"(got {args.config!r}); the run file holds its config, --set "
+                          "run.end_time=... changes where it stops")
+    ds = continue_run(args.continue_from, output=args.output, overrides=args.set or None,
+                      from_time=args.from_time, overwrite=args.overwrite,
+                      progress=False if args.no_progress else None)
+    out = args.output or default_continue_output(args.continue_from)
+    print(f"wrote {out} (continued {args.continue_from} from t = "
+          f"{float(ds.attrs['continued_from_time']):.6g} s to t = "
+          f"{float(ds['time'].values[-1]):.6g} s, {int(ds.attrs.get('steps', 0))} steps in all, "
+          f"{ds.sizes['particle']} particles)")
     return 0
 
 
@@ -269,8 +295,14 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="sphkit", description=__doc__)
     sub = p.add_subparsers(dest="command", required=True)
     r = sub.add_parser("run", help="run a simulation config to a netCDF file")
-    r.add_argument("config")
-    r.add_argument("-o", "--output", help="netCDF path (default: run.output or <config>.nc)")
+    r.add_argument("config", nargs="?", help="config file (TOML, YAML or JSON)")
+    r.add_argument("--continue", dest="continue_from", metavar="RUN.nc",
+                   help="continue the run of this file from its last frame with restart "
+                        "state (docs/continue.md); writes <RUN>_continued.nc unless -o")
+    r.add_argument("--from-time", type=float, metavar="T",
+                   help="with --continue: the frame time (s) to continue from")
+    r.add_argument("-o", "--output", help="netCDF path (default: run.output or <config>.nc; "
+                   "with --continue <RUN>_continued.nc)")
     r.add_argument("--set", action="append", metavar="KEY=VALUE",
                    help="override a config field, e.g. --set scene.dx=0.01 (repeatable)")
     r.add_argument("--no-progress", action="store_true", help="no progress bar")

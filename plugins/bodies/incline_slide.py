@@ -27,6 +27,9 @@ class InclineSlide(Body):
     Options = InclineOptions
     #: its velocity follows the fluid force (two-way coupling)
     capabilities: ClassVar[tuple[str, ...]] = ("fluid_force",)
+    #: the slide's own degree of freedom beyond the base state
+    restart_attributes: ClassVar[tuple[str, ...]] = ("displacement", "velocity", "s", "speed",
+                                                     "stopped")
 
     def __init__(self, options, sim, mass, centroid):
         super().__init__(options, sim, mass, centroid)

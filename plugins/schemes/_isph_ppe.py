@@ -24,6 +24,7 @@ import scipy.sparse.linalg as spla
 from sphkit.api.errors import ConfigError
 from sphkit.sph.solvers.amg import (
     POST_SWEEPS,
+    Hierarchy,
     _remap,
     _unsigned,
     build_hierarchy,
@@ -143,6 +144,35 @@ class PressureSystem:
         #: iterations (see _amg.py: one sweep is the cheapest on the PPE, two are robust on
         #: strongly non-symmetric matrices)
         self.sweeps = POST_SWEEPS
+
+    # -- continuation ------------------------------------------------------------------------
+    #: the kept hierarchy's arrays that :func:`reuse_hierarchy` reads (its finest level is
+    #: always the new matrix, so ``fine_*`` are not kept)
+    _KEPT = ("row_off", "ptr_off", "nnz_off", "indptr", "indices", "data", "dinv", "agg",
+             "coarse_inverse")
+
+    def restart_state(self) -> dict:
+        """What the next solves read of the multigrid reuse: the kept hierarchy (None if
+        none), its aggregate table, age, first-solve iterations, the sweeps, the counters."""
+        out: dict = {"agg_by_id": self._agg_by_id.copy(), "age": self._age,
+                     "base_its": self._base_its, "last_iterations": self.last_iterations,
+                     "builds": self.builds, "reuses": self.reuses, "sweeps": self.sweeps,
+                     "has_base": self._base is not None}
+        if self._base is not None:
+            out.update({f"base.{k}": getattr(self._base, k).copy() for k in self._KEPT})
+        return out
+
+    def restore_state(self, state: dict) -> None:
+        """Set what :meth:`restart_state` saved."""
+        self._agg_by_id = np.asarray(state["agg_by_id"], dtype=np.int64)
+        self._age, self._base_its = int(state["age"]), int(state["base_its"])
+        self.last_iterations, self.sweeps = int(state["last_iterations"]), int(state["sweeps"])
+        self.builds, self.reuses = int(state["builds"]), int(state["reuses"])
+        self._base = None
+        if state["has_base"]:
+            empty = np.zeros(0, dtype=np.uint32)
+            self._base = Hierarchy(empty, empty, np.zeros(0),
+                                   **{k: state[f"base.{k}"] for k in self._KEPT})
 
     # -- assembly ----------------------------------------------------------------------------
     def assemble(self, rowpart, rowtype, col, pfix, src, pos, rho, m, kind, start, index, h,

@@ -209,6 +209,21 @@ class ISPHThreeStep(Scheme):
     # keeps one build per step with 9% fewer pairs in every loop than wcsph's 0.1 (0.02: 14%
     # fewer, but 30% more builds while the dam-break foot accelerates at ~25 g).
     neighbor_skin = 0.05
+    #: carried between steps: the acceleration bound of the next time step, the last and
+    #: the proposed step, tau, counters, and the last PPE starting guess (the PPE's own
+    #: reuse state is added by :meth:`restart_state`)
+    restart_attributes = ("_amax", "dt_last", "_tau", "_dt_proposed", "_unconverged",
+                          "n_surface", "ppe_guess")
+
+    def restart_state(self) -> dict:
+        """The attributes of ``restart_attributes`` and the multigrid reuse state of the
+        PPE (``ppe.*``), whose kept hierarchy shapes the next solves' bits."""
+        return {**super().restart_state(),
+                **{f"ppe.{k}": v for k, v in self.ppe.restart_state().items()}}
+
+    def restore_state(self, state: dict) -> None:
+        super().restore_state(state)
+        self.ppe.restore_state({k[4:]: v for k, v in state.items() if k.startswith("ppe.")})
 
     @classmethod
     def stages(cls, options: ISPHOptions, needs: Needs) -> list[Stage]:

@@ -127,6 +127,8 @@ class WCSPH(Scheme):
     citation = "Monaghan (1994), J. Comput. Phys. 110:399-406; Morris et al. (1997)"
     Options = WCSPHOptions
     supports_bodies = True
+    # every other quantity a step reads is a particle field (saved by the engine)
+    restart_attributes = ("evaluations",)
 
     @classmethod
     def _terms(cls, options: WCSPHOptions, needs: Needs) -> tuple[str, ...]:

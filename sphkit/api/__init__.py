@@ -36,6 +36,7 @@ from sphkit.api.plugins import (
     Options,
     Plugin,
     Requirement,
+    Restartable,
     Rheology,
     Scene,
     SceneContext,
@@ -55,7 +56,7 @@ __all__ = [
     "Snapshot", "WALL", "WALL_CONTINUITY", "WALL_EXTRAPOLATED", "WALL_STAGE", "WALL_VELOCITY",
     "VISCOSITY_STAGE", "Block", "Body", "Boundary", "CaseInfo", "ConfigError", "InstabilityError",
     "Kernel", "MaterialNeeds", "Needs", "NoOptions", "Options", "ParticleSet", "Plugin",
-    "PluginError", "Probe", "Requirement", "Rheology", "Scene", "SceneContext", "SceneSetup",
-    "Scheme", "ShearRateOptions", "Simulation", "SolverError", "SphkitError", "Stage",
-    "Transform", "hookimpl", "model_rate", "wall_requirements",
+    "PluginError", "Probe", "Requirement", "Restartable", "Rheology", "Scene", "SceneContext",
+    "SceneSetup", "Scheme", "ShearRateOptions", "Simulation", "SolverError", "SphkitError",
+    "Stage",    "Transform", "hookimpl", "model_rate", "wall_requirements",
 ]

@@ -42,6 +42,12 @@ class OutputError(ConfigError):
     config, a file sphkit did not write, or a path another run holds."""
 
 
+class ContinuationError(ConfigError):
+    """A continued run (``sphkit run --continue``) is refused before anything runs: the file
+    is not an sphkit run or holds no restart state, the frame time is not in it, or the
+    continuation's config differs from the file's in a key that must not change."""
+
+
 class OutputWriteError(SphkitError):
     """Writing the output failed (full disk, file-size limit): the file keeps every frame
     completed before the failure."""

@@ -65,6 +65,43 @@ class Plugin:
         return f"<{self.kind} plugin {self.name!r}: {self.description} [{self.citation}]>"
 
 
+#: a value a plugin keeps for a continued run: an array, a number, a bool or None
+RestartValue = np.ndarray | float | int | bool | None
+
+
+class Restartable:
+    """What a stepping plugin (scheme, boundary, body) keeps between steps beyond the
+    particle fields, so that a run continued from a frame (``sphkit run --continue``) equals
+    the run that was never stopped, bit for bit.
+
+    The engine saves every per-particle field (``ParticleSet.fields``, in row order), the
+    neighbour list, the time, the step count and the schedules by itself; a plugin names
+    only the instance attributes that change during a run and are read by later steps (a
+    carried time-step bound, a solver's warm start, a body's displacement). List them in
+    ``restart_attributes`` (each an array, a number, a bool or None); override
+    :meth:`restart_state` and :meth:`restore_state` for state of another form. The default,
+    no attribute, is correct for a plugin whose steps depend only on the particle fields
+    and on what it computed when it was built or in ``initialise`` (a continued run builds
+    the plugins and initialises them from the scene again, then restores the saved state).
+    """
+
+    #: names of the instance attributes saved at every frame and restored on continuation
+    restart_attributes: ClassVar[tuple[str, ...]] = ()
+
+    def restart_state(self) -> dict[str, RestartValue]:
+        """The state to save at a frame, by name (copies: later steps must not change it)."""
+        out: dict[str, RestartValue] = {}
+        for name in self.restart_attributes:
+            value = getattr(self, name)
+            out[name] = np.array(value, copy=True) if isinstance(value, np.ndarray) else value
+        return out
+
+    def restore_state(self, state: dict[str, RestartValue]) -> None:
+        """Set the state saved by :meth:`restart_state` (a KeyError names a missing entry)."""
+        for name in self.restart_attributes:
+            setattr(self, name, state[name])
+
+
 class Kernel(Plugin):
     """A 2D smoothing kernel W(r, h) = sigma2d / h**2 * f(r / h), zero for r >= support * h.
 
@@ -220,7 +257,7 @@ def wall_requirements(*capabilities: str, purpose: str) -> tuple[Requirement, ..
                         purpose="the velocity walls show the viscous terms"))
 
 
-class Scheme(Plugin):
+class Scheme(Plugin, Restartable):
     """A time integrator for the fluid. Instances are built per simulation by assembly."""
 
     kind = "scheme"
@@ -394,7 +431,7 @@ class Scheme(Plugin):
         return {}
 
 
-class Boundary(Plugin):
+class Boundary(Plugin, Restartable):
     """Wall treatment: how many layers of wall particles to make and how to set their state."""
 
     kind = "boundary"
@@ -419,7 +456,7 @@ class Boundary(Plugin):
         """Set wall particles' p, rho and viscous velocity from the current fluid state."""
 
 
-class Body(Plugin):
+class Body(Plugin, Restartable):
     """A rigid body made of the body particles of one scene block, translated as one piece.
 
     Options must have a ``body`` field naming the scene's body block it moves. Each step the
@@ -433,6 +470,8 @@ class Body(Plugin):
     provides: ClassVar[tuple[str, ...]] = ("vel",)
     #: e.g. ``"fluid_force"``: its motion responds to the fluid force (two-way coupling)
     capabilities: ClassVar[tuple[str, ...]] = ()
+    #: the base state every body keeps (a subclass adds its own names)
+    restart_attributes: ClassVar[tuple[str, ...]] = ("displacement", "velocity")
 
     def __init__(self, options: Options, sim: Simulation, mass: float,
                  centroid: np.ndarray) -> None:

@@ -150,6 +150,11 @@ class RunConfig(_Strict):
         False, description="write over an existing sphkit run file at the output path (never "
         "over the config itself or a file sphkit did not write)")
     progress: bool = Field(True, description="show a progress bar")
+    restart: Literal["frames", "off"] = Field(
+        "frames", description="restart state for sphkit run --continue: 'frames' saves, at "
+        "every frame, what a continued run needs to equal the uninterrupted one bit for bit "
+        "(group 'restart' of the output); 'off' saves none (a smaller file that cannot be "
+        "continued)")
     neighbor_skin: float | None = Field(
         None, ge=0.0, le=1.0,
         description="Verlet skin of the neighbour list as a fraction of the kernel support "

@@ -20,12 +20,14 @@ from sphkit.api.particles import FLUID
 from sphkit.api.state import Simulation
 from sphkit.engine.assembly import assemble
 from sphkit.engine.config import Config
+from sphkit.engine.continuation import Resume, plan_continuation
 from sphkit.engine.health import HealthMonitor
 from sphkit.engine.interrupts import StopFlag
 from sphkit.engine.limits import guard
 from sphkit.engine.output import RunWriter, complete_part
 from sphkit.engine.output_policy import OutputLock, check_output, lock_path
 from sphkit.engine.registry import Registry
+from sphkit.engine.restart_state import RestartWriter, capture
 from sphkit.sph.jit import jit
 
 CHECKED = (("pos", "position"), ("vel", "velocity"), ("rho", "density"), ("p", "pressure"))
@@ -209,7 +211,7 @@ class _ProbeSchedule:
 
 
 def run_simulation(sim: Simulation, output: str | Path, progress: bool | None = None,
-                   overwrite: bool | None = None) -> Path:
+                   overwrite: bool | None = None, resume: Resume | None = None) -> Path:
     """Step ``sim`` to ``run.end_time``, writing frames and probes to ``output``.
 
     The schedule: frames land on multiples of ``run.output_interval`` (only the step that
@@ -222,24 +224,31 @@ def run_simulation(sim: Simulation, output: str | Path, progress: bool | None = 
     end the run after the step in progress (RunInterruptedError, status ``interrupted at t = ...
     s (SIGINT)``); a failed write ends it with OutputWriteError, the file keeping its complete
     frames.
+
+    With ``resume`` (:class:`sphkit.engine.continuation.Resume`, checked before) the run
+    continues from a frame of an earlier run's file: ``output`` receives that file's frames
+    up to it, the state is restored after the start-up work, and the loop steps on.
     """
     lock = OutputLock(output).acquire()
     try:
-        check_run_output(sim.config, output, overwrite)
+        if resume is None:
+            check_run_output(sim.config, output, overwrite)
         with StopFlag() as stop:
-            return _run_locked(sim, Path(output), progress, stop)
+            return _run_locked(sim, Path(output), progress, stop, resume)
     finally:
         lock.release()
 
 
-def _run_locked(sim: Simulation, output: Path, progress: bool | None, stop: StopFlag) -> Path:
+def _run_locked(sim: Simulation, output: Path, progress: bool | None, stop: StopFlag,
+                resume: Resume | None = None) -> Path:
     cfg = sim.config.run
     end = cfg.end_time
     eps = 1e-9 * end
     frame_dt = cfg.output_interval
     probe_dt = cfg.probe_interval or cfg.output_interval
     guard(sim)  # [run.limits], the time-step floor and the scheme's warnings, before any file
-    writer = RunWriter(output, sim)
+    writer = RunWriter(output, sim) if resume is None else resume.writer(sim)
+    restart = RestartWriter(writer.ds, enabled=cfg.restart == "frames")
     scheme = sim.scheme
     status = "completed"
     wall0 = _time.perf_counter()
@@ -253,13 +262,19 @@ def _run_locked(sim: Simulation, output: Path, progress: bool | None, stop: Stop
         diag = scheme.diagnostics()
         values = health.measure(diag)  # the first measurement also finds the PPE residual
         writer.define_health(health.variables)
-        writer.write_frame(sim, diag, values)
-        health.judge(values)
-        writer.write_probes(sim)
         probes = _ProbeSchedule(writer, sim, probe_dt, eps)
         per_step = health.needs_steps
         n_frame = 1
         dt_sum = 0.0
+        if resume is None:
+            writer.write_frame(sim, diag, values)
+            health.judge(values)
+            writer.write_probes(sim)
+            restart.write(writer.frames - 1, *capture(sim, n_frame=n_frame, dt_sum=dt_sum,
+                                                      probe_k=probes.k, health=health))
+        else:  # the start-up work above as the run did it, then the frame's state
+            n_frame, dt_sum = resume.restore(sim, health, probes)
+            bar.update(sim.t, sim.step)
         interrupted = False
         while sim.t < end - eps:
             if stop:  # a signal arrived: end here, at the last frame written
@@ -293,6 +308,8 @@ def _run_locked(sim: Simulation, output: Path, progress: bool | None, stop: Stop
                 writer.write_frame(sim, diag, values)
                 health.judge(values)
                 n_frame = int(np.floor(sim.t / frame_dt + 1e-6)) + 1
+                restart.write(writer.frames - 1, *capture(
+                    sim, n_frame=n_frame, dt_sum=dt_sum, probe_k=probes.k, health=health))
             bar.update(sim.t, sim.step)
     except InstabilityError as exc:
         writer.close(f"unstable: {exc}", steps=sim.step)
@@ -351,6 +368,38 @@ def run(config: Config | str | Path, output: str | Path | None = None,
     sim = assemble(config, registry=registry)
     run_simulation(sim, out, progress=progress, overwrite=overwrite)
     return open_run(out)
+
+
+def continue_run(path: str | Path, output: str | Path | None = None,
+                 overrides: list[str] | dict | None = None, from_time: float | None = None,
+                 overwrite: bool = False, progress: bool | None = None,
+                 registry: Registry | None = None) -> xr.Dataset:
+    """Continue the run of the file ``path`` from a frame and return the continued run (the
+    whole run, frames 0..k copied and the new ones) as an xarray Dataset.
+
+    ``from_time`` (s) is a frame time of the file (default: its last frame with restart
+    state, the last complete frame of an interrupted or killed run); ``overrides`` may
+    change only the keys of :data:`sphkit.engine.continuation.SAFE_KEYS`, above all
+    ``run.end_time``. The continuation is written to ``output`` (default
+    ``<stem>_continued.nc`` beside the file); giving the file itself needs ``overwrite``.
+    Every refusal is a :class:`sphkit.api.errors.ContinuationError` (or OutputError) raised
+    before anything runs. docs/continue.md has the details."""
+    plan = plan_continuation(path, overrides=overrides, from_time=from_time, output=output,
+                             overwrite=overwrite, registry=registry)
+    held = OutputLock(plan.source).acquire() if plan.staging is not None else None
+    try:
+        sim = assemble(plan.config, registry=registry)
+        resume = Resume(plan)
+        try:
+            run_simulation(sim, plan.write_path, progress=progress, resume=resume)
+        except (InstabilityError, RunInterruptedError):
+            resume.finish()  # the file is closed and holds every complete frame
+            raise
+        resume.finish()
+    finally:
+        if held is not None:
+            held.release()
+    return open_run(plan.output)
 
 
 def open_run(path: str | Path) -> xr.Dataset:

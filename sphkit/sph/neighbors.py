@@ -217,6 +217,17 @@ class NeighborList:
         particles are first sorted into cell order, in place."""
         pos = ps.pos
         self.wrap(pos)
+        reorder = (self.builds % self.reorder_every == 0 or self._ref is None
+                   or len(self._ref) != len(pos))
+        self._list_pairs(pos, ps if reorder else None)
+        self.builds += 1
+
+    def _list_pairs(self, pos: np.ndarray, reorder: ParticleSet | None) -> None:
+        """The pair list of the positions ``pos`` (m; ``_ref`` becomes a copy); with
+        ``reorder``, that particle set is first sorted into cell order (``pos`` is its
+        ``pos``). Without, the list depends on ``pos`` and the buffer stride alone, so
+        :meth:`restore` rebuilds from the positions of the last build the very list that
+        build made."""
         rc = self.cutoff + self.skin
         lo = np.empty(2)
         ncell = np.empty(2, dtype=np.int64)
@@ -237,9 +248,8 @@ class NeighborList:
         n = len(pos)
         cx, cy, order, cell_start = _cell_sort(pos, lo[0], lo[1], size[0], size[1],
                                                int(ncell[0]), int(ncell[1]))
-        if (self.builds % self.reorder_every == 0 or self._ref is None
-                or len(self._ref) != n):
-            ps.reorder(order)
+        if reorder is not None:
+            reorder.reorder(order)
             cx = cx[order]
             cy = cy[order]
             order = np.arange(n, dtype=np.int64)
@@ -270,7 +280,24 @@ class NeighborList:
             self._buf = np.empty(int(1.1 * n) * stride, dtype=np.int64)
         self.start, self.index = start, index
         self._ref = pos.copy()
-        self.builds += 1
+
+    def restart_state(self) -> dict[str, np.ndarray | int]:
+        """What :meth:`restore` needs to rebuild this list exactly: the positions of the
+        last build (m, in the particle set's row order), the build count and the stride."""
+        ref = self._ref if self._ref is not None else np.zeros((0, 2))
+        return {"ref": ref.copy(), "builds": self.builds, "stride": self._stride}
+
+    def restore(self, state: dict) -> None:
+        """Rebuild the list of a saved :meth:`restart_state` (the particle set must already
+        be in the row order it had then): pair for pair the list that build made."""
+        ref = np.ascontiguousarray(state["ref"], dtype=np.float64)
+        if len(ref):
+            self._list_pairs(ref.copy(), None)
+        else:
+            self._ref = None
+        self._stride = int(state["stride"])
+        self._buf = np.empty(len(ref) * self._stride, dtype=np.int64)
+        self.builds = int(state["builds"])
 
     @property
     def pair_count(self) -> int:
