@@ -118,10 +118,14 @@ def test_cli_continues_and_writes_the_default_path(wcsph_run, tmp_path, capsys):
 
 
 # -- signals and kills ---------------------------------------------------------------------
+#: a run long enough (60 frames, about 1150 steps) to be stopped at its third frame
+LONG_SET = ["scene.dx=0.02", "run.end_time=0.3", "run.output_interval=0.005",
+            "run.progress=false"]
+
+
 def _start_and_stop(out: Path, sig: int, frames: int = 3) -> None:
     cmd = [sys.executable, "-m", "sphkit.cli", "run", str(EXAMPLES / "dam_break.toml"), "-o",
-           str(out), "--no-progress", "--set", "scene.dx=0.02", "--set", "run.end_time=1.0",
-           "--set", "run.output_interval=0.005"]
+           str(out), "--no-progress", *(a for kv in LONG_SET for a in ("--set", kv))]
     proc = subprocess.Popen(cmd, env=ENV, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     deadline = time.time() + 120
     while proc.poll() is None and time.time() < deadline:
@@ -140,10 +144,7 @@ def _start_and_stop(out: Path, sig: int, frames: int = 3) -> None:
 @pytest.fixture(scope="module")
 def long_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("long") / "full.nc"
-    ds = sphkit.run(EXAMPLES / "dam_break.toml", output=out,
-                    overrides={"scene.dx": 0.02, "run.end_time": 1.0,
-                               "run.output_interval": 0.005, "run.progress": False})
-    return ds
+    return sphkit.run(EXAMPLES / "dam_break.toml", output=out, overrides=LONG_SET)
 
 
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGKILL])

@@ -272,17 +272,16 @@ def _copy_var(src: netCDF4.Variable, dst_group: netCDF4.Group,
         var[...] = src[...]
 
 
-def _copy_group(src: netCDF4.Group, dst: netCDF4.Group, sizes: dict[str, int],
-                keep_group=lambda name: True) -> None:
+def _copy_group(src: netCDF4.Group, dst: netCDF4.Group, sizes: dict[str, int]) -> None:
+    """Dimensions, variables (cut to ``sizes`` along the dims it names) and subgroups."""
     for name, dim in src.dimensions.items():
         dst.createDimension(name, None if dim.isunlimited() else len(dim))
     for var in src.variables.values():
         _copy_var(var, dst, sizes)
     for name, g in src.groups.items():
-        if keep_group(name):
-            sub = dst.createGroup(name)
-            sub.setncatts({a: g.getncattr(a) for a in g.ncattrs()})
-            _copy_group(g, sub, {})
+        sub = dst.createGroup(name)
+        sub.setncatts({a: g.getncattr(a) for a in g.ncattrs()})
+        _copy_group(g, sub, {})
 
 
 def copy_frames(plan: Continuation) -> None:
@@ -290,7 +289,6 @@ def copy_frames(plan: Continuation) -> None:
     records, health values and restart states, its attributes (the continuation's config,
     status 'running', the counters of what was copied, ``continued_from``)."""
     k = plan.frame
-    keep = {restart_state.frame_group_name(i) for i in range(k + 1)}
     dst_path = plan.write_path
     with netCDF4.Dataset(plan.source, "r") as src, \
             netCDF4.Dataset(dst_path, "w", format="NETCDF4") as dst:
@@ -301,11 +299,11 @@ def copy_frames(plan: Continuation) -> None:
         for name, g in src.groups.items():
             sub = dst.createGroup(name)
             sub.setncatts({a: g.getncattr(a) for a in g.ncattrs()})
+            sizes = {}
             if name == restart_state.GROUP:
-                _copy_group(g, sub, {}, keep_group=keep.__contains__)
+                sizes = {"frame": k + 1, "byte": restart_state.state_bytes(src, k + 1)}
                 sub.states_complete = k + 1
-            else:
-                _copy_group(g, sub, {})
+            _copy_group(g, sub, sizes)
         attrs = {a: src.getncattr(a) for a in src.ncattrs() if a not in _CLOSING_ATTRS}
         attrs.update(config=plan.config.to_json(), status="running",
                      continued_from=f"{plan.source.resolve()} at frame {k} (t = {plan.time!r} s)",

@@ -2,8 +2,8 @@
 frame, to equal the uninterrupted run bit for bit, and how it is kept in the output.
 
 Captured at every frame (``run.restart = "frames"``, the default) into the netCDF group
-``restart`` of the run file, one subgroup ``frame_NNNNNN`` per frame (NNNNNN the index on
-``time``), holding one subgroup per section:
+``restart`` of the run file, one archive per frame (:class:`RestartWriter`), holding by
+section:
 
 - ``particles``: every per-particle field of the ParticleSet in its current row order (the
   neighbour search permutes rows, so the row order is part of the state), float64 and
@@ -17,7 +17,7 @@ Captured at every frame (``run.restart = "frames"``, the default) into the netCD
 - ``run``: time (s), step count, the frame and probe schedules, the sum of the steps (s),
   the particle set's reordering count, the energy check's accumulated work (J/m).
 
-The health findings so far are a JSON attribute of the frame group. The group's attribute
+The health findings so far are JSON in the archive. The group's attribute
 ``states_complete`` counts the frames whose state was synced to disk (raised after the
 sync, as ``frames_complete`` is), so a kill in the middle of a state write is never read
 as a state. Values are stored losslessly (zlib, never a float32 conversion).
@@ -26,6 +26,7 @@ as a state. Values are stored losslessly (zlib, never a float32 conversion).
 from __future__ import annotations
 
 import dataclasses
+import io
 import json
 from typing import TYPE_CHECKING, Any
 
@@ -41,16 +42,9 @@ if TYPE_CHECKING:  # pragma: no cover
 
 GROUP = "restart"
 #: version of the layout above; a file of another version is refused on continuation
-FORMAT = 1
-#: arrays of at least this many elements are zlib-compressed (lossless)
-COMPRESS_FROM = 256
+FORMAT = 2
 
 State = dict[str, dict[str, Any]]
-
-
-def frame_group_name(index: int) -> str:
-    """The subgroup of the state at frame ``index`` (on ``time``)."""
-    return f"frame_{index:06d}"
 
 
 def capture(sim: Simulation, *, n_frame: int, dt_sum: float, probe_k: int,
@@ -124,99 +118,108 @@ def restore_health(health: HealthMonitor, state: State, findings: str) -> None:
 
 
 # -- the netCDF group ----------------------------------------------------------------------
-def _put(group: netCDF4.Group, name: str, value: Any) -> None:
-    """One value as a variable of ``group``, its Python type in attribute ``restart_type``."""
-    if value is None:
-        var = group.createVariable(name, "i1", ())
-        var.restart_type = "none"
-        return
-    if isinstance(value, bool | np.bool_):
-        var = group.createVariable(name, "i1", ())
-        var[...] = int(value)
-        var.restart_type = "bool"
-        return
-    if isinstance(value, int | np.integer):
-        var = group.createVariable(name, "i8", ())
-        var[...] = int(value)
-        var.restart_type = "int"
-        return
-    if isinstance(value, float | np.floating):
-        var = group.createVariable(name, "f8", ())
-        var[...] = float(value)
-        var.restart_type = "float"
-        return
-    arr = np.ascontiguousarray(value)
-    kind = "array"
-    if arr.dtype == np.bool_:
-        arr, kind = arr.astype(np.uint8), "bool_array"
-    if arr.dtype.kind not in "iuf":
-        raise TypeError(f"restart state {group.path}/{name}: cannot store a {arr.dtype} array")
-    dims = []
-    for axis, size in enumerate(arr.shape):
-        dim = f"{name}__{axis}"
-        group.createDimension(dim, size)
-        dims.append(dim)
-    big = arr.size >= COMPRESS_FROM
-    var = group.createVariable(name, arr.dtype, tuple(dims), zlib=big, complevel=1,
-                               shuffle=big)
-    var.restart_type = kind
-    if arr.size:
-        var[...] = arr
+def encode(state: State, findings: str) -> np.ndarray:
+    """One frame's state as bytes (uint8): an ``.npz`` archive (zlib, lossless) of every
+    array and number under ``section/name``, with a JSON entry ``__meta__`` giving each
+    value's Python type (None, bool, int, float, array) and the findings."""
+    arrays: dict[str, np.ndarray] = {}
+    types: dict[str, str] = {}
+    for section, values in state.items():
+        for name, value in values.items():
+            key = f"{section}/{name}"
+            if value is None:
+                types[key] = "none"
+                continue
+            if isinstance(value, bool | np.bool_):
+                types[key], value = "bool", np.array(bool(value))
+            elif isinstance(value, int | np.integer):
+                types[key], value = "int", np.array(int(value), dtype=np.int64)
+            elif isinstance(value, float | np.floating):
+                types[key], value = "float", np.array(float(value), dtype=np.float64)
+            else:
+                value = np.ascontiguousarray(value)
+                if value.dtype.kind not in "biuf":
+                    raise TypeError(f"restart state {key}: cannot store a {value.dtype} array")
+                types[key] = "array"
+            arrays[key] = value
+    meta = json.dumps({"types": types, "sections": list(state), "findings": findings})
+    arrays["__meta__"] = np.frombuffer(meta.encode(), dtype=np.uint8)
+    buf = io.BytesIO()
+    np.savez_compressed(buf, **arrays)
+    return np.frombuffer(buf.getvalue(), dtype=np.uint8)
 
 
-def _get(var: netCDF4.Variable) -> Any:
-    kind = var.restart_type
-    if kind == "none":
-        return None
-    var.set_auto_mask(False)
-    if kind == "bool":
-        return bool(var[...])
-    if kind == "int":
-        return int(var[...])
-    if kind == "float":
-        return float(var[...])
-    arr = np.array(var[...]) if var.size else np.zeros(var.shape, dtype=var.dtype)
-    return arr.astype(np.bool_) if kind == "bool_array" else arr
+def decode(blob: np.ndarray) -> tuple[State, str]:
+    """The state and findings JSON of :func:`encode` (no pickle is ever loaded)."""
+    with np.load(io.BytesIO(np.asarray(blob, dtype=np.uint8).tobytes()),
+                 allow_pickle=False) as npz:
+        meta = json.loads(bytes(npz["__meta__"]).decode())
+        state: State = {section: {} for section in meta["sections"]}
+        for key, kind in meta["types"].items():
+            section, name = key.split("/", 1)
+            if kind == "none":
+                value: Any = None
+            else:
+                arr = npz[key]
+                value = {"bool": lambda a: bool(a), "int": lambda a: int(a),
+                         "float": lambda a: float(a)}.get(kind, lambda a: a)(arr)
+            state[section][name] = value
+    return state, str(meta["findings"])
+
+
+#: bytes per chunk of the state archive variable
+CHUNK = 1 << 16
 
 
 class RestartWriter:
     """Appends the state of each frame to the group ``restart`` of an open run file (made
-    if absent); ``enabled`` False writes nothing."""
+    if absent): the archives of :func:`encode` end to end in the uint8 variable ``blob``
+    (dim ``byte``), where frame k's starts at ``offset[k]`` and is ``length[k]`` bytes long
+    (dim ``frame``). One append per frame and no new variable: HDF5 metadata stays small.
+    ``enabled`` False writes nothing."""
 
     def __init__(self, ds: netCDF4.Dataset, enabled: bool = True) -> None:
         self.ds = ds
-        self.enabled = enabled
         self.group = None
         if not enabled:
             return
         if GROUP in ds.groups:
             self.group = ds.groups[GROUP]
-        else:
-            self.group = ds.createGroup(GROUP)
-            self.group.restart_format = FORMAT
-            self.group.states_complete = 0
-            self.group.comment = ("state for sphkit run --continue (docs/continue.md); "
-                                  "not for analysis")
-            try:
-                import numba
+            return
+        g = self.group = ds.createGroup(GROUP)
+        g.restart_format = FORMAT
+        g.states_complete = 0
+        g.comment = "state for sphkit run --continue (docs/continue.md); not for analysis"
+        try:
+            import numba
 
-                self.group.numba_threads = int(numba.get_num_threads())
-            except ImportError:  # pragma: no cover - numba is a core dependency
-                pass
+            g.numba_threads = int(numba.get_num_threads())
+        except ImportError:  # pragma: no cover - numba is a core dependency
+            pass
+        g.createDimension("frame", None)
+        g.createDimension("byte", None)
+        for name in ("offset", "length"):
+            var = g.createVariable(name, "i8", ("frame",))
+            var.long_name = f"{name} of each frame's state archive in blob, bytes"
+        blob = g.createVariable("blob", "u1", ("byte",), chunksizes=(CHUNK,))
+        blob.long_name = "state archives (.npz) of the frames, end to end"
+        blob.set_var_chunk_cache(size=2 * CHUNK, nelems=7, preemption=1.0)
 
     def write(self, index: int, state: State, findings: str) -> None:
         """Write the state of frame ``index``, sync, then count it complete."""
-        if self.group is None:
+        g = self.group
+        if g is None:
             return
+        data = encode(state, findings)
         try:
-            fg = self.group.createGroup(frame_group_name(index))
-            fg.findings = findings
-            for section, values in state.items():
-                sg = fg.createGroup(section)
-                for name, value in values.items():
-                    _put(sg, name, value)
+            start = 0
+            if index > 0:
+                start = int(g["offset"][index - 1]) + int(g["length"][index - 1])
+            g["blob"][start:start + len(data)] = data
+            g["offset"][index] = start
+            g["length"][index] = len(data)
             self.ds.sync()
-            self.group.states_complete = index + 1
+            g.states_complete = index + 1
             self.ds.sync()
         except (OSError, RuntimeError) as exc:
             raise OutputWriteError(f"writing the restart state of frame {index} failed "
@@ -230,13 +233,22 @@ def states_complete(ds: netCDF4.Dataset) -> int | None:
     return int(getattr(ds.groups[GROUP], "states_complete", 0))
 
 
+def state_bytes(ds: netCDF4.Dataset, frames: int) -> int:
+    """Bytes of ``blob`` that hold the states of frames 0..frames-1."""
+    g = ds.groups[GROUP]
+    if frames == 0:
+        return 0
+    return int(g["offset"][frames - 1]) + int(g["length"][frames - 1])
+
+
 def read_state(ds: netCDF4.Dataset, index: int) -> tuple[State, str]:
-    """The state of frame ``index`` and its findings JSON (KeyError if absent)."""
-    fg = ds.groups[GROUP].groups[frame_group_name(index)]
-    state = {section: {name: _get(var) for name, var in sg.variables.items()}
-             for section, sg in fg.groups.items()}
-    return state, str(getattr(fg, "findings", "[]"))
+    """The state of frame ``index`` and its findings JSON."""
+    g = ds.groups[GROUP]
+    start, n = int(g["offset"][index]), int(g["length"][index])
+    blob = g["blob"]
+    blob.set_auto_mask(False)
+    return decode(np.asarray(blob[start:start + n]))
 
 
-__all__ = ["GROUP", "RestartWriter", "capture", "read_state", "restore", "restore_health",
-           "states_complete"]
+__all__ = ["GROUP", "RestartWriter", "capture", "decode", "encode", "read_state", "restore",
+           "restore_health", "state_bytes", "states_complete"]
