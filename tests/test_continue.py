@@ -315,3 +315,16 @@ def test_restartable_defaults_keep_nothing_and_bodies_keep_their_motion():
     other.restore_state(saved)
     assert np.array_equal(other.displacement, [0.1, -0.1])
     assert np.array_equal(other.velocity, [1.0, 2.0])
+
+
+def test_the_coarse_inverse_of_a_restored_hierarchy_is_the_builds_to_the_bit():
+    import scipy.sparse as sp
+
+    from sphkit.sph.solvers.amg import build_hierarchy, last_level_inverse
+
+    n = 40  # a 2D Laplacian with a diagonal shift: 1600 unknowns, several levels
+    t = sp.diags([-1.0, 2.1, -1.0], [-1, 0, 1], shape=(n, n))
+    a = sp.csr_matrix(sp.kron(sp.eye(n), t) + sp.kron(t, sp.eye(n)))
+    h = build_hierarchy(a.indptr, a.indices, a.data, a.diagonal())
+    assert h.levels >= 3 and h.coarse_inverse.shape[0] > 1
+    assert np.array_equal(last_level_inverse(h), h.coarse_inverse)

@@ -22,7 +22,7 @@ ROOT = Path(__file__).resolve().parents[2]
 PAGE = ROOT / "docs" / "continue.md"
 MARK = "<!-- restart-size -->"
 CASES = (("dam_break.toml", "WCSPH dam break"), ("dam_break_isph.toml", "ISPH dam break"))
-DX = 0.008  # m
+DX = 0.01  # m
 RUN = {"scene.dx": DX, "run.end_time": 0.1, "run.output_interval": 0.02,
        "run.progress": False}
 

@@ -28,6 +28,7 @@ from sphkit.sph.solvers.amg import (
     _remap,
     _unsigned,
     build_hierarchy,
+    last_level_inverse,
     reuse_hierarchy,
     solve_amg,
     vcycle,
@@ -147,9 +148,9 @@ class PressureSystem:
 
     # -- continuation ------------------------------------------------------------------------
     #: the kept hierarchy's arrays that :func:`reuse_hierarchy` reads (its finest level is
-    #: always the new matrix, so ``fine_*`` are not kept)
-    _KEPT = ("row_off", "ptr_off", "nnz_off", "indptr", "indices", "data", "dinv", "agg",
-             "coarse_inverse")
+    #: always the new matrix, so ``fine_*`` are not kept; the dense coarse inverse, up to
+    #: 150 x 150 float64, is computed again from the last level)
+    _KEPT = ("row_off", "ptr_off", "nnz_off", "indptr", "indices", "data", "dinv", "agg")
 
     def restart_state(self) -> dict:
         """What the next solves read of the multigrid reuse: the kept hierarchy (None if
@@ -171,8 +172,12 @@ class PressureSystem:
         self._base = None
         if state["has_base"]:
             empty = np.zeros(0, dtype=np.uint32)
-            self._base = Hierarchy(empty, empty, np.zeros(0),
-                                   **{k: state[f"base.{k}"] for k in self._KEPT})
+            base = Hierarchy(empty, empty, np.zeros(0), coarse_inverse=np.zeros((0, 0)),
+                             **{k: state[f"base.{k}"] for k in self._KEPT})
+            if base.levels >= 2:  # a one-level hierarchy is never reused
+                with _OneBlasThread():  # as the build computed it (inside solve)
+                    base.coarse_inverse = last_level_inverse(base)
+            self._base = base
 
     # -- assembly ----------------------------------------------------------------------------
     def assemble(self, rowpart, rowtype, col, pfix, src, pos, rho, m, kind, start, index, h,

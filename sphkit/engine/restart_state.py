@@ -33,12 +33,14 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from sphkit.api.errors import OutputWriteError
+from sphkit.engine.output import ROOM_MARGIN, _read_superblock, room_left
 
 if TYPE_CHECKING:  # pragma: no cover
     import netCDF4
 
     from sphkit.api.state import Simulation
     from sphkit.engine.health import HealthMonitor
+    from sphkit.engine.output import RunWriter
 
 GROUP = "restart"
 #: version of the layout above; a file of another version is refused on continuation
@@ -178,7 +180,12 @@ class RestartWriter:
     (dim ``frame``). One append per frame and no new variable: HDF5 metadata stays small.
     ``enabled`` False writes nothing."""
 
-    def __init__(self, ds: netCDF4.Dataset, enabled: bool = True) -> None:
+    def __init__(self, target: netCDF4.Dataset | RunWriter, enabled: bool = True) -> None:
+        """``target``: the run's :class:`RunWriter` (a failed write then marks it failed,
+        so its close writes nothing more, and a good one updates the superblock it
+        restores), or a bare open netCDF dataset."""
+        self.writer = target if hasattr(target, "ds") else None
+        ds = target.ds if self.writer is not None else target
         self.ds = ds
         self.group = None
         if not enabled:
@@ -211,6 +218,14 @@ class RestartWriter:
         if g is None:
             return
         data = encode(state, findings)
+        writer = self.writer
+        if writer is not None:
+            room, why = room_left(writer.path)
+            if room < 2 * len(data) + ROOM_MARGIN:
+                raise OutputWriteError(
+                    f"no room for the restart state of frame {index} ({len(data)} bytes) in "
+                    f"{str(writer.path)!r}: {why} leaves {int(room)}; the file keeps "
+                    f"{writer.frames} complete frames (the last without restart state)")
         try:
             start = 0
             if index > 0:
@@ -221,7 +236,11 @@ class RestartWriter:
             self.ds.sync()
             g.states_complete = index + 1
             self.ds.sync()
+            if writer is not None:
+                writer._superblock = _read_superblock(writer._fd)
         except (OSError, RuntimeError) as exc:
+            if writer is not None:
+                writer._failed = True
             raise OutputWriteError(f"writing the restart state of frame {index} failed "
                                    f"({exc})") from None
 

@@ -248,7 +248,7 @@ def _run_locked(sim: Simulation, output: Path, progress: bool | None, stop: Stop
     probe_dt = cfg.probe_interval or cfg.output_interval
     guard(sim)  # [run.limits], the time-step floor and the scheme's warnings, before any file
     writer = RunWriter(output, sim) if resume is None else resume.writer(sim)
-    restart = RestartWriter(writer.ds, enabled=cfg.restart == "frames")
+    restart = RestartWriter(writer, enabled=cfg.restart == "frames")
     scheme = sim.scheme
     status = "completed"
     wall0 = _time.perf_counter()

@@ -180,6 +180,31 @@ class Hierarchy:
         return [int(b - a) for a, b in zip(self.row_off[:-1], self.row_off[1:], strict=True)]
 
 
+def coarse_inverse(indptr: np.ndarray, indices: np.ndarray, data: np.ndarray, m: int
+                   ) -> np.ndarray:
+    """The dense inverse (pseudo-inverse if singular) of an m x m CSR matrix: the last
+    level's direct solve. The one place it is computed, so a hierarchy restored from its
+    coarse levels (a continued run) gets the very bits its build did."""
+    dense = np.zeros((m, m))
+    rows = np.repeat(np.arange(m), np.diff(indptr.astype(np.int64)))
+    np.add.at(dense, (rows, indices.astype(np.int64)), data)
+    try:
+        return np.linalg.inv(dense)
+    except np.linalg.LinAlgError:
+        return np.linalg.pinv(dense)
+
+
+def last_level_inverse(h: Hierarchy) -> np.ndarray:
+    """:func:`coarse_inverse` of the last level of ``h`` (it has at least two levels)."""
+    lv = h.levels - 1
+    m = int(h.row_off[lv + 1] - h.row_off[lv])
+    p0 = int(h.ptr_off[lv])
+    ptr = h.indptr[p0:p0 + m + 1]
+    n0 = int(h.nnz_off[lv])
+    nnz = int(ptr[-1])
+    return coarse_inverse(ptr, h.indices[n0:n0 + nnz], h.data[n0:n0 + nnz], m)
+
+
 def build_hierarchy(indptr: np.ndarray, indices: np.ndarray, data: np.ndarray,
                     diag: np.ndarray, coarsest: int = COARSEST,
                     max_levels: int = MAX_LEVELS) -> Hierarchy:
@@ -212,14 +237,7 @@ def build_hierarchy(indptr: np.ndarray, indices: np.ndarray, data: np.ndarray,
     dg_all = np.concatenate([lv[3] for lv in levels])
     dinv = _inverse_diagonal(dg_all)
     last = levels[-1]
-    m = sizes[-1]
-    dense = np.zeros((m, m))
-    rows = np.repeat(np.arange(m), np.diff(last[0].astype(np.int64)))
-    np.add.at(dense, (rows, last[1].astype(np.int64)), last[2])
-    try:
-        cinv = np.linalg.inv(dense)
-    except np.linalg.LinAlgError:
-        cinv = np.linalg.pinv(dense)
+    cinv = coarse_inverse(last[0], last[1], last[2], sizes[-1])
     agg = np.concatenate(aggs) if aggs else np.zeros(0, dtype=np.uint32)
     coarse = levels[1:] or [(np.zeros(0, np.uint32), np.zeros(0, np.uint32), np.zeros(0))]
     return Hierarchy(ptr, ind, val, row_off, ptr_off, nnz_off,
