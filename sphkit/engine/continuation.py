@@ -299,11 +299,15 @@ def copy_frames(plan: Continuation) -> None:
         for name, g in src.groups.items():
             sub = dst.createGroup(name)
             sub.setncatts({a: g.getncattr(a) for a in g.ncattrs()})
-            sizes = {}
             if name == restart_state.GROUP:
-                sizes = {"frame": k + 1, "byte": restart_state.state_bytes(src, k + 1)}
+                for i in range(k + 1):
+                    var = g[restart_state.frame_name(i)]
+                    var.set_auto_mask(False)
+                    sub.createDimension(var.name, var.size)
+                    sub.createVariable(var.name, "u1", (var.name,), contiguous=True)[:] = var[:]
                 sub.states_complete = k + 1
-            _copy_group(g, sub, sizes)
+            else:
+                _copy_group(g, sub, {})
         attrs = {a: src.getncattr(a) for a in src.ncattrs() if a not in _CLOSING_ATTRS}
         attrs.update(config=plan.config.to_json(), status="running",
                      continued_from=f"{plan.source.resolve()} at frame {k} (t = {plan.time!r} s)",

@@ -2,8 +2,8 @@
 frame, to equal the uninterrupted run bit for bit, and how it is kept in the output.
 
 Captured at every frame (``run.restart = "frames"``, the default) into the netCDF group
-``restart`` of the run file, one archive per frame (:class:`RestartWriter`), holding by
-section:
+``restart`` of the run file, one archive variable per frame (:class:`RestartWriter`),
+holding by section:
 
 - ``particles``: every per-particle field of the ParticleSet in its current row order (the
   neighbour search permutes rows, so the row order is part of the state), float64 and
@@ -44,7 +44,7 @@ if TYPE_CHECKING:  # pragma: no cover
 
 GROUP = "restart"
 #: version of the layout above; a file of another version is refused on continuation
-FORMAT = 2
+FORMAT = 3
 
 State = dict[str, dict[str, Any]]
 
@@ -169,16 +169,16 @@ def decode(blob: np.ndarray) -> tuple[State, str]:
     return state, str(meta["findings"])
 
 
-#: bytes per chunk of the state archive variable
-CHUNK = 1 << 16
+def frame_name(index: int) -> str:
+    """The variable of the state archive of frame ``index`` in the group ``restart``."""
+    return f"frame_{index:06d}"
 
 
 class RestartWriter:
     """Appends the state of each frame to the group ``restart`` of an open run file (made
-    if absent): the archives of :func:`encode` end to end in the uint8 variable ``blob``
-    (dim ``byte``), where frame k's starts at ``offset[k]`` and is ``length[k]`` bytes long
-    (dim ``frame``). One append per frame and no new variable: HDF5 metadata stays small.
-    ``enabled`` False writes nothing."""
+    if absent): the archive of :func:`encode` as one uint8 variable per frame,
+    ``frame_NNNNNN`` (NNNNNN the index on ``time``), stored contiguously and written once,
+    so that no later write rewrites it. ``enabled`` False writes nothing."""
 
     def __init__(self, target: netCDF4.Dataset | RunWriter, enabled: bool = True) -> None:
         """``target``: the run's :class:`RunWriter` (a failed write then marks it failed,
@@ -203,14 +203,6 @@ class RestartWriter:
             g.numba_threads = int(numba.get_num_threads())
         except ImportError:  # pragma: no cover - numba is a core dependency
             pass
-        g.createDimension("frame", None)
-        g.createDimension("byte", None)
-        for name in ("offset", "length"):
-            var = g.createVariable(name, "i8", ("frame",))
-            var.long_name = f"{name} of each frame's state archive in blob, bytes"
-        blob = g.createVariable("blob", "u1", ("byte",), chunksizes=(CHUNK,))
-        blob.long_name = "state archives (.npz) of the frames, end to end"
-        blob.set_var_chunk_cache(size=2 * CHUNK, nelems=7, preemption=1.0)
 
     def write(self, index: int, state: State, findings: str) -> None:
         """Write the state of frame ``index``, sync, then count it complete."""
@@ -223,26 +215,28 @@ class RestartWriter:
             room, why = room_left(writer.path)
             if room < 2 * len(data) + ROOM_MARGIN:
                 raise OutputWriteError(
-                    f"no room for the restart state of frame {index} ({len(data)} bytes) in "
+                    f"no room for frame {index}'s restart state ({len(data)} bytes) in "
                     f"{str(writer.path)!r}: {why} leaves {int(room)}; the file keeps "
-                    f"{writer.frames} complete frames (the last without restart state)")
+                    f"{writer._kept()} (the last without restart state)")
         try:
-            start = 0
-            if index > 0:
-                start = int(g["offset"][index - 1]) + int(g["length"][index - 1])
-            g["blob"][start:start + len(data)] = data
-            g["offset"][index] = start
-            g["length"][index] = len(data)
+            if writer is not None:  # a frame with its state has its health values on disk
+                writer._flush_health()
+            name = frame_name(index)
+            g.createDimension(name, len(data))
+            var = g.createVariable(name, "u1", (name,), contiguous=True)
+            var[:] = data
             self.ds.sync()
             g.states_complete = index + 1
             self.ds.sync()
             if writer is not None:
                 writer._superblock = _read_superblock(writer._fd)
         except (OSError, RuntimeError) as exc:
+            where, kept = "", ""
             if writer is not None:
                 writer._failed = True
-            raise OutputWriteError(f"writing the restart state of frame {index} failed "
-                                   f"({exc})") from None
+                where, kept = f" to {str(writer.path)!r}", f"; the file keeps {writer._kept()}"
+            raise OutputWriteError(f"writing the restart state of frame {index}{where} failed "
+                                   f"({exc}){kept}") from None
 
 
 def states_complete(ds: netCDF4.Dataset) -> int | None:
@@ -252,22 +246,12 @@ def states_complete(ds: netCDF4.Dataset) -> int | None:
     return int(getattr(ds.groups[GROUP], "states_complete", 0))
 
 
-def state_bytes(ds: netCDF4.Dataset, frames: int) -> int:
-    """Bytes of ``blob`` that hold the states of frames 0..frames-1."""
-    g = ds.groups[GROUP]
-    if frames == 0:
-        return 0
-    return int(g["offset"][frames - 1]) + int(g["length"][frames - 1])
-
-
 def read_state(ds: netCDF4.Dataset, index: int) -> tuple[State, str]:
     """The state of frame ``index`` and its findings JSON."""
-    g = ds.groups[GROUP]
-    start, n = int(g["offset"][index]), int(g["length"][index])
-    blob = g["blob"]
-    blob.set_auto_mask(False)
-    return decode(np.asarray(blob[start:start + n]))
+    var = ds.groups[GROUP][frame_name(index)]
+    var.set_auto_mask(False)
+    return decode(np.asarray(var[:]))
 
 
 __all__ = ["GROUP", "RestartWriter", "capture", "decode", "encode", "read_state", "restore",
-           "restore_health", "state_bytes", "states_complete"]
+           "restore_health", "states_complete"]
