@@ -70,6 +70,7 @@ nav:
       - Stability maps: stability.md
       - Health checks: health.md
       - Output: output.md
+      - Continuing a run: continue.md
       - Trust and bad input: trust.md
   - Schemes:
       - WCSPH: schemes/wcsph.md

@@ -154,6 +154,11 @@ class RunConfig(_Strict):
         False, description="time each section of the step (the scheme's stages, output, "
         "probes, health checks) and write the table to the run file's profile attribute "
         "(JSON); sphkit run --profile sets it and prints the table")
+    restart: Literal["frames", "off"] = Field(
+        "frames", description="restart state for sphkit run --continue: 'frames' saves, at "
+        "every frame, what a continued run needs to equal the uninterrupted one bit for bit "
+        "(group 'restart' of the output); 'off' saves none (a smaller file that cannot be "
+        "continued)")
     neighbor_skin: float | None = Field(
         None, ge=0.0, le=1.0,
         description="Verlet skin of the neighbour list as a fraction of the kernel support "
