@@ -10,7 +10,16 @@ layer on first use, so ``import sphkit.api`` does not pay for xarray, numba or n
 from __future__ import annotations
 
 import importlib
+import os
 from typing import Any
+
+# HDF5 (1.10 and later) locks every file it opens, and a file written under a lock cannot be
+# opened by a reader that uses the lock ("NetCDF: HDF error"). sphkit keeps one run per path
+# with its own lock file (sphkit.engine.output_policy), so its processes turn HDF5's lock off
+# before HDF5 loads (HDF5 reads the variable once, when it loads): a file sphkit writes then
+# opens in any reader, even one that locks (docs/output.md). HDF5_USE_FILE_LOCKING=TRUE in
+# the environment keeps HDF5's lock.
+os.environ.setdefault("HDF5_USE_FILE_LOCKING", "FALSE")
 
 from sphkit.api.errors import (
     ConfigError,

@@ -13,15 +13,17 @@ from sphkit.api.errors import RunInterruptedError, SphkitError
 def _cmd_run(args: argparse.Namespace) -> int:
     from sphkit.engine.assembly import assemble
     from sphkit.engine.config import load_config
+    from sphkit.engine.runlog import tap_warnings
     from sphkit.engine.runner import check_run_output, default_output, run_simulation
 
-    cfg = load_config(args.config, overrides=args.set or None)
-    out = args.output or default_output(cfg)
-    overwrite = True if args.overwrite else None
-    check_run_output(cfg, out, overwrite)  # before compiling anything
-    sim = assemble(cfg)
+    with tap_warnings() as early:  # shown as usual, and copied into the run's log
+        cfg = load_config(args.config, overrides=args.set or None)
+        out = args.output or default_output(cfg)
+        overwrite = True if args.overwrite else None
+        check_run_output(cfg, out, overwrite)  # before compiling anything
+        sim = assemble(cfg)
     path = run_simulation(sim, out, progress=False if args.no_progress else None,
-                          overwrite=overwrite)
+                          overwrite=overwrite, early_warnings=early)
     print(f"wrote {path} ({sim.step} steps to t = {sim.t:.6g} s, "
           f"{len(sim.particles)} particles)")
     return 0
@@ -265,8 +267,24 @@ def _cmd_stability(args: argparse.Namespace) -> int:
     return 0
 
 
+def _version_line() -> str:
+    """``sphkit X (python Y, numba Z, netCDF4 W with HDF5 V)``, without importing numba or
+    netCDF4 (their versions come from the installed distributions)."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    def v(dist: str) -> str:
+        try:
+            return version(dist)
+        except PackageNotFoundError:
+            return "not installed"
+
+    return (f"sphkit {v('sphkit')} (python {sys.version.split()[0]}, numpy {v('numpy')}, "
+            f"numba {v('numba')}, xarray {v('xarray')}, netCDF4 {v('netCDF4')})")
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="sphkit", description=__doc__)
+    p.add_argument("--version", action="version", version=_version_line())
     sub = p.add_subparsers(dest="command", required=True)
     r = sub.add_parser("run", help="run a simulation config to a netCDF file")
     r.add_argument("config")

@@ -8,22 +8,9 @@ from pydantic import Field, model_validator
 
 from sphkit.api.errors import ConfigError
 from sphkit.api.plugins import Options
+from sphkit.scenes.lattice import whole_spacings
 from sphkit.scenes.probes import KineticEnergy, MaxSpeed
 from sphkit_plugins.scenes._probes import VelocityProfile
-
-#: relative tolerance for "a length is a whole number of particle spacings"
-_WHOLE = 1e-6
-
-
-def whole_spacings(length: float, dx: float, what: str) -> int:
-    """``length / dx`` as an int, or ValueError naming ``what`` if it is not a whole number."""
-    n = length / dx
-    k = int(round(n))
-    if k < 1 or abs(n - k) > _WHOLE * max(1.0, n):
-        raise ValueError(f"{what} = {length!r} m is not a whole number of particle spacings "
-                         f"dx = {dx!r} m ({n:.6g} spacings); choose dx = {what} / N, e.g. "
-                         f"dx = {length / max(k, 1)!r}")
-    return k
 
 
 def periodic_length(length: float | None, dx: float, wall_layers: int) -> tuple[float, int]:
@@ -32,7 +19,7 @@ def periodic_length(length: float | None, dx: float, wall_layers: int) -> tuple[
     if length is None:
         cols = 4 * wall_layers + 4
         return cols * dx, cols
-    return length, whole_spacings(length, dx, "length")
+    return length, whole_spacings(length, dx, "length", strict=True)
 
 
 def velocity_scale(given: float | None, speed: float, scene: str) -> float:
@@ -69,12 +56,12 @@ class ChannelOptions(Options):
 
     @model_validator(mode="after")
     def _fits(self):
-        rows = whole_spacings(self.width, self.dx, "width")
+        rows = whole_spacings(self.width, self.dx, "width", strict=True)
         if rows < 4:
             raise ValueError(f"dx = {self.dx} m leaves {rows} particle rows across "
                              f"width = {self.width} m; at least 4 are needed")
         if self.length is not None:
-            whole_spacings(self.length, self.dx, "length")
+            whole_spacings(self.length, self.dx, "length", strict=True)
         return self
 
 

@@ -5,7 +5,7 @@ import math
 from pydantic import Field, model_validator
 
 from sphkit.api.plugins import Block, Options, Scene, SceneContext, SceneSetup
-from sphkit.scenes.lattice import box_walls, lattice
+from sphkit.scenes.lattice import box_walls, lattice, whole_spacings
 from sphkit.scenes.probes import ColumnHeight, FrontPosition, KineticEnergy
 
 
@@ -28,6 +28,8 @@ class DamBreakOptions(Options):
         if min(self.column_width, self.column_height) < 4 * self.dx:
             raise ValueError(f"dx = {self.dx} m leaves fewer than 4 particles across the column "
                              f"({self.column_width} x {self.column_height} m)")
+        for what in ("column_width", "column_height", "tank_length", "tank_height"):
+            whole_spacings(getattr(self, what), self.dx, what)  # LatticeRoundingWarning
         return self
 
 

@@ -14,6 +14,7 @@ from sphkit.scenes.lattice import (
     fill_polygon,
     lattice,
     remove_overlaps,
+    whole_spacings,
 )
 from sphkit.scenes.probes import FrontPosition, KineticEnergy
 
@@ -79,6 +80,11 @@ class GeometryOptions(Options):
         for i, f in enumerate(self.fluids):
             if not f.material:
                 raise ValueError(f"fluids[{i}] needs material = <name of a [[materials]] table>")
+        for group in ("fluids", "walls"):  # a rectangle or box spans whole spacings
+            for i, s in enumerate(getattr(self, group)):
+                if isinstance(s, Rectangle | Box):
+                    whole_spacings(s.x1 - s.x0, self.dx, f"{group}[{i}].x1 - x0")
+                    whole_spacings(s.y1 - s.y0, self.dx, f"{group}[{i}].y1 - y0")
         return self
 
 

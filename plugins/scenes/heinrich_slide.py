@@ -6,7 +6,7 @@ import numpy as np
 from pydantic import Field, model_validator
 
 from sphkit.api.plugins import Block, Options, Scene, SceneContext, SceneSetup
-from sphkit.scenes.lattice import fill_polygon, remove_overlaps
+from sphkit.scenes.lattice import fill_polygon, remove_overlaps, whole_spacings
 from sphkit.scenes.probes import KineticEnergy, SurfaceElevation
 from sphkit_plugins.scenes._slope import layout, triangle_on_slope
 
@@ -32,6 +32,8 @@ class HeinrichOptions(Options):
         if self.submergence + self.leg * math.tan(math.radians(self.angle)) >= self.depth:
             raise ValueError("the prism does not fit under water: submergence + leg height "
                              f"must be below depth = {self.depth} m")
+        for what in ("depth", "length"):  # the still level and the far wall
+            whole_spacings(getattr(self, what), self.dx, what)  # LatticeRoundingWarning
         return self
 
 

@@ -6,7 +6,7 @@ import numpy as np
 from pydantic import Field, model_validator
 
 from sphkit.api.plugins import Block, Options, Scene, SceneContext, SceneSetup
-from sphkit.scenes.lattice import box_walls, lattice
+from sphkit.scenes.lattice import box_walls, lattice, whole_spacings
 from sphkit.scenes.probes import KineticEnergy, MaxSpeed, PressurePoints
 
 
@@ -28,6 +28,11 @@ class TankOptions(Options):
                              f"{self.depth} m")
         if min(self.width, self.depth) < 4 * self.dx:
             raise ValueError(f"dx = {self.dx} m leaves fewer than 4 particles across the tank")
+        for what in ("width", "depth", "tank_height"):
+            if getattr(self, what) is not None:
+                whole_spacings(getattr(self, what), self.dx, what)  # LatticeRoundingWarning
+        if self.tank_height is None:
+            whole_spacings(1.2 * self.depth, self.dx, "tank_height (default 1.2 x depth)")
         return self
 
 

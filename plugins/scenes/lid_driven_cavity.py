@@ -23,7 +23,7 @@ from sphkit.api.errors import ConfigError
 from sphkit.api.particles import FLUID
 from sphkit.api.plugins import Block, Options, Scene, SceneContext, SceneSetup
 from sphkit.api.probes import Probe
-from sphkit.scenes.lattice import box_walls, lattice
+from sphkit.scenes.lattice import box_walls, lattice, whole_spacings
 from sphkit.scenes.probes import KineticEnergy, MaxSpeed
 
 #: Reynolds numbers tabulated by Ghia et al. (1982)
@@ -104,9 +104,8 @@ class CavityOptions(Options):
         if n < 8:
             raise ValueError(f"dx = {self.dx} m leaves {n:.3g} < 8 particles across the "
                              f"cavity (length = {self.length} m)")
-        if abs(n - round(n)) > 1e-6 * n:
-            raise ValueError(f"length / dx = {n:.6g}: the cavity side must be a whole number "
-                             "of spacings")
+        # the lid and the walls sit on the lattice: the side must be whole
+        whole_spacings(self.length, self.dx, "length", strict=True)
         return self
 
 

@@ -4,7 +4,7 @@ import numpy as np
 from pydantic import Field, model_validator
 
 from sphkit.api.plugins import Block, Options, Scene, SceneContext, SceneSetup
-from sphkit.scenes.lattice import distance_to_polygon, inside_polygon
+from sphkit.scenes.lattice import distance_to_polygon, inside_polygon, whole_spacings
 from sphkit.scenes.probes import FrontPosition, KineticEnergy, SurfaceElevation
 from sphkit_plugins.scenes._slope import layout, triangle_on_slope
 
@@ -31,6 +31,8 @@ class RzadkiewiczOptions(Options):
                              f"{run:.3g} m (depth / tan(angle)) to leave a flat bed")
         if self.leg * math.tan(math.radians(self.angle)) >= self.depth:
             raise ValueError(f"leg = {self.leg} m: the sand triangle is taller than the depth")
+        for what in ("depth", "length"):  # the still level and the far wall
+            whole_spacings(getattr(self, what), self.dx, what)  # LatticeRoundingWarning
         return self
 
 

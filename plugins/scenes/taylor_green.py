@@ -3,11 +3,11 @@
 import math
 
 import numpy as np
-from pydantic import Field
+from pydantic import Field, model_validator
 
 from sphkit.api.errors import ConfigError
 from sphkit.api.plugins import Block, Options, Scene, SceneContext, SceneSetup
-from sphkit.scenes.lattice import lattice
+from sphkit.scenes.lattice import lattice, whole_spacings
 from sphkit.scenes.probes import KineticEnergy, MaxSpeed
 
 
@@ -19,6 +19,12 @@ class TaylorGreenOptions(Options):
     perturbation: float = Field(0.0, ge=0, le=0.2,
                                 description="random initial displacement, fraction of dx")
     seed: int = Field(0, description="random seed of the perturbation")
+
+    @model_validator(mode="after")
+    def _periodic(self):
+        # periodic in x and y: a side the lattice cannot close leaves a gap at the seam
+        whole_spacings(self.length, self.dx, "length", strict=True)
+        return self
 
 
 class TaylorGreen(Scene):

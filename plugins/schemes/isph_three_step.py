@@ -209,6 +209,10 @@ class ISPHThreeStep(Scheme):
     # keeps one build per step with 9% fewer pairs in every loop than wcsph's 0.1 (0.02: 14%
     # fewer, but 30% more builds while the dam-break foot accelerates at ~25 g).
     neighbor_skin = 0.05
+    diagnostic_units = {"dt": "s", "density_error": "1", "free_surface_particles": "1",
+                        **{f"ppe_{k}": "1" for k in ("iterations", "iterations_mean",
+                                                     "iterations_max", "residual",
+                                                     "residual_max", "unconverged")}}
 
     @classmethod
     def stages(cls, options: ISPHOptions, needs: Needs) -> list[Stage]:

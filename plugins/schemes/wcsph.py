@@ -127,6 +127,7 @@ class WCSPH(Scheme):
     citation = "Monaghan (1994), J. Comput. Phys. 110:399-406; Morris et al. (1997)"
     Options = WCSPHOptions
     supports_bodies = True
+    diagnostic_units = {"density_error": "1", "sound_speed": "m s-1"}
 
     @classmethod
     def _terms(cls, options: WCSPHOptions, needs: Needs) -> tuple[str, ...]:

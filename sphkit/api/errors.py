@@ -47,6 +47,14 @@ class OutputWriteError(SphkitError):
     completed before the failure."""
 
 
+class LatticeRoundingWarning(UserWarning):
+    """A scene length is not a whole number of particle spacings dx: the lattice lays the
+    nearest whole number of spacings, so the geometry built differs from the one asked (the
+    message names the option, the length built and the nearest valid values). Make it an
+    error with ``-W error::sphkit.api.errors.LatticeRoundingWarning`` or
+    ``warnings.simplefilter("error", LatticeRoundingWarning)``."""
+
+
 class RunInterruptedError(SphkitError):
     """A run was ended by SIGINT or SIGTERM at a frame boundary.
 

@@ -234,6 +234,10 @@ class Scheme(Plugin):
     #: Verlet skin of the neighbour list as a fraction of the kernel support, used unless
     #: the config sets run.neighbor_skin: the trade between pairs per loop and rebuilds
     neighbor_skin: ClassVar[float] = 0.1
+    #: UDUNITS units of the scalars of :meth:`diagnostics` and :meth:`step_diagnostics`,
+    #: ``{name: units}`` (e.g. ``{"dt": "s", "ppe_iterations": "1"}``), written as each
+    #: output variable's ``units``; a name missing here is written with units "1"
+    diagnostic_units: ClassVar[dict[str, str]] = {}
 
     def __init__(self, options: Options, sim: Simulation) -> None:
         self.options = options

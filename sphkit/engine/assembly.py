@@ -289,6 +289,17 @@ def plan(config: Config, registry: Registry | None = None, limits: bool = True) 
                 requirements=requirements(config, needs), limits=assessment)
 
 
+def plan_of(sim: Simulation) -> Plan:
+    """The plan of an assembled simulation (what :func:`plan` prints without limits),
+    from its own scene and needs: nothing is built again."""
+    config, needs = sim.config, sim.needs
+    counts = {name: 0 for name in KIND_NAMES}
+    for b in sim.setup.blocks:
+        counts[b.kind] += len(b.pos)
+    return Plan(config, needs, list(sim.scheme.pipeline), fields_of(config, needs), counts,
+                h=sim.h, dx=sim.dx, requirements=requirements(config, needs))
+
+
 def _particles_from_blocks(config: Config, setup: SceneSetup) -> tuple[ParticleSet, dict]:
     names = config.material_names
     rho0 = np.array([m.density for m in config.materials])

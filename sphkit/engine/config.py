@@ -149,6 +149,14 @@ class RunConfig(_Strict):
     overwrite: bool = Field(
         False, description="write over an existing sphkit run file at the output path (never "
         "over the config itself or a file sphkit did not write)")
+    output_precision: Literal["float64", "float32"] = Field(
+        "float64", description="floating type of the per-particle fields in the file (x, y, "
+        "u, v, p, rho, mu, shear_rate): float32 halves them and keeps 7 significant digits; "
+        "time, mass, probes and diagnostics stay float64")
+    output_compression: int = Field(
+        1, ge=0, le=9, description="zlib (deflate) level of the per-particle fields, with "
+        "the shuffle filter (0: uncompressed; docs/output.md has the measured sizes and "
+        "write times)")
     progress: bool = Field(True, description="show a progress bar")
     neighbor_skin: float | None = Field(
         None, ge=0.0, le=1.0,

@@ -16,6 +16,12 @@ and :func:`complete_part` (used by ``open_run`` and the study merge) presents on
 frames. Before each frame the writer checks there is room for it (the file-size limit of
 the process and the free space of the disk) and stops with OutputWriteError if not.
 
+Encoding: the per-particle fields are chunked a frame per chunk and compressed with zlib
+(deflate, level ``run.output_compression``, default 1) after the shuffle filter, as
+``run.output_precision`` (float64, or float32); time, mass, probes and diagnostics are
+float64. Metadata follow CF 1.11 (:data:`TIME_UNITS`, :data:`FEATURE_TYPE`): UDUNITS units
+on every numeric variable ("1" for a dimensionless one).
+
 Memory: each variable's HDF5 chunk cache is sized to one chunk (a frame of a per-particle
 field), so the resident memory of a long run stays flat instead of growing with netCDF's
 default per-variable cache.
@@ -51,6 +57,78 @@ FRAME_VARS = {
     "mu": ("mu", None, "Pa s", "apparent dynamic viscosity"),
     "shear_rate": ("shear_rate", None, "s-1", "shear rate sqrt(2 D:D)"),
 }
+
+
+#: CF version of the metadata, and the discrete-sampling-geometry type of a run: each
+#: particle is a trajectory (cf_role trajectory_id on ``particle``) sampled at the frames
+CONVENTIONS = "CF-1.11"
+FEATURE_TYPE = "trajectory"
+
+#: units of every time variable (``time``, ``probe_time``, ``step_time``): seconds of
+#: simulated time from t = 0 at the start of the run. Not a CF calendar time: CF 1.11
+#: section 4.4 gives a time coordinate (standard_name "time" or axis "T") units "<unit>
+#: since <datetime>" in a calendar, and a simulation has no date; calendar "none" makes
+#: xarray refuse to open the file and a nominal date turns the seconds into dates of year
+#: 1 (docs/output.md). So the time variables are plain coordinates in "s" (valid UDUNITS)
+#: without standard_name or axis, and the run's wall-clock start is the global attribute
+#: ``time_coverage_start``.
+TIME_UNITS = "s"
+
+#: zlib levels accepted by ``run.output_compression`` (0: no compression)
+COMPRESSION_LEVELS = range(10)
+
+
+def time_attrs(var: netCDF4.Variable, long_name: str) -> None:
+    """Attributes of a simulated-time variable (:data:`TIME_UNITS`: s from t = 0)."""
+    var.units, var.long_name = TIME_UNITS, long_name
+    var.comment = ("simulated time, s from t = 0 at the start of the run (not a calendar "
+                   "time; the run's wall-clock start is the global time_coverage_start)")
+
+
+def particle_encoding(precision: str, level: int) -> dict:
+    """netCDF4 ``createVariable`` arguments of a per-particle field: its type (``precision``
+    "float64" or "float32") and zlib ``level`` 0-9 with the shuffle filter (0: none)."""
+    dtype = {"float64": "f8", "float32": "f4"}[precision]
+    if level not in COMPRESSION_LEVELS:
+        raise ValueError(f"zlib level {level!r}: must be an integer 0-9")
+    if level == 0:
+        return {"datatype": dtype}
+    return {"datatype": dtype, "compression": "zlib", "complevel": int(level), "shuffle": True}
+
+
+def hdf5_locks(path: str | Path) -> bool:
+    """Whether a process holds an exclusive lock on ``path`` (HDF5's file lock, taken when
+    it opens a file for writing with locking on): probed with a non-blocking shared
+    ``flock`` on a new descriptor, released at once. False where ``flock`` is missing."""
+    try:
+        import fcntl
+    except ImportError:  # pragma: no cover - not POSIX
+        return False
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
+        fcntl.flock(fd, fcntl.LOCK_UN)
+        return False
+    except BlockingIOError:
+        return True
+    except OSError:
+        return False
+    finally:
+        os.close(fd)
+
+
+def _warn_if_locked(path: Path) -> None:
+    """Warn that readers cannot open ``path`` while it is written, if HDF5 locks it (HDF5
+    was loaded before sphkit turned its lock off: see :mod:`sphkit`)."""
+    if hdf5_locks(path):
+        import warnings
+
+        warnings.warn(
+            f"HDF5 locks {str(path)!r} while this run writes it, so a reader cannot open it "
+            "before the run ends unless the reader sets HDF5_USE_FILE_LOCKING=FALSE: netCDF4 "
+            "or h5py was imported before sphkit, or HDF5_USE_FILE_LOCKING=TRUE is set "
+            "(import sphkit first, or set HDF5_USE_FILE_LOCKING=FALSE before Python starts)",
+            RuntimeWarning, stacklevel=3)
 
 
 def _version(dist: str) -> str:
@@ -177,6 +255,7 @@ class RunWriter:
                                    ) from None
         self.ds = ds
         self._fd = os.open(self.path, os.O_RDONLY)  # to read the superblock after each frame
+        _warn_if_locked(self.path)
         self._counted: dict[str, int] = {}
         ps = sim.particles
         n = len(ps)
@@ -184,9 +263,9 @@ class RunWriter:
         ds.createDimension("particle", n)
         ds.createDimension("probe_time", None)
         t = ds.createVariable("time", "f8", ("time",))
-        t.units, t.long_name, t.standard_name = "s", "simulated time", "time"
+        time_attrs(t, "simulated time since the start of the run")
         pid = ds.createVariable("particle", "i8", ("particle",))
-        pid.long_name = "particle id"
+        pid.long_name, pid.units, pid.cf_role = "particle id", "1", "trajectory_id"
         pid[:] = np.arange(n)
         for name in ("kind", "material"):
             var = ds.createVariable(name, str, ("particle",))
@@ -195,14 +274,17 @@ class RunWriter:
         mass.units, mass.long_name = "kg m-1", "particle mass per unit width (constant)"
         mass[:] = ps.in_id_order("m")
         self.frame_vars = [k for k, (field, _, _, _) in FRAME_VARS.items() if ps.has(field)]
+        enc = particle_encoding(sim.config.run.output_precision,
+                                sim.config.run.output_compression)
         for k in self.frame_vars:
             _, _, units, long = FRAME_VARS[k]
-            var = ds.createVariable(k, "f8", ("time", "particle"), chunksizes=(1, n))
+            var = ds.createVariable(k, dimensions=("time", "particle"), chunksizes=(1, n),
+                                    **enc)
             _size_chunk_cache(var)
             var.units, var.long_name = units, long
             var.coordinates = "kind material"
         pt = ds.createVariable("probe_time", "f8", ("probe_time",))
-        pt.units, pt.long_name = "s", "time of probe samples"
+        time_attrs(pt, "simulated time of the probe samples")
         self.probes = sim.setup.probes
         for pr in self.probes:
             dims: tuple[str, ...] = ("probe_time",)
@@ -214,12 +296,13 @@ class RunWriter:
                 if pts.ndim == 1:
                     c = ds.createVariable(f"{pr.name}_x", "f8", (dim,))
                     c[:] = pts
-                    c.units = pr.point_units
+                    c.units, c.long_name = pr.point_units, f"x of the points of {pr.name}"
                 else:
                     for ax, label in enumerate("xy"):
                         c = ds.createVariable(f"{pr.name}_{label}", "f8", (dim,))
                         c[:] = pts[:, ax]
                         c.units = pr.point_units
+                        c.long_name = f"{label} of the points of {pr.name}"
             var = ds.createVariable(pr.name, "f8", dims, fill_value=np.nan)
             _size_chunk_cache(var)
             var.units, var.long_name = pr.units, pr.long_name
@@ -231,7 +314,10 @@ class RunWriter:
         self._health_written = _time.perf_counter()
         self._steps: list[tuple[float, dict[str, float]]] = []
         cfg = sim.config
-        ds.Conventions = "CF-1.8"
+        ds.Conventions = CONVENTIONS
+        ds.featureType = FEATURE_TYPE
+        ds.source = f"sphkit {_version('sphkit')}"
+        ds.time_coverage_start = _time.strftime("%Y-%m-%dT%H:%M:%SZ", _time.gmtime())
         ds.title = f"sphkit run of scene {cfg.scene.name} with scheme {cfg.scheme.name}"
         ds.config = cfg.to_json()
         ds.sphkit_version = _version("sphkit")
@@ -245,7 +331,10 @@ class RunWriter:
         for var in (t, pt):
             _size_chunk_cache(var)
         ds.sync()
-        self._frame_bytes = 8 * n * len(self.frame_vars) + 4096
+        # compression only shrinks a frame (zlib adds at most ~0.1 % to data it cannot
+        # shrink), so the uncompressed size bounds it
+        itemsize = np.dtype(enc["datatype"]).itemsize
+        self._frame_bytes = itemsize * n * len(self.frame_vars) + 4096
 
     def define_health(self, variables: list[Variable]) -> None:
         """Create the per-frame variables of the health checks (on ``time``)."""
@@ -321,6 +410,7 @@ class RunWriter:
                 var = ds.createVariable(d, "f8", ("time",), fill_value=np.nan)
                 _size_chunk_cache(var)
                 var.long_name = f"scheme diagnostic {d}"
+                var.units = self._diagnostic_units(d)
         for d in self.diag_names:
             ds[d][k] = diagnostics.get(d, np.nan)
         if health:
@@ -332,6 +422,11 @@ class RunWriter:
             if _time.perf_counter() - self._health_written >= HEALTH_FLUSH_SECONDS:
                 self._flush_health()
         self._flush_steps()
+
+    def _diagnostic_units(self, name: str) -> str:
+        """UDUNITS units of scheme diagnostic ``name`` (the scheme's ``diagnostic_units``;
+        "1" where it declares none)."""
+        return str(getattr(self.sim.scheme, "diagnostic_units", {}).get(name, "1"))
 
     def _flush_health(self) -> None:
         """Write the buffered health values, one slice per variable (a scalar write into
@@ -363,11 +458,12 @@ class RunWriter:
             ds.createDimension("step", None)
             st = ds.createVariable("step_time", "f8", ("step",))
             _size_chunk_cache(st)
-            st.units, st.long_name = "s", "simulated time at the end of each step"
+            time_attrs(st, "simulated time at the end of each step")
             for d in self.step_names:
                 var = ds.createVariable(f"step_{d}", "f8", ("step",), fill_value=np.nan)
                 _size_chunk_cache(var)
                 var.long_name = f"scheme diagnostic {d} of every step"
+                var.units = self._diagnostic_units(d)
                 var.coordinates = "step_time"
         k = len(ds.dimensions["step"])
         m = len(self._steps)

@@ -18,7 +18,7 @@ from sphkit.api.errors import (
 )
 from sphkit.api.particles import FLUID
 from sphkit.api.state import Simulation
-from sphkit.engine.assembly import assemble
+from sphkit.engine.assembly import assemble, plan_of
 from sphkit.engine.config import Config
 from sphkit.engine.health import HealthMonitor
 from sphkit.engine.interrupts import StopFlag
@@ -26,6 +26,7 @@ from sphkit.engine.limits import guard
 from sphkit.engine.output import RunWriter, complete_part
 from sphkit.engine.output_policy import OutputLock, check_output, lock_path
 from sphkit.engine.registry import Registry
+from sphkit.engine.runlog import CompileNotice, RunLog, tap_warnings
 from sphkit.sph.jit import jit
 
 CHECKED = (("pos", "position"), ("vel", "velocity"), ("rho", "density"), ("p", "pressure"))
@@ -144,6 +145,13 @@ class _Progress:
                                  refresh=False)
         self.bar.refresh()
 
+    def write(self, text: str) -> None:
+        """A line on stderr above the bar (or alone, without a bar)."""
+        if self.bar is not None:
+            self.bar.write(text, file=sys.stderr)
+        else:
+            print(text, file=sys.stderr, flush=True)
+
     def close(self, t: float, step: int) -> None:
         if self.bar is not None:
             self._shown = 0.0
@@ -209,7 +217,8 @@ class _ProbeSchedule:
 
 
 def run_simulation(sim: Simulation, output: str | Path, progress: bool | None = None,
-                   overwrite: bool | None = None) -> Path:
+                   overwrite: bool | None = None, early_warnings: list[str] | None = None
+                   ) -> Path:
     """Step ``sim`` to ``run.end_time``, writing frames and probes to ``output``.
 
     The schedule: frames land on multiples of ``run.output_interval`` (only the step that
@@ -222,17 +231,39 @@ def run_simulation(sim: Simulation, output: str | Path, progress: bool | None = 
     end the run after the step in progress (RunInterruptedError, status ``interrupted at t = ...
     s (SIGINT)``); a failed write ends it with OutputWriteError, the file keeping its complete
     frames.
+
+    A log beside the output (:mod:`sphkit.engine.runlog`, ``RUN.log``) records the command,
+    config, versions, plan, ``early_warnings`` (those shown while the config was loaded and
+    assembled) and every warning of the run, the health messages, the compilation time and
+    the final status. With a progress bar, a first run says when numba starts compiling
+    and how long it took.
     """
     lock = OutputLock(output).acquire()
     try:
         check_run_output(sim.config, output, overwrite)
-        with StopFlag() as stop:
-            return _run_locked(sim, Path(output), progress, stop)
+        log = RunLog(output)
+        status = ["failed"]
+        show = sim.config.run.progress if progress is None else progress
+        notice = CompileNotice()
+        try:
+            with StopFlag() as stop, tap_warnings(log=log), notice:
+                log.start(sim.config, output, str(plan_of(sim)), early_warnings)
+                return _run_locked(sim, Path(output), show, stop, log, notice, status)
+        except BaseException as exc:
+            if status[0] == "failed":
+                status[0] = f"failed: {type(exc).__name__}: {exc}"
+            raise
+        finally:
+            log.line(notice.summary())
+            log.close(status[0])
     finally:
         lock.release()
 
 
-def _run_locked(sim: Simulation, output: Path, progress: bool | None, stop: StopFlag) -> Path:
+def _run_locked(sim: Simulation, output: Path, progress: bool, stop: StopFlag, log: RunLog,
+                notice: CompileNotice, final: list[str]) -> Path:
+    """The time loop of :func:`run_simulation`; ``final[0]`` is set to the status the file
+    records."""
     cfg = sim.config.run
     end = cfg.end_time
     eps = 1e-9 * end
@@ -240,10 +271,17 @@ def _run_locked(sim: Simulation, output: Path, progress: bool | None, stop: Stop
     probe_dt = cfg.probe_interval or cfg.output_interval
     guard(sim)  # [run.limits], the time-step floor and the scheme's warnings, before any file
     writer = RunWriter(output, sim)
+
+    def close(status: str, **attrs: float | int | str | bool) -> None:
+        final[0] = status
+        writer.close(status, **attrs)
+
     scheme = sim.scheme
     status = "completed"
     wall0 = _time.perf_counter()
-    bar = _Progress(cfg.progress if progress is None else progress, end)
+    bar = _Progress(progress, end)
+    if progress:
+        notice.say = bar.write
     health: HealthMonitor | None = None
     try:
         scheme.initialise()
@@ -281,6 +319,8 @@ def _run_locked(sim: Simulation, output: Path, progress: bool | None, stop: Stop
             scheme.step(dt)
             sim.t = t_new
             sim.step += 1
+            if sim.step == 1:
+                notice.report()  # most loops compile in the first force evaluation and step
             dt_sum += dt
             writer.add_step(sim.t, scheme.step_diagnostics())
             check_state(sim, limit)
@@ -295,23 +335,23 @@ def _run_locked(sim: Simulation, output: Path, progress: bool | None, stop: Stop
                 n_frame = int(np.floor(sim.t / frame_dt + 1e-6)) + 1
             bar.update(sim.t, sim.step)
     except InstabilityError as exc:
-        writer.close(f"unstable: {exc}", steps=sim.step)
+        close(f"unstable: {exc}", steps=sim.step)
         bar.close(sim.t, sim.step)
         raise
     except OutputWriteError as exc:
         bar.close(sim.t, sim.step)
-        writer.close(f"aborted: {exc}", complete=False, steps=sim.step)
+        close(f"aborted: {exc}", complete=False, steps=sim.step)
         raise
     except BaseException as exc:
         bar.close(sim.t, sim.step)
-        writer.close(f"aborted: {type(exc).__name__}: {exc}", complete=False, steps=sim.step)
+        close(f"aborted: {type(exc).__name__}: {exc}", complete=False, steps=sim.step)
         raise
     if interrupted:
         bar.close(sim.t, sim.step)
         last = writer.last_frame_time if writer.last_frame_time is not None else float("nan")
         status = (f"interrupted at t = {sim.t:.6g} s ({stop.signal_name}) after {sim.step} "
                   f"steps; {writer.frames} complete frames, the last at t = {last:.6g} s")
-        writer.close(status, steps=sim.step, mean_dt=dt_sum / max(sim.step, 1))
+        close(status, steps=sim.step, mean_dt=dt_sum / max(sim.step, 1))
         raise RunInterruptedError(f"run interrupted by {stop.signal_name} at t = {sim.t:.6g} s; "
                              f"{output} keeps {writer.frames} complete frames (to t = "
                              f"{last:.6g} s)", signal_name=stop.signal_name or "",
@@ -321,13 +361,15 @@ def _run_locked(sim: Simulation, output: Path, progress: bool | None, stop: Stop
     summary = health.summary()
     if summary:
         status = f"{status} with health warnings: {summary}"
+        log.line(f"health: {summary}")
         health.warn()
-    writer.close(status, steps=sim.step, mean_dt=dt_sum / max(sim.step, 1),
-                 neighbor_builds=sim.neighbors.builds,
-                 particle_steps_per_second=len(sim.particles) * sim.step / max(wall, 1e-9),
-                 health_notes="; ".join(health.notes),
-                 health_settings=json.dumps({k: [s.mode, s.bound]
-                                             for k, s in health.settings.items()}))
+    for note in health.notes:
+        log.line(f"health note: {note}")
+    close(status, steps=sim.step, mean_dt=dt_sum / max(sim.step, 1),
+          neighbor_builds=sim.neighbors.builds,
+          particle_steps_per_second=len(sim.particles) * sim.step / max(wall, 1e-9),
+          health_notes="; ".join(health.notes),
+          health_settings=json.dumps({k: [s.mode, s.bound] for k, s in health.settings.items()}))
     return Path(output)
 
 
@@ -342,14 +384,15 @@ def run(config: Config | str | Path, output: str | Path | None = None,
     """
     from sphkit.engine.config import load_config
 
-    if not isinstance(config, Config):
-        config = load_config(config, overrides=overrides, registry=registry)
-    elif overrides:
-        config = config.with_overrides(overrides, registry=registry)
-    out = Path(output) if output is not None else default_output(config)
-    check_run_output(config, out, overwrite)
-    sim = assemble(config, registry=registry)
-    run_simulation(sim, out, progress=progress, overwrite=overwrite)
+    with tap_warnings() as early:  # shown as usual, and copied into the run's log
+        if not isinstance(config, Config):
+            config = load_config(config, overrides=overrides, registry=registry)
+        elif overrides:
+            config = config.with_overrides(overrides, registry=registry)
+        out = Path(output) if output is not None else default_output(config)
+        check_run_output(config, out, overwrite)
+        sim = assemble(config, registry=registry)
+    run_simulation(sim, out, progress=progress, overwrite=overwrite, early_warnings=early)
     return open_run(out)
 
 

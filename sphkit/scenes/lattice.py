@@ -8,13 +8,55 @@ wall surface.
 
 from __future__ import annotations
 
+import math
+import warnings
+
 import numpy as np
 
-from sphkit.api.errors import ConfigError
+from sphkit.api.errors import ConfigError, LatticeRoundingWarning
+
+#: a length within this fraction of a spacing of a whole number of spacings counts as whole
+#: (a dx written to 6 digits, e.g. 0.0121667 m for 0.146 m / 12, is 3e-5 spacings off)
+WHOLE_TOLERANCE = 1e-3
 
 MAX_POINTS = 10**8
 """Most lattice points one layout may have (1.6 GB of positions): a dx or a geometry that
 asks for more is a ConfigError before anything is allocated."""
+
+
+def _g(value: float) -> str:
+    return f"{value:.10g}"
+
+
+def rounding_message(what: str, length: float, dx: float) -> str | None:
+    """None if ``length`` (m) is a whole number of spacings ``dx`` (m) to
+    :data:`WHOLE_TOLERANCE`, else a sentence naming ``what``, the length the lattice lays
+    and the nearest valid values of ``what`` and of dx."""
+    n = length / dx
+    k = max(int(round(n)), 1)
+    if abs(n - k) <= WHOLE_TOLERANCE:
+        return None
+    lo, hi = max(math.floor(n), 1), max(math.ceil(n), 1)
+    near = sorted({lo * dx, hi * dx})
+    valid = " or ".join(f"{what} = {_g(v)}" for v in near)
+    return (f"{what} = {_g(length)} m is not a whole number of particle spacings dx = "
+            f"{_g(dx)} m ({n:.6g} spacings): the lattice lays {k} spacings ({_g(k * dx)} m); "
+            f"the nearest valid values are {valid} m, or dx = {_g(length / k)} m")
+
+
+def whole_spacings(length: float, dx: float, what: str, *, strict: bool = False) -> int:
+    """The number of lattice spacings ``dx`` (m) that ``length`` (m) spans, rounded to the
+    nearest whole number (at least 1). If ``length`` is not whole to :data:`WHOLE_TOLERANCE`:
+    with ``strict`` a ValueError (the caller's validator turns it into a ConfigError naming
+    the option), else a :class:`~sphkit.api.errors.LatticeRoundingWarning`; both name
+    ``what`` (the option, e.g. ``scene.tank_length``), the length laid and the nearest valid
+    values."""
+    message = rounding_message(what, length, dx)
+    if message is not None:
+        if strict:
+            raise ValueError(message)
+        warnings.warn(message, LatticeRoundingWarning, stacklevel=2)
+    return max(int(round(length / dx)), 1)
 
 
 def lattice(x0: float, y0: float, x1: float, y1: float, dx: float) -> np.ndarray:
