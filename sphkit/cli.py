@@ -23,7 +23,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
         check_run_output(cfg, out, overwrite)  # before compiling anything
         sim = assemble(cfg)
     path = run_simulation(sim, out, progress=False if args.no_progress else None,
-                          overwrite=overwrite, early_warnings=early)
+                          overwrite=overwrite, early_warnings=early,
+                          command=" ".join(["sphkit", *args.argv]))
     print(f"wrote {path} ({sim.step} steps to t = {sim.t:.6g} s, "
           f"{len(sim.particles)} particles)")
     return 0
@@ -402,6 +403,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point; a SphkitError prints one paragraph and exits with status 2; a run ended
     by SIGINT or SIGTERM exits with 130 or 143 (128 + the signal number)."""
     args = build_parser().parse_args(argv)
+    args.argv = list(sys.argv[1:] if argv is None else argv)  # for the run's log
     try:
         return args.func(args)
     except RunInterruptedError as exc:

@@ -100,10 +100,13 @@ class RunLog:
             self._fh = None
 
     def start(self, config: Any, output: str | Path, plan_text: str | None = None,
-              early_warnings: list[str] | None = None) -> None:
-        """The opening lines: command, config, output, versions, plan, and the warnings
-        emitted before the run started (config loading, assembly)."""
-        self.line("command: " + " ".join([Path(sys.argv[0]).name, *sys.argv[1:]]))
+              early_warnings: list[str] | None = None, command: str | None = None) -> None:
+        """The opening lines: ``command`` (default: this process's command line), config,
+        output, versions, plan, and the warnings emitted before the run started (config
+        loading, assembly)."""
+        if command is None:
+            command = " ".join([Path(sys.argv[0]).name, *sys.argv[1:]])
+        self.line(f"command: {command}")
         self.line(f"config: {config.source or '(built in memory)'}")
         self.line(f"output: {Path(output).resolve()}")
         self.line("versions: " + ", ".join(f"{k} {v}" for k, v in versions().items()))

@@ -217,8 +217,8 @@ class _ProbeSchedule:
 
 
 def run_simulation(sim: Simulation, output: str | Path, progress: bool | None = None,
-                   overwrite: bool | None = None, early_warnings: list[str] | None = None
-                   ) -> Path:
+                   overwrite: bool | None = None, early_warnings: list[str] | None = None,
+                   command: str | None = None) -> Path:
     """Step ``sim`` to ``run.end_time``, writing frames and probes to ``output``.
 
     The schedule: frames land on multiples of ``run.output_interval`` (only the step that
@@ -233,7 +233,8 @@ def run_simulation(sim: Simulation, output: str | Path, progress: bool | None = 
     frames.
 
     A log beside the output (:mod:`sphkit.engine.runlog`, ``RUN.log``) records the command,
-    config, versions, plan, ``early_warnings`` (those shown while the config was loaded and
+    (``command``, default this process's command line), config, versions, plan,
+    ``early_warnings`` (those shown while the config was loaded and
     assembled) and every warning of the run, the health messages, the compilation time and
     the final status. With a progress bar, a first run says when numba starts compiling
     and how long it took.
@@ -247,7 +248,7 @@ def run_simulation(sim: Simulation, output: str | Path, progress: bool | None = 
         notice = CompileNotice()
         try:
             with StopFlag() as stop, tap_warnings(log=log), notice:
-                log.start(sim.config, output, str(plan_of(sim)), early_warnings)
+                log.start(sim.config, output, str(plan_of(sim)), early_warnings, command)
                 return _run_locked(sim, Path(output), show, stop, log, notice, status)
         except BaseException as exc:
             if status[0] == "failed":
