@@ -23,11 +23,17 @@ ENV = {**os.environ, "HDF5_USE_FILE_LOCKING": "FALSE"}
 FIELDS = ("x", "y", "u", "v", "p", "rho")
 
 
+#: the lengths the lattice lays at dx = 0.02 m for the example's column and tank (whole
+#: spacings, so loading the config warns of no rounding and stderr holds only the error)
+LATTICE = ("--set", "scene.column_width=0.14", "--set", "scene.column_height=0.3",
+           "--set", "scene.tank_length=0.58", "--set", "scene.tank_height=0.36")
+
+
 def _cmd(examples: Path, out: Path, *extra: str, python: tuple[str, ...] = ("-m", "sphkit.cli")
          ) -> list[str]:
     return [sys.executable, *python, "run", str(examples / "dam_break.toml"), "-o", str(out),
             "--no-progress", "--set", "scene.dx=0.02", "--set", "run.end_time=50",
-            "--set", "run.output_interval=0.005", *extra]
+            "--set", "run.output_interval=0.005", *LATTICE, *extra]
 
 
 def _frames_on_disk(out: Path) -> int:

@@ -53,12 +53,14 @@ def test_output_bound_is_configurable(examples, tmp_path):
 
 
 def test_output_estimate_matches_the_file(examples, tmp_path):
-    """frames x fields x particles x 8 bytes plus probes: what 20 more frames add to the
-    netCDF file is the estimate's increment to 5 %; the whole file exceeds the estimate
-    by its fixed part (header, per-particle coordinates, HDF5 metadata)."""
+    """frames x fields x particles x 8 bytes plus probes: what 20 more frames add to an
+    uncompressed netCDF file is the estimate's increment to 5 %; the whole file exceeds the
+    estimate by its fixed part (header, per-particle coordinates, HDF5 metadata). The
+    estimate is of the uncompressed file: zlib (the default) only makes it smaller."""
     sizes, est = [], []
     for interval in (0.005, 0.0025):
-        c = cfg(examples, **{"run.end_time": 0.1, "run.output_interval": interval})
+        c = cfg(examples, **{"run.end_time": 0.1, "run.output_interval": interval,
+                             "run.output_compression": 0})
         lim = plan(c).limits
         out = tmp_path / f"run{interval}.nc"
         with warnings.catch_warnings():

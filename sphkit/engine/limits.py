@@ -202,7 +202,9 @@ def assess(sim: Simulation) -> Assessment:
         frames = min(frames, float(run.max_steps) + 1.0)
     n = len(ps)
     fields = sum(1 for f, *_ in FRAME_VARS.values() if ps.has(f))
-    frame_bytes = frames * (fields * n + 1) * BYTES_PER_VALUE
+    # uncompressed: an upper bound of what zlib writes (run.output_compression)
+    per_value = 4 if run.output_precision == "float32" else BYTES_PER_VALUE
+    frame_bytes = frames * (fields * n * per_value + BYTES_PER_VALUE)
     values = sum(1 if pr.points is None else len(pr.points) for pr in sim.setup.probes)
     probe_bytes = samples * (values + 1) * BYTES_PER_VALUE
     if run.max_speed is not None:

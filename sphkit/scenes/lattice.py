@@ -33,6 +33,8 @@ def rounding_message(what: str, length: float, dx: float) -> str | None:
     :data:`WHOLE_TOLERANCE`, else a sentence naming ``what``, the length the lattice lays
     and the nearest valid values of ``what`` and of dx."""
     n = length / dx
+    if not math.isfinite(n):  # an infinite length is refused where it is laid out
+        return None
     k = max(int(round(n)), 1)
     if abs(n - k) <= WHOLE_TOLERANCE:
         return None
@@ -56,7 +58,8 @@ def whole_spacings(length: float, dx: float, what: str, *, strict: bool = False)
         if strict:
             raise ValueError(message)
         warnings.warn(message, LatticeRoundingWarning, stacklevel=2)
-    return max(int(round(length / dx)), 1)
+    n = length / dx
+    return max(int(round(n)), 1) if math.isfinite(n) else 1
 
 
 def lattice(x0: float, y0: float, x1: float, y1: float, dx: float) -> np.ndarray:
