@@ -283,9 +283,19 @@ def _version_line() -> str:
             f"numba {v('numba')}, xarray {v('xarray')}, netCDF4 {v('netCDF4')})")
 
 
+class _Version(argparse.Action):
+    """``--version``: print :func:`_version_line` on one line (argparse's own version
+    action wraps it) and exit 0."""
+
+    def __call__(self, parser, namespace, values, option_string=None):  # noqa: ANN001
+        print(_version_line())
+        parser.exit()
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="sphkit", description=__doc__)
-    p.add_argument("--version", action="version", version=_version_line())
+    p.add_argument("--version", action=_Version, nargs=0,
+                   help="print the versions of sphkit and its main dependencies and exit")
     sub = p.add_subparsers(dest="command", required=True)
     r = sub.add_parser("run", help="run a simulation config to a netCDF file")
     r.add_argument("config")

@@ -135,3 +135,16 @@ def test_shipped_dam_break_examples_lay_their_geometry_exactly(examples):
         walls = next(b.pos for b in setup.blocks if b.kind == "wall")
         dx = 0.146 / 24
         assert walls[:, 1].max() == pytest.approx(58 * dx - dx / 2, abs=1e-6)
+
+
+def test_a_warning_filter_that_makes_rounding_an_error_gives_a_config_error(examples):
+    """warnings.simplefilter("error", LatticeRoundingWarning) (or -W error::UserWarning):
+    the rounding is a ConfigError naming the scene, the option and the nearest values."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", LatticeRoundingWarning)
+        with pytest.raises(ConfigError) as info:
+            _config(examples, "dam_break.toml", **{"scene.dx": 0.02})
+    msg = str(info.value)
+    assert "scene plugin 'dam_break'" in msg
+    assert "column_width = 0.146 m is not a whole number" in msg
+    assert "column_width = 0.14 or column_width = 0.16 m" in msg

@@ -58,6 +58,8 @@ OPEN_RUN = ("import sys, netCDF4, sphkit; ds = sphkit.open_run(sys.argv[1]); "
 
 
 def test_readers_without_the_variable_open_a_file_being_written(examples, tmp_path):
+    """netCDF4, xarray, sphkit.open_run (netCDF4 imported first), sphkit probe and sphkit
+    export, none with HDF5_USE_FILE_LOCKING, read the complete frames of a running run."""
     out = tmp_path / "run.nc"
     proc = _writer(examples, out, BARE)
     try:
@@ -72,6 +74,12 @@ def test_readers_without_the_variable_open_a_file_being_written(examples, tmp_pa
                              env=BARE, capture_output=True, text=True, timeout=300)
         assert res.returncode == 0, res.stderr
         assert len(res.stdout.strip().splitlines()) >= 3  # header and >= 2 frames
+        vtk = tmp_path / "vtk"
+        res = subprocess.run([sys.executable, "-m", "sphkit.cli", "export", str(out), "--vtk",
+                              "-d", str(vtk), "--no-progress"], env=BARE, capture_output=True,
+                             text=True, timeout=300)
+        assert res.returncode == 0, res.stderr
+        assert len(list(vtk.glob("*.vtu"))) >= 2
     finally:
         proc.send_signal(signal.SIGINT)
         assert proc.wait(120) == 130

@@ -50,9 +50,9 @@ class OutputWriteError(SphkitError):
 class LatticeRoundingWarning(UserWarning):
     """A scene length is not a whole number of particle spacings dx: the lattice lays the
     nearest whole number of spacings, so the geometry built differs from the one asked (the
-    message names the option, the length built and the nearest valid values). Make it an
-    error with ``-W error::sphkit.api.errors.LatticeRoundingWarning`` or
-    ``warnings.simplefilter("error", LatticeRoundingWarning)``."""
+    message names the option, the length built and the nearest valid values). Made an
+    error by a warning filter (``warnings.simplefilter("error", LatticeRoundingWarning)``,
+    or ``python -W error::UserWarning``), it is a ConfigError naming the option."""
 
 
 class RunInterruptedError(SphkitError):

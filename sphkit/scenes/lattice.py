@@ -51,13 +51,18 @@ def whole_spacings(length: float, dx: float, what: str, *, strict: bool = False)
     nearest whole number (at least 1). If ``length`` is not whole to :data:`WHOLE_TOLERANCE`:
     with ``strict`` a ValueError (the caller's validator turns it into a ConfigError naming
     the option), else a :class:`~sphkit.api.errors.LatticeRoundingWarning`; both name
-    ``what`` (the option, e.g. ``scene.tank_length``), the length laid and the nearest valid
-    values."""
+    ``what`` (the option, e.g. ``tank_length``), the length laid and the nearest valid
+    values. A warning filter that makes the warning an error (``warnings.simplefilter(
+    "error", LatticeRoundingWarning)``, ``python -W error::UserWarning``) gets the
+    ValueError too, so the config error names the option."""
     message = rounding_message(what, length, dx)
     if message is not None:
         if strict:
             raise ValueError(message)
-        warnings.warn(message, LatticeRoundingWarning, stacklevel=2)
+        try:
+            warnings.warn(message, LatticeRoundingWarning, stacklevel=2)
+        except LatticeRoundingWarning:
+            raise ValueError(message) from None
     n = length / dx
     return max(int(round(n)), 1) if math.isfinite(n) else 1
 
