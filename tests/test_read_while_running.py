@@ -44,9 +44,20 @@ def _writer(examples: Path, out: Path, env: dict) -> subprocess.Popen:
     return proc
 
 
+def _again(cmd: list[str], attempts: int = 3) -> subprocess.CompletedProcess:
+    """Run ``cmd`` (a reader, without HDF5_USE_FILE_LOCKING) until it exits 0, at most
+    ``attempts`` times: a read that overlaps the writer's sync of a frame can fail, and
+    docs/output.md tells a reader to read again (a locked file fails every attempt)."""
+    for _ in range(attempts):
+        res = subprocess.run(cmd, env=BARE, capture_output=True, text=True, timeout=300)
+        if res.returncode == 0:
+            break
+        time.sleep(0.2)
+    return res
+
+
 def _read(code: str, out: Path) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-c", code, str(out)], env=BARE,
-                          capture_output=True, text=True, timeout=120)
+    return _again([sys.executable, "-c", code, str(out)])
 
 
 PLAIN = "import sys, netCDF4; print(netCDF4.Dataset(sys.argv[1]).frames_complete)"
@@ -69,15 +80,13 @@ def test_readers_without_the_variable_open_a_file_being_written(examples, tmp_pa
             assert int(res.stdout.split()[0]) >= 2
         n, counted = (int(v) for v in _read(OPEN_RUN, out).stdout.split())
         assert n == counted  # only complete frames
-        res = subprocess.run([sys.executable, "-m", "sphkit.cli", "probe", str(out),
-                              "--probe", "point", "--set", "points=[[0.05, 0.05]]"],
-                             env=BARE, capture_output=True, text=True, timeout=300)
+        res = _again([sys.executable, "-m", "sphkit.cli", "probe", str(out), "--probe",
+                      "point", "--set", "points=[[0.05, 0.05]]"])
         assert res.returncode == 0, res.stderr
         assert len(res.stdout.strip().splitlines()) >= 3  # header and >= 2 frames
         vtk = tmp_path / "vtk"
-        res = subprocess.run([sys.executable, "-m", "sphkit.cli", "export", str(out), "--vtk",
-                              "-d", str(vtk), "--no-progress"], env=BARE, capture_output=True,
-                             text=True, timeout=300)
+        res = _again([sys.executable, "-m", "sphkit.cli", "export", str(out), "--vtk", "-d",
+                      str(vtk), "--no-progress", "--overwrite"])
         assert res.returncode == 0, res.stderr
         assert len(list(vtk.glob("*.vtu"))) >= 2
     finally:
@@ -91,7 +100,7 @@ def test_a_writer_that_locks_keeps_plain_readers_out_and_says_so(examples, tmp_p
     out = tmp_path / "locked.nc"
     proc = _writer(examples, out, {**BARE, "HDF5_USE_FILE_LOCKING": "TRUE"})
     try:
-        res = _read(PLAIN, out)
+        res = _read(PLAIN, out)  # three attempts, every one refused
         assert res.returncode != 0 and "HDF error" in res.stderr
     finally:
         proc.send_signal(signal.SIGINT)

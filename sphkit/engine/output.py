@@ -96,41 +96,6 @@ def particle_encoding(precision: str, level: int) -> dict:
     return {"datatype": dtype, "compression": "zlib", "complevel": int(level), "shuffle": True}
 
 
-def hdf5_locks(path: str | Path) -> bool:
-    """Whether a process holds an exclusive lock on ``path`` (HDF5's file lock, taken when
-    it opens a file for writing with locking on): probed with a non-blocking shared
-    ``flock`` on a new descriptor, released at once. False where ``flock`` is missing."""
-    try:
-        import fcntl
-    except ImportError:  # pragma: no cover - not POSIX
-        return False
-    fd = os.open(path, os.O_RDONLY)
-    try:
-        fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
-        fcntl.flock(fd, fcntl.LOCK_UN)
-        return False
-    except BlockingIOError:
-        return True
-    except OSError:
-        return False
-    finally:
-        os.close(fd)
-
-
-def _warn_if_locked(path: Path) -> None:
-    """Warn that readers cannot open ``path`` while it is written, if HDF5 locks it (HDF5
-    was loaded before sphkit turned its lock off: see :mod:`sphkit`)."""
-    if hdf5_locks(path):
-        import warnings
-
-        warnings.warn(
-            f"HDF5 locks {str(path)!r} while this run writes it, so a reader cannot open it "
-            "before the run ends unless the reader sets HDF5_USE_FILE_LOCKING=FALSE: netCDF4 "
-            "or h5py was imported before sphkit, or HDF5_USE_FILE_LOCKING=TRUE is set "
-            "(import sphkit first, or set HDF5_USE_FILE_LOCKING=FALSE before Python starts)",
-            RuntimeWarning, stacklevel=3)
-
-
 def _version(dist: str) -> str:
     try:
         return version(dist)
@@ -255,7 +220,6 @@ class RunWriter:
                                    ) from None
         self.ds = ds
         self._fd = os.open(self.path, os.O_RDONLY)  # to read the superblock after each frame
-        _warn_if_locked(self.path)
         self._counted: dict[str, int] = {}
         ps = sim.particles
         n = len(ps)

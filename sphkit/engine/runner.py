@@ -20,6 +20,7 @@ from sphkit.api.particles import FLUID
 from sphkit.api.state import Simulation
 from sphkit.engine.assembly import assemble, plan_of
 from sphkit.engine.config import Config
+from sphkit.engine.file_locking import warn_if_locked
 from sphkit.engine.health import HealthMonitor
 from sphkit.engine.interrupts import StopFlag
 from sphkit.engine.limits import guard
@@ -272,6 +273,7 @@ def _run_locked(sim: Simulation, output: Path, progress: bool, stop: StopFlag, l
     probe_dt = cfg.probe_interval or cfg.output_interval
     guard(sim)  # [run.limits], the time-step floor and the scheme's warnings, before any file
     writer = RunWriter(output, sim)
+    warn_if_locked(output)  # HDF5 loaded before sphkit turned its lock off: readers wait
 
     def close(status: str, **attrs: float | int | str | bool) -> None:
         final[0] = status
@@ -397,22 +399,41 @@ def run(config: Config | str | Path, output: str | Path | None = None,
     return open_run(out)
 
 
+#: reads of a file being written (its lock file exists) that fail are tried this many times,
+#: waiting READ_RETRY_SECONDS x the attempt number between them: a read that overlaps the
+#: writer's sync of a frame can fail ("NetCDF: HDF error"; measured 3 of 15 reads of a run
+#: writing a frame every few ms, none on the next attempt)
+READ_ATTEMPTS = 5
+READ_RETRY_SECONDS = 0.1
+
+
 def open_run(path: str | Path) -> xr.Dataset:
     """Load a run's netCDF file fully into memory (and close the file): only its complete
     frames, probe samples and steps (:func:`sphkit.engine.output.complete_part`), so a frame
     cut short by a kill is never presented as data.
 
-    A file that a run is writing (its lock file exists) and that HDF5's file locking keeps
-    closed raises OutputError saying to set ``HDF5_USE_FILE_LOCKING=FALSE``."""
-    try:
-        ds = xr.open_dataset(path)
-    except OSError as exc:
-        lock = lock_path(path)
-        if not lock.exists():
-            raise
-        raise OutputError(
-            f"cannot open {str(path)!r} while a run writes it ({lock.read_text().strip()}): "
-            "HDF5 locks a file it writes; set HDF5_USE_FILE_LOCKING=FALSE in the reader's "
-            f"environment before Python starts to read its complete frames ({exc})") from None
-    with ds:
-        return complete_part(ds).load()
+    A file that a run is writing (its lock file exists) is read again if a read fails (up
+    to :data:`READ_ATTEMPTS` times); if every attempt fails, OutputError names the run and
+    says to set ``HDF5_USE_FILE_LOCKING=FALSE`` (HDF5's lock is then the likely cause: the
+    writer loaded HDF5 with its lock on)."""
+    lock = lock_path(path)
+    for attempt in range(1, READ_ATTEMPTS + 1):
+        try:
+            with xr.open_dataset(path) as ds:
+                return complete_part(ds).load()
+        except (OSError, RuntimeError) as exc:
+            if not lock.exists():
+                raise
+            if attempt == READ_ATTEMPTS:
+                try:
+                    holder = lock.read_text().strip()
+                except OSError:
+                    holder = "its lock file is gone"
+                raise OutputError(
+                    f"cannot read {str(path)!r} while a run writes it ({holder}) after "
+                    f"{READ_ATTEMPTS} attempts: HDF5 locks a file it writes when the writer "
+                    "loaded HDF5 before sphkit; set HDF5_USE_FILE_LOCKING=FALSE in the "
+                    f"reader's environment before Python starts to read its complete frames "
+                    f"({exc})") from None
+            _time.sleep(READ_RETRY_SECONDS * attempt)
+    raise AssertionError("unreachable")  # pragma: no cover
