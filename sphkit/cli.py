@@ -13,6 +13,7 @@ from sphkit.api.errors import ConfigError, RunInterruptedError, SphkitError
 def _cmd_run(args: argparse.Namespace) -> int:
     from sphkit.engine.assembly import assemble
     from sphkit.engine.config import load_config
+    from sphkit.engine.runlog import tap_warnings
     from sphkit.engine.runner import check_run_output, default_output, run_simulation
 
     if args.continue_from is not None:
@@ -22,13 +23,15 @@ def _cmd_run(args: argparse.Namespace) -> int:
                           "a run")
     if args.from_time is not None:
         raise ConfigError("--from-time applies to --continue RUN.nc only")
-    cfg = load_config(args.config, overrides=args.set or None)
-    out = args.output or default_output(cfg)
-    overwrite = True if args.overwrite else None
-    check_run_output(cfg, out, overwrite)  # before compiling anything
-    sim = assemble(cfg)
+    with tap_warnings() as early:  # shown as usual, and copied into the run's log
+        cfg = load_config(args.config, overrides=args.set or None)
+        out = args.output or default_output(cfg)
+        overwrite = True if args.overwrite else None
+        check_run_output(cfg, out, overwrite)  # before compiling anything
+        sim = assemble(cfg)
     path = run_simulation(sim, out, progress=False if args.no_progress else None,
-                          overwrite=overwrite, profile=True if args.profile else None)
+                          overwrite=overwrite, profile=True if args.profile else None,
+                          early_warnings=early, command=" ".join(["sphkit", *args.argv]))
     print(f"wrote {path} ({sim.step} steps to t = {sim.t:.6g} s, "
           f"{len(sim.particles)} particles)")
     prof = sim.scheme.profile
@@ -312,8 +315,34 @@ def _cmd_examples(args: argparse.Namespace) -> int:
     return 0
 
 
+def _version_line() -> str:
+    """``sphkit X (python Y, numba Z, netCDF4 W with HDF5 V)``, without importing numba or
+    netCDF4 (their versions come from the installed distributions)."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    def v(dist: str) -> str:
+        try:
+            return version(dist)
+        except PackageNotFoundError:
+            return "not installed"
+
+    return (f"sphkit {v('sphkit')} (python {sys.version.split()[0]}, numpy {v('numpy')}, "
+            f"numba {v('numba')}, xarray {v('xarray')}, netCDF4 {v('netCDF4')})")
+
+
+class _Version(argparse.Action):
+    """``--version``: print :func:`_version_line` on one line (argparse's own version
+    action wraps it) and exit 0."""
+
+    def __call__(self, parser, namespace, values, option_string=None):  # noqa: ANN001
+        print(_version_line())
+        parser.exit()
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="sphkit", description=__doc__)
+    p.add_argument("--version", action=_Version, nargs=0,
+                   help="print the versions of sphkit and its main dependencies and exit")
     sub = p.add_subparsers(dest="command", required=True)
     r = sub.add_parser("run", help="run a simulation config to a netCDF file")
     r.add_argument("config", nargs="?", help="config file (TOML, YAML or JSON)")
@@ -450,6 +479,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point; a SphkitError prints one paragraph and exits with status 2; a run ended
     by SIGINT or SIGTERM exits with 130 or 143 (128 + the signal number)."""
     args = build_parser().parse_args(argv)
+    args.argv = list(sys.argv[1:] if argv is None else argv)  # for the run's log
     try:
         return args.func(args)
     except RunInterruptedError as exc:

@@ -224,6 +224,10 @@ class ISPHThreeStep(Scheme):
     def restore_state(self, state: dict) -> None:
         super().restore_state(state)
         self.ppe.restore_state({k[4:]: v for k, v in state.items() if k.startswith("ppe.")})
+    diagnostic_units = {"dt": "s", "density_error": "1", "free_surface_particles": "1",
+                        **{f"ppe_{k}": "1" for k in ("iterations", "iterations_mean",
+                                                     "iterations_max", "residual",
+                                                     "residual_max", "unconverged")}}
 
     @classmethod
     def stages(cls, options: ISPHOptions, needs: Needs) -> list[Stage]:

@@ -129,6 +129,7 @@ class WCSPH(Scheme):
     supports_bodies = True
     # every other quantity a step reads is a particle field (saved by the engine)
     restart_attributes = ("evaluations",)
+    diagnostic_units = {"density_error": "1", "sound_speed": "m s-1"}
 
     @classmethod
     def _terms(cls, options: WCSPHOptions, needs: Needs) -> tuple[str, ...]:

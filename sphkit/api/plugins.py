@@ -296,6 +296,10 @@ class Scheme(Plugin, Restartable):
     #: per-particle fields the base ``__init__`` allocates (name -> shape of one row, () for
     #: a scalar), e.g. the rates a force loop writes; the default :meth:`fields` lists them
     allocates: ClassVar[dict[str, tuple[int, ...]]] = {}
+    #: UDUNITS units of the scalars of :meth:`diagnostics` and :meth:`step_diagnostics`,
+    #: ``{name: units}`` (e.g. ``{"dt": "s", "ppe_iterations": "1"}``), written as each
+    #: output variable's ``units``; a name missing here is written with units "1"
+    diagnostic_units: ClassVar[dict[str, str]] = {}
 
     def __init__(self, options: Options, sim: Simulation) -> None:
         self.options = options

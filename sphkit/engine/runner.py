@@ -18,9 +18,10 @@ from sphkit.api.errors import (
 )
 from sphkit.api.particles import FLUID
 from sphkit.api.state import Simulation
-from sphkit.engine.assembly import assemble
+from sphkit.engine.assembly import assemble, plan_of
 from sphkit.engine.config import Config
 from sphkit.engine.continuation import Resume, plan_continuation
+from sphkit.engine.file_locking import warn_if_locked
 from sphkit.engine.health import HealthMonitor
 from sphkit.engine.interrupts import StopFlag
 from sphkit.engine.limits import guard
@@ -39,6 +40,7 @@ from sphkit.engine.profile import (
 )
 from sphkit.engine.registry import Registry
 from sphkit.engine.restart_state import RestartWriter, capture
+from sphkit.engine.runlog import CompileNotice, RunLog, tap_warnings
 from sphkit.sph.jit import jit
 
 CHECKED = (("pos", "position"), ("vel", "velocity"), ("rho", "density"), ("p", "pressure"))
@@ -157,6 +159,13 @@ class _Progress:
                                  refresh=False)
         self.bar.refresh()
 
+    def write(self, text: str) -> None:
+        """A line on stderr above the bar (or alone, without a bar)."""
+        if self.bar is not None:
+            self.bar.write(text, file=sys.stderr)
+        else:
+            print(text, file=sys.stderr, flush=True)
+
     def close(self, t: float, step: int) -> None:
         if self.bar is not None:
             self._shown = 0.0
@@ -223,7 +232,9 @@ class _ProbeSchedule:
 
 def run_simulation(sim: Simulation, output: str | Path, progress: bool | None = None,
                    overwrite: bool | None = None, profile: bool | None = None,
-                   resume: Resume | None = None) -> Path:
+                   resume: Resume | None = None,
+                   early_warnings: list[str] | None = None,
+                   command: str | None = None) -> Path:
     """Step ``sim`` to ``run.end_time``, writing frames and probes to ``output``.
 
     The schedule: frames land on multiples of ``run.output_interval`` (only the step that
@@ -243,19 +254,43 @@ def run_simulation(sim: Simulation, output: str | Path, progress: bool | None = 
     With ``resume`` (:class:`sphkit.engine.continuation.Resume`, checked before) the run
     continues from a frame of an earlier run's file: ``output`` receives that file's frames
     up to it, the state is restored after the start-up work, and the loop steps on.
+
+    A log beside the output (:mod:`sphkit.engine.runlog`, ``RUN.log``) records the command,
+    (``command``, default this process's command line), config, versions, plan,
+    ``early_warnings`` (those shown while the config was loaded and
+    assembled) and every warning of the run, the health messages, the compilation time and
+    the final status. With a progress bar, a first run says when numba starts compiling
+    and how long it took.
     """
     lock = OutputLock(output).acquire()
     try:
         if resume is None:
             check_run_output(sim.config, output, overwrite)
-        with StopFlag() as stop:
-            return _run_locked(sim, Path(output), progress, stop, profile, resume)
+        log = RunLog(output)
+        status = ["failed"]
+        show = sim.config.run.progress if progress is None else progress
+        notice = CompileNotice()
+        try:
+            with StopFlag() as stop, tap_warnings(log=log), notice:
+                log.start(sim.config, output, str(plan_of(sim)), early_warnings, command)
+                return _run_locked(sim, Path(output), show, stop, log, notice, status,
+                                   profile, resume)
+        except BaseException as exc:
+            if status[0] == "failed":
+                status[0] = f"failed: {type(exc).__name__}: {exc}"
+            raise
+        finally:
+            log.line(notice.summary())
+            log.close(status[0])
     finally:
         lock.release()
 
 
-def _run_locked(sim: Simulation, output: Path, progress: bool | None, stop: StopFlag,
-                profile: bool | None = None, resume: Resume | None = None) -> Path:
+def _run_locked(sim: Simulation, output: Path, progress: bool, stop: StopFlag, log: RunLog,
+                notice: CompileNotice, final: list[str], profile: bool | None = None,
+                resume: Resume | None = None) -> Path:
+    """The time loop of :func:`run_simulation`; ``final[0]`` is set to the status the file
+    records."""
     cfg = sim.config.run
     prof = StageProfile() if (cfg.profile if profile is None else profile) else None
     mark = prof.enter if prof is not None else None
@@ -270,9 +305,17 @@ def _run_locked(sim: Simulation, output: Path, progress: bool | None, stop: Stop
     writer = (RunWriter(output, sim, started=wall0) if resume is None
               else resume.writer(sim))
     restart = RestartWriter(writer, enabled=cfg.restart == "frames")
+    warn_if_locked(output)  # HDF5 loaded before sphkit turned its lock off: readers wait
+
+    def close(status: str, **attrs: float | int | str | bool) -> None:
+        final[0] = status
+        writer.close(status, **attrs)
+
     scheme = sim.scheme
     status = "completed"
-    bar = _Progress(cfg.progress if progress is None else progress, end)
+    bar = _Progress(progress, end)
+    if progress:
+        notice.say = bar.write
     health: HealthMonitor | None = None
     scheme.profile = prof
     builds0, build_s0 = sim.neighbors.builds, getattr(sim.neighbors, "build_seconds", 0.0)
@@ -326,6 +369,8 @@ def _run_locked(sim: Simulation, output: Path, progress: bool | None, stop: Stop
             scheme.step(dt)
             sim.t = t_new
             sim.step += 1
+            if sim.step == 1:
+                notice.report()  # most loops compile in the first force evaluation and step
             dt_sum += dt
             if mark:
                 mark(OUTPUT)
@@ -362,23 +407,23 @@ def _run_locked(sim: Simulation, output: Path, progress: bool | None, stop: Stop
         if prof is not None:
             prof.stop()
     except InstabilityError as exc:
-        writer.close(f"unstable: {exc}", steps=sim.step)
+        close(f"unstable: {exc}", steps=sim.step)
         bar.close(sim.t, sim.step)
         raise
     except OutputWriteError as exc:
         bar.close(sim.t, sim.step)
-        writer.close(f"aborted: {exc}", complete=False, steps=sim.step)
+        close(f"aborted: {exc}", complete=False, steps=sim.step)
         raise
     except BaseException as exc:
         bar.close(sim.t, sim.step)
-        writer.close(f"aborted: {type(exc).__name__}: {exc}", complete=False, steps=sim.step)
+        close(f"aborted: {type(exc).__name__}: {exc}", complete=False, steps=sim.step)
         raise
     if interrupted:
         bar.close(sim.t, sim.step)
         last = writer.last_frame_time if writer.last_frame_time is not None else float("nan")
         status = (f"interrupted at t = {sim.t:.6g} s ({stop.signal_name}) after {sim.step} "
                   f"steps; {writer.frames} complete frames, the last at t = {last:.6g} s")
-        writer.close(status, steps=sim.step, mean_dt=dt_sum / max(sim.step, 1))
+        close(status, steps=sim.step, mean_dt=dt_sum / max(sim.step, 1))
         raise RunInterruptedError(f"run interrupted by {stop.signal_name} at t = {sim.t:.6g} s; "
                              f"{output} keeps {writer.frames} complete frames (to t = "
                              f"{last:.6g} s)", signal_name=stop.signal_name or "",
@@ -396,13 +441,16 @@ def _run_locked(sim: Simulation, output: Path, progress: bool | None, stop: Stop
     summary = health.summary()
     if summary:
         status = f"{status} with health warnings: {summary}"
+        log.line(f"health: {summary}")
         health.warn()
-    writer.close(status, steps=sim.step, mean_dt=dt_sum / max(sim.step, 1),
-                 neighbor_builds=sim.neighbors.builds,
-                 particle_steps_per_second=len(sim.particles) * sim.step / max(wall, 1e-9),
-                 health_notes="; ".join(health.notes),
-                 health_settings=json.dumps({k: [s.mode, s.bound]
-                                             for k, s in health.settings.items()}), **extra)
+    for note in health.notes:
+        log.line(f"health note: {note}")
+    close(status, steps=sim.step, mean_dt=dt_sum / max(sim.step, 1),
+          neighbor_builds=sim.neighbors.builds,
+          particle_steps_per_second=len(sim.particles) * sim.step / max(wall, 1e-9),
+          health_notes="; ".join(health.notes),
+          health_settings=json.dumps({k: [s.mode, s.bound]
+                                      for k, s in health.settings.items()}), **extra)
     return Path(output)
 
 
@@ -417,14 +465,15 @@ def run(config: Config | str | Path, output: str | Path | None = None,
     """
     from sphkit.engine.config import load_config
 
-    if not isinstance(config, Config):
-        config = load_config(config, overrides=overrides, registry=registry)
-    elif overrides:
-        config = config.with_overrides(overrides, registry=registry)
-    out = Path(output) if output is not None else default_output(config)
-    check_run_output(config, out, overwrite)
-    sim = assemble(config, registry=registry)
-    run_simulation(sim, out, progress=progress, overwrite=overwrite)
+    with tap_warnings() as early:  # shown as usual, and copied into the run's log
+        if not isinstance(config, Config):
+            config = load_config(config, overrides=overrides, registry=registry)
+        elif overrides:
+            config = config.with_overrides(overrides, registry=registry)
+        out = Path(output) if output is not None else default_output(config)
+        check_run_output(config, out, overwrite)
+        sim = assemble(config, registry=registry)
+    run_simulation(sim, out, progress=progress, overwrite=overwrite, early_warnings=early)
     return open_run(out)
 
 
@@ -460,22 +509,41 @@ def continue_run(path: str | Path, output: str | Path | None = None,
     return open_run(plan.output)
 
 
+#: reads of a file being written (its lock file exists) that fail are tried this many times,
+#: waiting READ_RETRY_SECONDS x the attempt number between them: a read that overlaps the
+#: writer's sync of a frame can fail ("NetCDF: HDF error"; measured 3 of 15 reads of a run
+#: writing a frame every few ms, none on the next attempt)
+READ_ATTEMPTS = 5
+READ_RETRY_SECONDS = 0.1
+
+
 def open_run(path: str | Path) -> xr.Dataset:
     """Load a run's netCDF file fully into memory (and close the file): only its complete
     frames, probe samples and steps (:func:`sphkit.engine.output.complete_part`), so a frame
     cut short by a kill is never presented as data.
 
-    A file that a run is writing (its lock file exists) and that HDF5's file locking keeps
-    closed raises OutputError saying to set ``HDF5_USE_FILE_LOCKING=FALSE``."""
-    try:
-        ds = xr.open_dataset(path)
-    except OSError as exc:
-        lock = lock_path(path)
-        if not lock.exists():
-            raise
-        raise OutputError(
-            f"cannot open {str(path)!r} while a run writes it ({lock.read_text().strip()}): "
-            "HDF5 locks a file it writes; set HDF5_USE_FILE_LOCKING=FALSE in the reader's "
-            f"environment before Python starts to read its complete frames ({exc})") from None
-    with ds:
-        return complete_part(ds).load()
+    A file that a run is writing (its lock file exists) is read again if a read fails (up
+    to :data:`READ_ATTEMPTS` times); if every attempt fails, OutputError names the run and
+    says to set ``HDF5_USE_FILE_LOCKING=FALSE`` (HDF5's lock is then the likely cause: the
+    writer loaded HDF5 with its lock on)."""
+    lock = lock_path(path)
+    for attempt in range(1, READ_ATTEMPTS + 1):
+        try:
+            with xr.open_dataset(path) as ds:
+                return complete_part(ds).load()
+        except (OSError, RuntimeError) as exc:
+            if not lock.exists():
+                raise
+            if attempt == READ_ATTEMPTS:
+                try:
+                    holder = lock.read_text().strip()
+                except OSError:
+                    holder = "its lock file is gone"
+                raise OutputError(
+                    f"cannot read {str(path)!r} while a run writes it ({holder}) after "
+                    f"{READ_ATTEMPTS} attempts: HDF5 locks a file it writes when the writer "
+                    "loaded HDF5 before sphkit; set HDF5_USE_FILE_LOCKING=FALSE in the "
+                    f"reader's environment before Python starts to read its complete frames "
+                    f"({exc})") from None
+            _time.sleep(READ_RETRY_SECONDS * attempt)
+    raise AssertionError("unreachable")  # pragma: no cover
