@@ -24,7 +24,7 @@ from sphkit.study.spec import Reference, study_from_dict
 
 KO = "dambreak_front_KO1996_experiment_pysph"
 
-# three tiny dam breaks (312 particles, 0.1 s): two alphas, and one with a fixed time step
+# three tiny dam breaks (318 particles, 0.1 s): two alphas, and one with a fixed time step
 # 20x the stable one, which blows up within a few steps
 STUDY = f"""
 base = "{{base}}"
@@ -115,8 +115,8 @@ def test_the_dataset_has_a_case_dim_with_coords_naming_what_varied(local):
     assert not np.array_equal(ds["front"].values[0], ds["front"].values[1])
     # same particles in every case: per-particle fields are kept
     assert ds.attrs["particle_fields"] == "included"
-    assert ds["x"].dims == ("case", "time", "particle") and ds.sizes["particle"] == 312
-    assert ds["n_particles"].values.tolist() == [312, 312, -1]
+    assert ds["x"].dims == ("case", "time", "particle") and ds.sizes["particle"] == 318
+    assert ds["n_particles"].values.tolist() == [318, 318, -1]
     assert (ds["steps"].values[:2] == 500).all()
 
 

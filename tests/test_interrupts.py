@@ -114,24 +114,27 @@ def test_a_half_written_last_frame_is_not_presented(examples, tmp_path):
     assert all(a in ds.attrs for a in COMPLETE.values())
 
 
-@pytest.mark.parametrize("route", ["room check", "write fails"])
+@pytest.mark.parametrize("route", ["room check", "write fails", "frame write fails"])
 def test_a_file_size_limit_leaves_a_readable_file_and_a_clear_error(examples, tmp_path,
                                                                     route):
     """``ulimit -f``: either sphkit sees there is no room for the next frame, or (the room
-    check defeated) the write itself fails with EFBIG; SIGXFSZ must not kill the process."""
+    check defeated) a write fails with EFBIG: with the restart state (the default) its disk
+    reservation is refused first, without it the frame write itself fails and the
+    superblock is restored; SIGXFSZ must not kill the process."""
     out = tmp_path / "run.nc"
-    limit = 600_000 if route == "room check" else 400_000
+    limit = 1_200_000 if route == "room check" else 400_000
     if route == "room check":
         python = ("-m", "sphkit.cli")
     else:
         python = ("-c", "import sys, sphkit.engine.output as o; o.ROOM_MARGIN = -(1 << 40); "
                         "from sphkit.cli import main; sys.exit(main(sys.argv[1:]))")
+    extra = ("--set", "run.restart=off") if route == "frame write fails" else ()
 
     def cap():
         resource.setrlimit(resource.RLIMIT_FSIZE, (limit, resource.RLIM_INFINITY))
 
-    res = subprocess.run(_cmd(examples, out, python=python), env=ENV, capture_output=True,
-                         text=True, preexec_fn=cap, timeout=300)
+    res = subprocess.run(_cmd(examples, out, *extra, python=python), env=ENV,
+                         capture_output=True, text=True, preexec_fn=cap, timeout=300)
     assert res.returncode == 2, res.stderr
     assert res.stderr.startswith("sphkit: error: ")
     want = "no room for frame" if route == "room check" else "failed"

@@ -54,13 +54,14 @@ def test_output_bound_is_configurable(examples, tmp_path):
 
 def test_output_estimate_matches_the_file(examples, tmp_path):
     """frames x fields x particles x 8 bytes plus probes: what 20 more frames add to an
-    uncompressed netCDF file is the estimate's increment to 5 %; the whole file exceeds the
-    estimate by its fixed part (header, per-particle coordinates, HDF5 metadata). The
-    estimate is of the uncompressed file: zlib (the default) only makes it smaller."""
+    uncompressed netCDF file without restart state is the estimate's increment to 5 %; the
+    whole file exceeds the estimate by its fixed part (header, per-particle coordinates, HDF5
+    metadata). The estimate is of the uncompressed file: zlib (the default) only makes it
+    smaller. With the restart state (the default) the estimate is an upper bound."""
     sizes, est = [], []
     for interval in (0.005, 0.0025):
         c = cfg(examples, **{"run.end_time": 0.1, "run.output_interval": interval,
-                             "run.output_compression": 0})
+                             "run.output_compression": 0, "run.restart": "off"})
         lim = plan(c).limits
         out = tmp_path / f"run{interval}.nc"
         with warnings.catch_warnings():
@@ -71,6 +72,16 @@ def test_output_estimate_matches_the_file(examples, tmp_path):
         est.append(lim.output_bytes)
     assert (sizes[1] - sizes[0]) / (est[1] - est[0]) == pytest.approx(1.0, abs=0.05)
     assert 1.0 < sizes[0] / est[0] < 1.5
+    c = cfg(examples, **{"run.end_time": 0.1, "run.output_interval": 0.0025,
+                         "run.output_compression": 0})
+    lim = plan(c).limits
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        sphkit.run(c, output=tmp_path / "restart.nc")
+    size = os.path.getsize(tmp_path / "restart.nc")
+    assert sizes[1] < size < lim.output_bytes
+    assert lim.restart_bytes > 0 and lim.output_bytes == pytest.approx(
+        lim.frame_bytes + lim.probe_bytes + lim.restart_bytes)
 
 
 def test_tiny_probe_interval_is_refused_naming_it(examples, tmp_path):

@@ -90,9 +90,21 @@ def test_the_pages_have_commands_and_every_one_is_known():
 @pytest.mark.parametrize("page, argv", SPHKIT, ids=[" ".join(a)[:70] for _, a in SPHKIT])
 def test_each_sphkit_command_parses_and_its_file_validates(page, argv, monkeypatch):
     monkeypatch.chdir(ROOT)
+    if argv[1:] == ["--version"]:
+        with pytest.raises(SystemExit) as exit_:
+            build_parser().parse_args(argv[1:])
+        assert exit_.value.code == 0
+        return
     args = build_parser().parse_args(argv[1:])  # SystemExit(2) fails the test
     sets = _sets(args)
-    if args.command in ("run", "plan", "stability"):
+    if args.command == "run" and args.continue_from is not None:
+        # the run file is made by an earlier command of the page, from the example's config
+        assert (ROOT / "examples" / f"{Path(args.continue_from).stem}.toml").is_file(), page
+        from sphkit.engine.continuation import SAFE_KEYS
+
+        keys = [k.split("=")[0].strip() for k in sets]
+        assert all(any(k == s or k.startswith(s + ".") for s in SAFE_KEYS) for k in keys), keys
+    elif args.command in ("run", "plan", "stability"):
         if Path(args.config).is_file():  # cases/dam_break.toml is made by `sphkit examples`
             load_config(args.config, overrides=sets or None)
         else:
@@ -134,13 +146,23 @@ def _run_block(commands: list[list[str]], tmp: Path) -> list[str]:
     for argv in commands:
         if argv[0] != "sphkit":
             continue
-        args = build_parser().parse_args(argv[1:])
         line = " ".join(argv)
+        if argv[1:] == ["--version"]:
+            with pytest.raises(SystemExit) as exit_:
+                main(argv[1:])
+            assert exit_.value.code == 0, line
+            done.append(f"ran: {line}")
+            continue
+        args = build_parser().parse_args(argv[1:])
         if args.command in ONLY_VALIDATED:
             done.append(f"validated: {line}")
             continue
         extra: list[str] = []
-        if args.command == "run":
+        if args.command == "run" and args.continue_from is not None:
+            if not Path(args.continue_from).exists():
+                _make_run_file(Path(args.continue_from))
+            extra = ["--no-progress"]  # the coarse run file, continued as the page says
+        elif args.command == "run":
             config = Path(args.config)
             stem = config.stem
             extra = [*_coarse(ROOT / "examples" / f"{stem}.toml"), "--no-progress"]

@@ -65,6 +65,8 @@ class Assessment:
     output_bytes: float
     frame_bytes: float
     probe_bytes: float
+    #: the restart state of every frame (run.restart = "frames"; sphkit run --continue)
+    restart_bytes: float = 0.0
     schedule: list[str] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
     #: warnings a run issues too (the scheme's, a fixed dt past the limits)
@@ -118,7 +120,8 @@ class Assessment:
         out.append(f"estimates: {self.steps:.4g} steps (end_time / first dt, plus one per "
                    f"frame), {self.frames:.4g} frames, {self.probe_samples:.4g} probe "
                    f"samples, output {_size(self.output_bytes)} (frames "
-                   f"{_size(self.frame_bytes)}, probes {_size(self.probe_bytes)})")
+                   f"{_size(self.frame_bytes)}, probes {_size(self.probe_bytes)}, restart state "
+                   f"{_size(self.restart_bytes)})")
         for w in self.run_warnings + self.plan_warnings:
             out.append(f"warning: {w}")
         return out
@@ -207,6 +210,11 @@ def assess(sim: Simulation) -> Assessment:
     frame_bytes = frames * (fields * n * per_value + BYTES_PER_VALUE)
     values = sum(1 if pr.points is None else len(pr.points) for pr in sim.setup.probes)
     probe_bytes = samples * (values + 1) * BYTES_PER_VALUE
+    # the restart state: every particle field in memory, the neighbour list's reference
+    # positions and one more value a particle for the scheme's own (ISPH's pressure guess),
+    # in float64 before the archive's compression
+    state_values = sum(v.size for v in ps.fields.values()) + 3 * n
+    restart_bytes = frames * state_values * BYTES_PER_VALUE if run.restart == "frames" else 0.0
     if run.max_speed is not None:
         bound, bound_source = float(run.max_speed), "run.max_speed"
     else:
@@ -231,8 +239,8 @@ def assess(sim: Simulation) -> Assessment:
         length_scale=float(sim.setup.length_scale), max_speed=vmax, speed_bound=bound,
         speed_bound_source=bound_source, nu_physical=nu_min, nu_physical_max=nu_max,
         nu_numerical=nu_num, frames=frames, probe_samples=samples, steps=steps,
-        output_bytes=frame_bytes + probe_bytes, frame_bytes=frame_bytes,
-        probe_bytes=probe_bytes, schedule=schedule, notes=list(scheme.plan_notes()),
+        output_bytes=frame_bytes + probe_bytes + restart_bytes, frame_bytes=frame_bytes,
+        probe_bytes=probe_bytes, restart_bytes=restart_bytes, schedule=schedule, notes=list(scheme.plan_notes()),
         run_warnings=run_warnings)
     # nu_min = 0: no finite physical Re to compare with (e.g. the run's guard, which reads
     # mu before the first viscosity update; tests/test_examples.py runs the landslide so)

@@ -25,9 +25,11 @@ as a state. Values are stored losslessly (zlib, never a float32 conversion).
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import io
 import json
+import os
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -218,6 +220,8 @@ class RestartWriter:
                     f"no room for frame {index}'s restart state ({len(data)} bytes) in "
                     f"{str(writer.path)!r}: {why} leaves {int(room)}; the file keeps "
                     f"{writer._kept()} (the last without restart state)")
+            _reserve(writer, 2 * len(data) + RESERVE_SLACK,
+                     f"frame {index}'s restart state ({len(data)} bytes)")
         try:
             if writer is not None:  # a frame with its state has its health values on disk
                 writer._flush_health()
@@ -237,6 +241,40 @@ class RestartWriter:
                 where, kept = f" to {str(writer.path)!r}", f"; the file keeps {writer._kept()}"
             raise OutputWriteError(f"writing the restart state of frame {index}{where} failed "
                                    f"({exc}){kept}") from None
+
+
+#: bytes reserved beyond twice the archive for the HDF5 objects a frame's state adds (its
+#: dimension, variable header and the group's index entries: a few kB)
+RESERVE_SLACK = 1 << 16
+
+
+def _reserve(writer: RunWriter, nbytes: int, what: str) -> None:
+    """Allocate ``nbytes`` on disk past the end of the run file before HDF5 writes: a write
+    that HDF5 starts and the disk or a file-size limit cuts short can leave the new group
+    objects half-written, which the superblock restore does not mend (the file no longer
+    opens; measured under ``ulimit -f``), while a refused reservation leaves the file as it
+    was. HDF5 writes into the reserved bytes; the file may end with up to ``nbytes`` of
+    them unused. An OutputWriteError if the bytes cannot be had."""
+    if not hasattr(os, "posix_fallocate"):  # pragma: no cover - not Linux
+        return
+    # from HDF5's end of allocation (the synced superblock's), where its next objects go, so
+    # that the bytes reserved and not used are the same ones frame after frame
+    block = _read_superblock(writer._fd)
+    fd = os.open(writer.path, os.O_WRONLY)
+    try:
+        size = os.fstat(fd).st_size
+        start = int.from_bytes(block[28:36], "little") if block else size
+        try:
+            os.posix_fallocate(fd, min(start, size), nbytes)
+        except OSError as exc:
+            with contextlib.suppress(OSError):  # give back what was had before the refusal
+                os.ftruncate(fd, size)
+            writer._failed = True  # nothing more may reach the file
+            raise OutputWriteError(
+                f"reserving {nbytes} bytes for {what} in {str(writer.path)!r} failed ({exc}); "
+                f"the file keeps {writer._kept()} (the last without restart state)") from None
+    finally:
+        os.close(fd)
 
 
 def states_complete(ds: netCDF4.Dataset) -> int | None:
