@@ -240,7 +240,8 @@ def assess(sim: Simulation) -> Assessment:
         speed_bound_source=bound_source, nu_physical=nu_min, nu_physical_max=nu_max,
         nu_numerical=nu_num, frames=frames, probe_samples=samples, steps=steps,
         output_bytes=frame_bytes + probe_bytes + restart_bytes, frame_bytes=frame_bytes,
-        probe_bytes=probe_bytes, restart_bytes=restart_bytes, schedule=schedule, notes=list(scheme.plan_notes()),
+        probe_bytes=probe_bytes, restart_bytes=restart_bytes, schedule=schedule,
+        notes=list(scheme.plan_notes()),
         run_warnings=run_warnings)
     # nu_min = 0: no finite physical Re to compare with (e.g. the run's guard, which reads
     # mu before the first viscosity update; tests/test_examples.py runs the landslide so)
