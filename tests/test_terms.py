@@ -124,6 +124,19 @@ def test_pressure_terms(rng):
             terms.pressure_symmetric(v["m_b"], *same))
 
 
+@pytest.mark.parametrize("forms", [terms.MASS_FORMS, terms.VOLUME_FORMS], ids=["mass", "volume"])
+def test_split_pressure_term_equals_the_pair_term_bit_for_bit(rng, forms):
+    """A loop computes ``quotient`` once per particle and ``pressure_q`` per pair: the pair's
+    C must be the very number ``pressure`` gives (exact equality, not approx), so a loop may
+    use either form without moving a result."""
+    for _ in range(50):
+        v = pair_values(rng)
+        q_a = forms.quotient(v["p_a"], v["rho_a"])
+        q_b = forms.quotient(v["p_b"], v["rho_b"])
+        split = forms.pressure_q(v["m_b"], v["rho_a"], v["rho_b"], q_a, q_b)
+        assert split == forms.pressure(v["m_b"], v["rho_a"], v["rho_b"], v["p_a"], v["p_b"])
+
+
 def test_viscous_terms(rng):
     for _ in range(20):
         v = pair_values(rng)
@@ -736,7 +749,8 @@ def test_a_changed_term_changes_the_body_force():
     args = (rows, ps.pos, ps.vel, ps.vel, ps.rho, ps.p, ps.m, mu, ps.kind, nl.start, nl.index,
             H, 0.0, 0.0, ETA2)
     body_force_loop(KERNEL, terms.MASS_FORMS, False)(*args, base)
-    body_force_loop(KERNEL, (_twice_symmetric, terms.viscous_mass), False)(*args, doubled)
+    body_force_loop(KERNEL, terms.MomentumTerms(_twice_symmetric, terms.viscous_mass), False)(
+        *args, doubled)
     close(doubled, 2.0 * base, 1e-14)
 
 

@@ -48,7 +48,8 @@ def force_loop(kernel, viscous, artificial, delta_sph, wall_continuity,
     continuity = terms.continuity
     diffusion = terms.density_diffusion
     artificial_term = terms.artificial_viscosity
-    pressure = momentum.pressure
+    quotient = momentum.quotient
+    pressure_q = momentum.pressure_q
     viscous_term = momentum.viscous
     renormalised = terms.renormalised_gradient
 
@@ -56,10 +57,12 @@ def force_loop(kernel, viscous, artificial, delta_sph, wall_continuity,
     def forces(pos, vel, vwall, rho, p, m, mu, kind, material, start, index, h, px, py, eta2,
                alpha, c0, delta, gx, gy, acc, drho, kinv, lnorm):
         n = pos.shape[0]
-        # per-particle volumes once, not once per pair
+        # per-particle volumes and pressure quotients once, not once per pair
         vol = np.empty(n)
+        q = np.empty(n)
         for i in prange(n):
             vol[i] = m[i] / rho[i]
+            q[i] = quotient(p[i], rho[i])
         for i in prange(n):
             ki = kind[i]
             acc[i, 0] = 0.0
@@ -71,7 +74,7 @@ def force_loop(kernel, viscous, artificial, delta_sph, wall_continuity,
             ay = 0.0
             dr = 0.0
             rhoi = rho[i]
-            pi = p[i]
+            qi = q[i]
             for k in range(start[i], start[i + 1]):
                 j = index[k]
                 dx, dy, r2, fr = pair(pos, i, j, px, py, h)
@@ -99,7 +102,7 @@ def force_loop(kernel, viscous, artificial, delta_sph, wall_continuity,
                     dr += diffusion(volj, rhoi, rhoj, fr, h, c0, delta)
                 if ki != 0:
                     continue
-                coef = pressure(m[j], rhoi, rhoj, pi, p[j])
+                coef = pressure_q(m[j], rhoi, rhoj, qi, q[j])
                 if artificial:
                     coef += artificial_term(m[j], rhoi, rhoj, uxij * dx + uyij * dy, r2, h,
                                             alpha, c0, eta2)

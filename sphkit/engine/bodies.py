@@ -42,7 +42,7 @@ def body_force_loop(kernel, momentum, viscous):
     minus the reaction of the Shao-Lo term (21); for the volume forms the same with V = m/rho.
     """
     pair = kernel_ops(kernel).pair
-    pressure, viscous_term = momentum
+    pressure, viscous_term = momentum.pressure, momentum.viscous
     reaction = terms.body_reaction(pressure, viscous_term if viscous else None)
 
     @jit(parallel=True)
@@ -118,7 +118,7 @@ class BodyStage:
             self.bodies.append(choice.cls(choice.options, sim, mass, centroid))
         # the body force is the reaction of the scheme's own pressure and viscous terms
         scheme = sim.config.scheme
-        momentum = tuple(scheme.cls.body_terms(scheme.options, sim.needs))
+        momentum = terms.MomentumTerms(*scheme.cls.body_terms(scheme.options, sim.needs))
         self._loop = body_force_loop(sim.kernel, momentum, sim.needs.viscous)
         sim.setup.probes.extend(_BodyProbe(f"{b.options.body}_{q}", units, long, k, q)
                                 for k, b in enumerate(self.bodies)

@@ -104,11 +104,39 @@ def tait_density(p, rho0, b, gamma, pb):
 
 # -- momentum ----------------------------------------------------------------------------------
 @register_jitable
+def pressure_quotient_mass(p, rho):
+    """q = p / rho^2 (Pa m^6 / kg^2): the per-particle factor of :func:`pressure_symmetric`,
+    which a loop computes once per particle instead of once per pair."""
+    return p / (rho * rho)
+
+
+@register_jitable
+def pressure_symmetric_q(m_b, rho_a, rho_b, q_a, q_b):
+    """:func:`pressure_symmetric` from the per-particle quotients q = p / rho^2 of
+    :func:`pressure_quotient_mass`: C = m_b (q_a + q_b)."""
+    return m_b * (q_a + q_b)
+
+
+@register_jitable
 def pressure_symmetric(m_b, rho_a, rho_b, p_a, p_b):
     """C = m_b (p_a / rho_a^2 + p_b / rho_b^2): the pressure gradient (grad p / rho)_a =
     sum_b C grad_a W_ab in the symmetric form of REFERENCE.md (12) and (40) (Monaghan 1992),
     which conserves momentum pairwise for any masses."""
-    return m_b * (p_a / (rho_a * rho_a) + p_b / (rho_b * rho_b))
+    return pressure_symmetric_q(m_b, rho_a, rho_b, pressure_quotient_mass(p_a, rho_a),
+                                pressure_quotient_mass(p_b, rho_b))
+
+
+@register_jitable
+def pressure_quotient_volume(p, rho):
+    """q = p (Pa): the per-particle factor of :func:`pressure_volume` (the pressure itself)."""
+    return p
+
+
+@register_jitable
+def pressure_volume_q(m_b, rho_a, rho_b, q_a, q_b):
+    """:func:`pressure_volume` from the per-particle factors q = p of
+    :func:`pressure_quotient_volume`: C = V_b (q_a + q_b) / rho_a."""
+    return m_b / rho_b * (q_a + q_b) / rho_a
 
 
 @register_jitable
@@ -117,7 +145,8 @@ def pressure_volume(m_b, rho_a, rho_b, p_a, p_b):
     form (Colagrossi & Landrini 2003, J. Comput. Phys. 191:448-475) for several densities:
     equal to :func:`pressure_symmetric` for a uniform density and as conservative
     (m_a C_ab = m_b C_ba), and exact for a linear pressure across a density jump."""
-    return m_b / rho_b * (p_a + p_b) / rho_a
+    return pressure_volume_q(m_b, rho_a, rho_b, pressure_quotient_volume(p_a, rho_a),
+                             pressure_quotient_volume(p_b, rho_b))
 
 
 @register_jitable
@@ -250,16 +279,25 @@ def laplacian_volume(vol_b, rho_a, rho_b, rdw, r2, eta2):
 # -- rigid bodies ------------------------------------------------------------------------------
 class MomentumTerms(NamedTuple):
     """The pressure and viscous pair terms of a scheme's momentum equation, in the
-    signatures of :func:`pressure_symmetric` and :func:`viscous_mass`."""
+    signatures of :func:`pressure_symmetric` and :func:`viscous_mass`, and the pressure term
+    split for loops: ``pressure(m_b, rho_a, rho_b, p_a, p_b)`` equals
+    ``pressure_q(m_b, rho_a, rho_b, quotient(p_a, rho_a), quotient(p_b, rho_b))`` bit for
+    bit, so a pair loop computes ``quotient`` once per particle and ``pressure_q`` per pair
+    (a division per pair less for the mass forms). The split is optional (None): the body
+    stage needs only ``pressure`` and ``viscous``."""
 
     pressure: Callable[..., Any]
     viscous: Callable[..., Any]
+    quotient: Callable[..., Any] | None = None
+    pressure_q: Callable[..., Any] | None = None
 
 
 #: the mass forms: REFERENCE.md (12)/(40) and (21)
-MASS_FORMS = MomentumTerms(pressure_symmetric, viscous_mass)
+MASS_FORMS = MomentumTerms(pressure_symmetric, viscous_mass, pressure_quotient_mass,
+                           pressure_symmetric_q)
 #: the volume (V = m / rho) forms, for several densities
-VOLUME_FORMS = MomentumTerms(pressure_volume, viscous_volume)
+VOLUME_FORMS = MomentumTerms(pressure_volume, viscous_volume, pressure_quotient_volume,
+                             pressure_volume_q)
 
 
 @functools.cache
