@@ -2,14 +2,17 @@
 
 Usage: python benchmarks/anchors/page.py [results.json ...] [--setups smoke.json ...]
                                          [--save-setups setups.json]
-                                         [--rebuilds rebuilds.json ...] [-o docs/benchmarks.md]
+                                         [--rebuilds rebuilds.json ...]
+                                         [--startup startup.json ...] [-o docs/benchmarks.md]
 
 The page as committed: python benchmarks/anchors/page.py --setups
 benchmarks/anchors/setups.json --rebuilds benchmarks/anchors/rebuilds_wcsph_L24.json
 
-Every figure on the page comes from one of the JSON files, with its date, commit, machine
-and the load during its runs; a comparison whose pairs were all disturbed (or that has no
-file) reads "not yet measured". Without a file the page says how to produce the figures.
+``--startup`` takes files of benchmarks/bench_startup.py --json (start-up, import time and
+memory), one table each. Every figure on the page comes from one of the JSON files, with its
+date, commit, machine and the load during its runs; a comparison whose pairs were all
+disturbed (or that has no file) reads "not yet measured". Without a file the page says how
+to produce the figures.
 """
 
 from __future__ import annotations
@@ -115,10 +118,11 @@ def _load(case: dict) -> str:
 
 
 def render(results: list[dict], setups: list[dict] | None = None,
-           rebuilds: list[dict] | None = None) -> str:
+           rebuilds: list[dict] | None = None, startup: list[dict] | None = None) -> str:
     """The page's markdown for these result files; ``setups``: result files read for the
     setup differences only (a smoke test's: its timings are never shown); ``rebuilds``:
-    files of benchmarks/neighbour_rebuilds.py --json."""
+    files of benchmarks/neighbour_rebuilds.py --json; ``startup``: files of
+    benchmarks/bench_startup.py --json."""
     lines = [HEADER.format(nm=NOT_MEASURED), "## sphkit / anchor", ""]
     lines.append("| comparison | settings | particles | pairs kept | sim s / wall s | "
                  "particle-steps / s | sim s / CPU s | particle-steps / CPU s | "
@@ -170,6 +174,8 @@ def render(results: list[dict], setups: list[dict] | None = None,
     lines += ["## A third anchor", "", THIRD_ANCHOR, ""]
     if rebuilds:
         lines += rebuild_section(rebuilds)
+    if startup:
+        lines += startup_section(startup)
     return "\n".join(lines)
 
 
@@ -197,6 +203,67 @@ def rebuild_section(runs: list[dict]) -> list[str]:
     return lines
 
 
+#: the start-up figures of a benchmarks/bench_startup.py file: (label, figure, key, unit,
+#: digits, issue 16's target)
+STARTUP_ROWS = (
+    ("import sphkit.api (in the child)", "import sphkit.api", "import_s", "s", 3, "<= 0.3 s"),
+    ("import sphkit (in the child)", "import sphkit", "import_s", "s", 3, ""),
+    ("process start to first step, warm cache", "warm", "first_step_s", "s", 2, "<= 1.0 s"),
+    ("process start to first step, warm cache: CPU s of the process", "warm", "cpu_s", "s",
+     2, ""),
+    ("process start to first step, empty cache", "empty", "first_step_s", "s", 1, "<= 10 s"),
+    ("floor: RSS after the imports and the registry", "floor", "imports_mb", "MB", 0, ""),
+    ("floor: + netCDF4 + numba's CPU target (LLVM)", "floor", "peak_mb", "MB", 0, ""),
+)
+
+
+def _startup_cell(figure: dict | None, key: str, unit: str, digits: int) -> str:
+    """``median (min-max) unit``, marked when every run was disturbed (a loaded machine)."""
+    if figure is None or key not in figure["summary"]:
+        return NOT_MEASURED
+    s = figure["summary"]
+    v = s[key]
+    cell = (f"{v['median']:.{digits}f} ({v['min']:.{digits}f}-{v['max']:.{digits}f}) {unit}")
+    if s["all_disturbed"]:
+        return (f"{cell}, loaded machine: all {s['runs']} runs disturbed (up to "
+                f"{s['max_other_cores']:.2f} other cores)")
+    return f"{cell}, {s['kept']} of {s['runs']} runs"
+
+
+def startup_section(files: list[dict]) -> list[str]:
+    """Tables of benchmarks/bench_startup.py --json files: start-up, import time, memory."""
+    lines = ["## Start-up, import time and memory", "",
+             "From `python benchmarks/bench_startup.py --json FILE` (every figure a median over "
+             "fresh processes, with its range; a figure whose runs were all disturbed by other "
+             "processes is marked \"loaded machine\" and is not a performance result). The "
+             "case: `sphkit run` of the WCSPH dam break (examples/dam_break.toml in PySPH's "
+             "geometry, at benchmarks/bench_wcsph.py's spacing for about 12k particles); the "
+             "floor and the bytes per particle are defined in the script's docstring.", ""]
+    for r in files:
+        fig = r["figures"]
+        lines += [f"### {r['date']}, {r['commit']}, {r['machine']['cpu']} "
+                  f"({r['machine']['cores']} cores)", "",
+                  "| figure | measured | target (issue 16) |", "|---|---|---|"]
+        for label, name, key, unit, digits, target in STARTUP_ROWS:
+            lines.append(f"| {label} | {_startup_cell(fig.get(name), key, unit, digits)} "
+                         f"| {target} |")
+        for name in sorted((k for k in fig if k.startswith("memory ")),
+                           key=lambda k: int(k.split()[1])):
+            n = fig[name]["runs"][0]["particles"]
+            lines.append(f"| peak RSS of a run, {n} particles | "
+                         f"{_startup_cell(fig[name], 'peak_mb', 'MB', 0)} | "
+                         f"{'<= 120 MB' if n < 20000 else ''} |")
+            lines.append(f"| bytes per particle above the floor, {n} particles | "
+                         f"{_startup_cell(fig[name], 'bytes_per_particle_above_floor', 'B', 0)}"
+                         " | |")
+        if "slope" in fig:
+            a, b = fig["slope"]["between"]
+            lines.append(f"| peak RSS per particle, slope between {a} and {b} particles | "
+                         f"{fig['slope']['bytes_per_particle']:.0f} B | <= 1 KB |")
+        lines.append("")
+    return lines
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("results", nargs="*", type=Path)
@@ -207,6 +274,8 @@ def main(argv: list[str] | None = None) -> int:
                          "timing) to this file, and read them from there next time")
     ap.add_argument("--rebuilds", nargs="*", type=Path, default=[],
                     help="files of benchmarks/neighbour_rebuilds.py --json")
+    ap.add_argument("--startup", nargs="*", type=Path, default=[],
+                    help="files of benchmarks/bench_startup.py --json")
     ap.add_argument("-o", "--output", type=Path, default=OUT)
     args = ap.parse_args(argv)
     results = [json.loads(p.read_text()) for p in args.results]
@@ -217,7 +286,8 @@ def main(argv: list[str] | None = None) -> int:
     if args.save_setups:
         args.save_setups.write_text(json.dumps(setups_only(setups), indent=1))
     rebuilds = [json.loads(p.read_text()) for p in args.rebuilds]
-    args.output.write_text(render(results, setups, rebuilds))
+    startup = [json.loads(p.read_text()) for p in args.startup]
+    args.output.write_text(render(results, setups, rebuilds, startup))
     print(f"wrote {args.output}")
     return 0
 

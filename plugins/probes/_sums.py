@@ -15,7 +15,6 @@ import functools
 from collections.abc import Callable
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from sphkit.api.particles import FLUID
 from sphkit.api.probes import ProbeContext, Snapshot
@@ -65,6 +64,8 @@ def pairs(points: np.ndarray, pos: np.ndarray, rc: float,
     if len(src) == 0:
         empty = np.zeros(0, dtype=np.int64)
         return empty, empty, np.zeros(0)
+    from scipy.spatial import cKDTree  # scipy only where a probe sums: not at import
+
     found = cKDTree(points).sparse_distance_matrix(cKDTree(src), rc, output_type="ndarray")
     return (found["i"].astype(np.int64), rows[found["j"]].astype(np.int64),
             found["v"].astype(np.float64))

@@ -29,7 +29,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-import netCDF4
 import numpy as np
 
 from sphkit.api.errors import ContinuationError, OutputError
@@ -44,6 +43,8 @@ from sphkit.engine.output import (
 from sphkit.engine.output_policy import OutputLock, check_output, sphkit_kind
 
 if TYPE_CHECKING:  # pragma: no cover
+    import netCDF4
+
     from sphkit.api.state import Simulation
     from sphkit.engine.config import Config
     from sphkit.engine.health import HealthMonitor, Variable
@@ -151,6 +152,8 @@ def plan_continuation(source: str | Path, *, overrides: list[str] | dict | None 
         OutputLock(src).check()
     except OutputError as exc:
         raise _fail(src, f"a live run still writes it ({exc})") from None
+    import netCDF4  # only where a run file is read or written
+
     with netCDF4.Dataset(src, "r") as nc:
         states = restart_state.states_complete(nc)
         if states is None:
@@ -290,6 +293,8 @@ def copy_frames(plan: Continuation) -> None:
     status 'running', the counters of what was copied, ``continued_from``)."""
     k = plan.frame
     dst_path = plan.write_path
+    import netCDF4  # only where a run file is read or written
+
     with netCDF4.Dataset(plan.source, "r") as src, \
             netCDF4.Dataset(dst_path, "w", format="NETCDF4") as dst:
         for name, dim in src.dimensions.items():
@@ -327,6 +332,8 @@ class AppendingRunWriter(RunWriter):
         self.sim = sim
         self._t0 = _time.perf_counter()
         self._failed = False
+        import netCDF4  # only where a run file is read or written
+
         try:
             ds = netCDF4.Dataset(self.path, "a")
         except OSError as exc:

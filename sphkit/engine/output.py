@@ -36,13 +36,13 @@ from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-import netCDF4
 import numpy as np
 
 from sphkit.api.errors import OutputWriteError
 from sphkit.engine.health import Variable
 
 if TYPE_CHECKING:  # pragma: no cover
+    import netCDF4
     import xarray as xr
 
     from sphkit.api.state import Simulation
@@ -216,6 +216,8 @@ class RunWriter:
         self._failed = False  # a write failed: nothing more may reach the file
         self._superblock = b""  # the HDF5 superblock as of the last complete frame
         self.last_frame_time: float | None = None
+        import netCDF4  # when the writer opens, not when the engine is imported
+
         try:
             ds = netCDF4.Dataset(self.path, "w", format="NETCDF4")
         except OSError as exc:

@@ -6,9 +6,9 @@ import json
 import sys
 import time as _time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-import xarray as xr
 
 from sphkit.api.errors import (
     InstabilityError,
@@ -42,6 +42,9 @@ from sphkit.engine.registry import Registry
 from sphkit.engine.restart_state import RestartWriter, capture
 from sphkit.engine.runlog import CompileNotice, RunLog, tap_warnings
 from sphkit.sph.jit import jit
+
+if TYPE_CHECKING:  # pragma: no cover - xarray loads only where a dataset is read
+    import xarray as xr
 
 CHECKED = (("pos", "position"), ("vel", "velocity"), ("rho", "density"), ("p", "pressure"))
 
@@ -526,6 +529,8 @@ def open_run(path: str | Path) -> xr.Dataset:
     to :data:`READ_ATTEMPTS` times); if every attempt fails, OutputError names the run and
     says to set ``HDF5_USE_FILE_LOCKING=FALSE`` (HDF5's lock is then the likely cause: the
     writer loaded HDF5 with its lock on)."""
+    import xarray as xr  # here, not at import: a run that writes its file needs no xarray
+
     lock = lock_path(path)
     for attempt in range(1, READ_ATTEMPTS + 1):
         try:
