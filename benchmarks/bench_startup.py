@@ -31,7 +31,10 @@ machine: not a performance result).
   jitted function, which sets up numba's CPU target and LLVM as every run must (its peak
   RSS: the floor, no particles). Bytes per particle: above the floor ((peak - floor) / N,
   which still holds the compiled loops' code) and between the two sizes (the slope of peak
-  RSS in N, the per-particle cost proper).
+  RSS in N, the per-particle cost proper). The floor child also time-stamps, from process
+  start, the end of its imports and registry (``imports_s``), of netCDF4's import
+  (``netcdf_s``) and of the first cached loop's load (``life_s``): the fixed part of a warm
+  start.
 
 ``--json`` writes every run and the summaries (default benchmarks/results/DATE_startup.json),
 read by benchmarks/anchors/page.py --startup for docs/benchmarks.md. Linux only (/proc).
@@ -115,14 +118,16 @@ def worker_floor(t_spawn: float) -> dict:
     from sphkit.engine.registry import get_registry
 
     get_registry()
-    imports_mb = rss_mb()
+    imports_mb, imports_s = rss_mb(), time.time() - t_spawn
     import netCDF4  # noqa: F401 - the writer opens before the first step
 
     from sphkit.sph.neighbors import min_image
 
+    netcdf_s = time.time() - t_spawn
     min_image(0.0, 0.0)  # one cached loop: numba's CPU target (LLVM) is set up
-    return {"life_s": time.time() - t_spawn, "imports_mb": imports_mb, "peak_mb": peak_mb(),
-            "rss_mb": rss_mb(), "modules": loaded()}
+    return {"imports_s": imports_s, "netcdf_s": netcdf_s, "life_s": time.time() - t_spawn,
+            "imports_mb": imports_mb, "peak_mb": peak_mb(), "rss_mb": rss_mb(),
+            "modules": loaded()}
 
 
 def worker_run(dx: float, sim_time: float, max_steps: int, t_spawn: float) -> dict:
@@ -305,7 +310,9 @@ def main() -> None:
     if "memory" in only:
         runs = [child(["floor"]) for _ in range(args.runs)]
         floor = show("floor (imports + registry, then + netCDF4 + numba target)", runs,
-                     ("imports_mb", "peak_mb"), limit, {"imports_mb": "MB", "peak_mb": "MB"})
+                     ("imports_s", "netcdf_s", "life_s", "imports_mb", "peak_mb"), limit,
+                     {"imports_s": "s", "netcdf_s": "s", "life_s": "s", "imports_mb": "MB",
+                      "peak_mb": "MB"})
         fig["floor"] = {"runs": runs, "summary": floor}
         child(["run", repr(dxs[n0]), "0.01", "1"])  # fills numba's cache
         peaks = {}

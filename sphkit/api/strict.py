@@ -20,7 +20,7 @@ import typing
 from functools import cache
 from typing import Any
 
-from pydantic import BaseModel, model_validator
+from pydantic import BaseModel, ConfigDict, model_validator
 
 REPR_CHARS = 200
 """Longest quotation of a value in an error message, characters."""
@@ -111,7 +111,13 @@ def _mark_flag(value: Any) -> Any:
 
 class NumbersNotBooleans(BaseModel):
     """A pydantic model whose number fields refuse booleans and whose boolean fields refuse
-    anything else, "yes" and 1 included (see the module docstring)."""
+    anything else, "yes" and 1 included (see the module docstring).
+
+    Validators are built on a model's first use, not when its class is defined
+    (``defer_build``): discovery defines every installed plugin's options model and a run
+    uses a few, and ``import sphkit.api`` builds none."""
+
+    model_config = ConfigDict(defer_build=True)
 
     @model_validator(mode="before")
     @classmethod
