@@ -5,8 +5,12 @@ Usage: python benchmarks/anchors/page.py [results.json ...] [--setups smoke.json
                                          [--rebuilds rebuilds.json ...]
                                          [--startup startup.json ...] [-o docs/benchmarks.md]
 
-The page as committed: python benchmarks/anchors/page.py --setups
-benchmarks/anchors/setups.json --rebuilds benchmarks/anchors/rebuilds_wcsph_L24.json
+The page as committed: python benchmarks/anchors/page.py
+benchmarks/results/2026-12-20_anchors_wcsph_1thread.json
+benchmarks/results/2026-12-20_anchors_isph_2threads.json --rebuilds
+benchmarks/anchors/rebuilds_wcsph_L24.json --startup
+benchmarks/results/2026-12-20_startup_before.json
+benchmarks/results/2026-12-20_startup_after.json
 
 ``--startup`` takes files of benchmarks/bench_startup.py --json (start-up, import time and
 memory), one table each. Every figure on the page comes from one of the JSON files, with its
@@ -212,6 +216,10 @@ STARTUP_ROWS = (
     ("process start to first step, warm cache: CPU s of the process", "warm", "cpu_s", "s",
      2, ""),
     ("process start to first step, empty cache", "empty", "first_step_s", "s", 1, "<= 10 s"),
+    ("no particles: process start to the imports and registry of a run", "floor",
+     "imports_s", "s", 2, ""),
+    ("no particles: ... and to netCDF4 and one cached loop loaded (numba's CPU target)",
+     "floor", "life_s", "s", 2, ""),
     ("floor: RSS after the imports and the registry", "floor", "imports_mb", "MB", 0, ""),
     ("floor: + netCDF4 + numba's CPU target (LLVM)", "floor", "peak_mb", "MB", 0, ""),
 )
@@ -238,7 +246,8 @@ def startup_section(files: list[dict]) -> list[str]:
              "processes is marked \"loaded machine\" and is not a performance result). The "
              "case: `sphkit run` of the WCSPH dam break (examples/dam_break.toml in PySPH's "
              "geometry, at benchmarks/bench_wcsph.py's spacing for about 12k particles); the "
-             "floor and the bytes per particle are defined in the script's docstring.", ""]
+             "floor and the bytes per particle are defined in the script's docstring. Resident "
+             "memory does not depend on the load; times do.", ""]
     for r in files:
         fig = r["figures"]
         lines += [f"### {r['date']}, {r['commit']}, {r['machine']['cpu']} "
