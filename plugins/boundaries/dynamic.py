@@ -3,18 +3,25 @@ follows the continuity equation and whose pressure follows the scheme's equation
 so fluid approaching a wall compresses it and is pushed back."""
 
 import math
-from typing import ClassVar
+from typing import ClassVar, Literal
 
 import numpy as np
 from pydantic import Field
 
 from sphkit.api.plugins import WALL_CONTINUITY, Boundary, Options
+from sphkit_plugins.boundaries._loops import adami_loop
 
 
 class DynamicOptions(Options):
     layers: int | None = Field(
         None, ge=1, le=8,
         description="rows of wall particles (default: enough to cover the kernel support)")
+    initial_pressure: Literal["extrapolated", "rest"] = Field(
+        "extrapolated", description="wall pressure at the start: extrapolated from the "
+        "fluid's initial pressure as dummy_particles does (Adami et al. 2012, hydrostatic "
+        "term included), the scheme giving the walls the matching density; rest: walls "
+        "start at rho0 (p = 0), so fluid resting on them at a hydrostatic start falls in "
+        "until they compress (10 g at the bottom row of a 0.5 m tank at t = 0)")
 
 
 class DynamicBoundary(Boundary):
@@ -38,6 +45,25 @@ class DynamicBoundary(Boundary):
         ps = sim.particles
         if sim.needs.walls:  # what ``provides`` declares, allocated when there are walls
             ps.add_field("vel_wall", (2,))
+        self._extrapolate = (adami_loop(sim.kernel, True)
+                             if options.initial_pressure == "extrapolated" else None)
+
+    def initialise(self) -> None:
+        """With ``initial_pressure = 'extrapolated'``: wall and body pressure (Pa) from the
+        fluid's initial pressure, p_w = (sum_f p_f W + g . sum_f rho_f r_wf W) / sum_f W
+        (0 where no fluid is in reach); the velocity the viscous terms see is set by
+        ``update`` as always."""
+        sim = self.sim
+        ps = sim.particles
+        walls = ps.solids()
+        if self._extrapolate is None or len(walls) == 0:
+            return
+        nb = sim.neighbors
+        scratch = np.zeros_like(ps.vel)
+        material = ps.material.copy()  # the walls keep their own material
+        self._extrapolate(walls, ps.pos, ps.vel, ps.vel, ps.rho, ps.p, ps.kind, material,
+                          nb.start, nb.index, sim.h, nb.px, nb.py, sim.gravity[0],
+                          sim.gravity[1], scratch)
 
     def update(self) -> None:
         """vel_wall = vel (+ wall_velocity where a scene lets a wall slide in place)."""

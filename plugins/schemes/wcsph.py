@@ -104,6 +104,14 @@ class WCSPHOptions(Options):
         description="eta / h of the r^2 + eta^2 that keeps the viscous and artificial-"
         "viscosity pairs finite (0.1: Morris et al. 1997); it biases the viscous term by "
         "about (eta / r)^2 at every resolution")
+    initial_mass: Literal["rest", "density"] = Field(
+        "rest", description="fluid masses at the start: rest, m = rho0 V (V the scene's "
+        "particle volume, dx^2 on a lattice); density, m = rho(p0) V with the density the "
+        "Tait equation gives the scene's initial pressure, so that each particle's volume "
+        "m / rho is its lattice cell and the discrete pressure gradient of a hydrostatic "
+        "start balances gravity (with rest masses it misses by about 3 p / (rho0 c0^2) of "
+        "grad p / rho, 1.5 % at the bottom of a tank at c0 = 10 sqrt(2 g H): "
+        "docs/validation/hydrostatic_tank.md); the transport velocity always uses density")
     integrator: Literal["kdk", "symplectic"] = Field(
         "kdk", description="kdk: kick-drift-kick, one force evaluation per step; "
         "symplectic: two-stage position-Verlet with two evaluations per step")
@@ -305,15 +313,31 @@ class WCSPH(Scheme):
         background pressure is added on top by the equation of state. With the transport
         velocity the masses follow the densities (m = rho V, the scene's volumes V kept): the
         background-pressure push acts on the volumes m / rho, and a lattice of unequal
-        volumes would be pushed about from the first step."""
+        volumes would be pushed about from the first step; ``initial_mass = 'density'`` does
+        the same without it, for the wall and body particles too (at the density of the
+        pressure the boundary gives them at the start). Then the boundary's own start (:meth:`Boundary.initialise`,
+        e.g. dynamic walls' density from the fluid) and, for walls integrated by continuity,
+        their density from the pressure it set."""
         sim = self.sim
         ps = sim.particles
         fluid = ps.indices(FLUID)
         before = ps.rho[fluid].copy()
         tait_density_loop(fluid, ps.rho, ps.p, ps.material, sim.rho0, self.B, self.options.gamma,
                           0.0)
-        if self._transport is not None:
+        by_density = self.options.initial_mass == "density"
+        if self._transport is not None or by_density:
             ps.m[fluid] *= ps.rho[fluid] / before
+        if self._walls:
+            solids = ps.solids()
+            wall_before = ps.rho[solids].copy()
+            sim.boundary.initialise()
+            if by_density and not self.wall_continuity:
+                sim.boundary.update()  # extrapolated walls: their pressure at the start
+            if self.wall_continuity or by_density:
+                tait_density_loop(solids, ps.rho, ps.p, ps.material, sim.rho0, self.B,
+                                  self.options.gamma, 0.0)
+            if by_density:  # wall volumes m / rho their lattice cells too
+                ps.m[solids] *= ps.rho[solids] / wall_before
         self._evaluate()
 
     def time_step_limits(self) -> dict[str, float]:

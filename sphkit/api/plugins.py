@@ -496,6 +496,13 @@ class Boundary(Plugin, Restartable):
         """Rows of wall particles a scene must lay behind each wall surface."""
         raise NotImplementedError
 
+    def initialise(self) -> None:
+        """Set wall particles' state at t = 0, once, after the scheme has set the fluid's
+        initial pressure and density and before its first force evaluation (default:
+        nothing). A boundary whose walls carry their own density (:data:`WALL_CONTINUITY`)
+        may set their pressure (Pa) here; the scheme then gives them the density its
+        equation of state assigns to that pressure."""
+
     def update(self) -> None:
         """Set wall particles' p, rho and viscous velocity from the current fluid state."""
 

@@ -6,6 +6,7 @@
 * Closed forms used as cross-checks and as references for the validation scenes:
   :func:`poiseuille_newtonian_transient`, :func:`couette_newtonian_transient`,
   :func:`power_law_channel`, :func:`bingham_channel`, :func:`hydrostatic_pressure`,
+  :func:`hydrostatic_pressure_tait`,
   :func:`taylor_green_kinetic_energy`, :func:`ritter_depth`.
 
 SI units throughout: m, s, Pa, Pa s, kg/m^3.
@@ -261,6 +262,27 @@ def hydrostatic_pressure(y: np.ndarray, rho: float, g: float, H: float) -> np.nd
     return rho * g * np.maximum(H - y, 0.0)
 
 
+def hydrostatic_pressure_tait(y: np.ndarray, rho0: float, g: float, H: float, c0: float,
+                              gamma: float = 7.0) -> np.ndarray:
+    """Gauge pressure (Pa) of a weakly-compressible column at rest under the Tait equation
+    p = B ((rho / rho0)^gamma - 1), B = rho0 c0^2 / gamma: the weight above each point,
+    dp/dy = -g rho(p), with the bottom (y = 0) carrying the whole column, p(0) = rho0 g H.
+
+    H (m) is the depth the column would have at rho0 (its mass per unit width over rho0);
+    compressed, its surface lies below H by about g H^2 / (2 c0^2). With s = 1 + p / B the
+    balance integrates in closed form, s^k = s_0^k - k g rho0 y / B, k = (gamma - 1) / gamma.
+    rho0: rest density (kg/m^3), g: gravity magnitude (m/s^2), c0: sound speed (m/s), y in m
+    from the bottom; p = 0 at and above the compressed surface. As c0 -> infinity this is
+    :func:`hydrostatic_pressure`; at c0 = 10 sqrt(2 g H) it lies below rho0 g (H - y) by up
+    to 0.25 % of rho0 g H (at the surface).
+    """
+    y = np.asarray(y, dtype=np.float64)
+    B = rho0 * c0**2 / gamma
+    k = (gamma - 1.0) / gamma
+    sk = (1.0 + rho0 * g * H / B) ** k - k * g * rho0 * y / B
+    return B * (np.maximum(sk, 1.0) ** (1.0 / k) - 1.0)
+
+
 def taylor_green_kinetic_energy(t: np.ndarray | float, Re: float) -> np.ndarray:
     """Mean kinetic energy per unit mass (m^2/s^2) of the 2-D Taylor-Green vortex.
 
@@ -295,5 +317,6 @@ def ritter_depth(x: np.ndarray, t: float, h0: float, g: float) -> np.ndarray:
 
 
 __all__ = ["bingham_channel", "channel_flow", "couette_newtonian_transient",
-           "hydrostatic_pressure", "poiseuille_newtonian_transient", "power_law_channel",
-           "ritter_depth", "shear_rate_from_stress", "taylor_green_kinetic_energy"]
+           "hydrostatic_pressure", "hydrostatic_pressure_tait", "poiseuille_newtonian_transient",
+           "power_law_channel", "ritter_depth", "shear_rate_from_stress",
+           "taylor_green_kinetic_energy"]
