@@ -47,12 +47,7 @@ SCHEME_XFAIL: dict[str, dict[str, str]] = {
                                    "sum m|v| in 5 steps and the box blows up within 20",
     },
 }
-BOUNDARY_XFAIL: dict[str, dict[str, str]] = {
-    "dynamic": {"wall_pressure_hydrostatic":
-                "dynamic walls start at rho_0, so p = 0 Pa at the wall of a tank that starts "
-                "hydrostatic (1128 Pa expected 1.5 dx below the surface): nothing initialises "
-                "the wall density from the fluid"},
-}
+BOUNDARY_XFAIL: dict[str, dict[str, str]] = {}
 _DRY_GAUGES = ("the SurfaceElevation probe returns NaN at gauges with no water particle "
                "within dx (the gauges over the prism / sand near the shore)")
 SCENE_XFAIL: dict[str, dict[str, str]] = {

@@ -111,7 +111,7 @@ class WCSPHOptions(Options):
         "m / rho is its lattice cell and the discrete pressure gradient of a hydrostatic "
         "start balances gravity (with rest masses it misses by about 3 p / (rho0 c0^2) of "
         "grad p / rho, 1.5 % at the bottom of a tank at c0 = 10 sqrt(2 g H): "
-        "docs/validation/hydrostatic_tank.md); the transport velocity always uses density")
+        "docs/validation/wcsph.md); the transport velocity always uses density")
     integrator: Literal["kdk", "symplectic"] = Field(
         "kdk", description="kdk: kick-drift-kick, one force evaluation per step; "
         "symplectic: two-stage position-Verlet with two evaluations per step")
@@ -315,9 +315,9 @@ class WCSPH(Scheme):
         background-pressure push acts on the volumes m / rho, and a lattice of unequal
         volumes would be pushed about from the first step; ``initial_mass = 'density'`` does
         the same without it, for the wall and body particles too (at the density of the
-        pressure the boundary gives them at the start). Then the boundary's own start (:meth:`Boundary.initialise`,
-        e.g. dynamic walls' density from the fluid) and, for walls integrated by continuity,
-        their density from the pressure it set."""
+        pressure the boundary gives them at the start). Then the boundary's own start
+        (:meth:`Boundary.initialise`, e.g. dynamic walls' pressure from the fluid) and, for
+        walls integrated by continuity, their density from the pressure it set."""
         sim = self.sim
         ps = sim.particles
         fluid = ps.indices(FLUID)
