@@ -7,7 +7,9 @@ option choices of docs/schemes/isph.md measured on the dam break and the tank.
 
     python docs/scripts/isph_validation.py [--quick]
 
-About 20 minutes on 2 cores (the 10 s tank dominates); --quick: 2 s of tank, no L/56.
+About 20 minutes on 2 cores (the 10 s tank dominates); --quick: 2 s of tank, no L/56;
+--only-tank-probes regenerates the section of kernel-averaged tank probes per wall treatment
+alone (two 2 s runs) and leaves the rest of the page as it is.
 Wall times depend on the machine and its load: the page records them as measured.
 """
 
@@ -167,8 +169,11 @@ def tank(tmp: Path, end: float) -> list[str]:
     return lines
 
 
+POISEUILLE_HEADING = "## Newtonian transient Poiseuille flow (Morris et al. 1997)"
+
+
 def poiseuille(tmp: Path) -> list[str]:
-    lines = ["## Newtonian transient Poiseuille flow (Morris et al. 1997)", "",
+    lines = [POISEUILLE_HEADING, "",
              "examples/poiseuille.toml with scheme = isph_three_step (closed periodic channel, "
              "no free surface: the pressure level is held at its mean). Max over the "
              "velocity profile of |u - u_Morris| / u_max, u_max = F L^2 / (8 nu).", "",
@@ -363,13 +368,70 @@ def speed_accuracy(tmp: Path, quick: bool) -> list[str]:
     return lines
 
 
+def tank_probes(tmp: Path, end: float = 2.0) -> list[str]:
+    """Issue 13 target 4 on the Carreau tank: the kernel-averaged centreline probes with each
+    of the scheme's wall treatments (scheme.wall_pressure), against rho g (H - y)."""
+    rho, g, H = 800.0, 9.81, 0.5
+    scale = rho * g * H
+    lines = ["## Hydrostatic tank: kernel-averaged probes, each wall treatment", "",
+             f"examples/hydrostatic_tank_carreau.toml for {end:g} s; pressure at five depths "
+             "(0.1 H ... 0.9 H) on the centreline (Shepard kernel average of fluid particles, "
+             f"time average over {end - 0.5:g}-{end:g} s) and particle noise (rms of p - rho "
+             f"g (H - y) over the fluid at {end:g} s), relative to rho g H. An incompressible "
+             "scheme's reference is rho g (H - y). Issue 13 target 4: probe error <= 0.005, "
+             "noise <= 0.02.", "",
+             "| scheme.wall_pressure | probe error at 0.1 H ... 0.9 H | max probe error "
+             "| noise |", "|---|---|---|---|"]
+    for wall in ("extrapolated", "ppe"):
+        ds, _ = run(EX / "hydrostatic_tank_carreau.toml", tmp / f"tankp_{wall}.nc", **{
+            "run.end_time": end, "run.dt": None, "run.output_interval": end / 4,
+            "run.probe_interval": 0.02, "scheme.wall_pressure": wall})
+        late = ds.pressure.sel(probe_time=slice(end - 0.5, end)).mean("probe_time").values
+        err = (late - rho * g * (H - ds.pressure_y.values)) / scale
+        f = ds.kind.values == "fluid"
+        last = ds.isel(time=-1)
+        e = last.p.values[f] - rho * g * (H - last.y.values[f])
+        noise = float(np.sqrt(np.mean(e**2)) / scale)
+        RESULTS.setdefault("tank_probes", {})[wall] = {"probe": err.tolist(), "noise": noise}
+        lines.append(f"| {wall} | " + ", ".join(f"{v:+.4f}" for v in err) +
+                     f" | {np.abs(err).max():.4f} | {noise:.4f} |")
+    lines += ["", "The probes read low at every depth: the free-surface particles are held at "
+              "p = 0 (eq. 41) while the top row sits dx / 2 below the surface (rho g dx / 2 = "
+              "71 Pa = 1.8 % of rho g H at dx = 0.018 m), and the gradient is a little below "
+              "rho g (the slope of the table above, 0.992-0.993 rho g), so the deficit grows "
+              "with depth. The target is out of reach of the scheme as it is: the offset is "
+              "O(dx) and would need a surface pressure condition that accounts for the half "
+              "spacing (not built).", ""]
+    return lines
+
+
+def splice(page: Path, section: list[str], before: str) -> str:
+    """The page with its '## ' section of the same heading replaced by ``section`` (or
+    ``section`` inserted before the heading ``before`` if the page has none)."""
+    old = page.read_text().split("\n")
+    if section[0] in old:
+        i = old.index(section[0])
+        j = next((k for k in range(i + 1, len(old)) if old[k].startswith("## ")), len(old))
+    else:
+        i = j = old.index(before)
+    return "\n".join(old[:i] + section + old[j:])
+
+
 def main() -> None:
     quick = "--quick" in sys.argv
     t0 = time.perf_counter()
+    if "--only-tank-probes" in sys.argv:  # regenerate that section alone
+        with tempfile.TemporaryDirectory() as tmpdir:
+            section = tank_probes(Path(tmpdir))
+        page = OUT / "isph_validation.md"
+        page.write_text(splice(page, section, POISEUILLE_HEADING))
+        print(f"wrote the tank probes section of {page}")
+        return
     with tempfile.TemporaryDirectory() as tmpdir:
         tmp = Path(tmpdir)
         body = dam_breaks(tmp, [24, 40] if quick else [24, 40, 56])
         body += tank(tmp, 2.0 if quick else 10.0)
+        body += tank_probes(tmp)
         body += poiseuille(tmp)
         body += solvers()
         body += speed_accuracy(tmp, quick)
