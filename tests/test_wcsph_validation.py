@@ -71,7 +71,9 @@ def test_hydrostatic_tank(examples, tmp_path, boundary):
     """After 3 s of settling (alpha = 0.1 damps the acoustic waves) the kernel-averaged
     pressure at five depths, averaged over the last 0.5 s, is within 2% of rho g H of
     rho g (H - y); no fluid particle crosses a wall; the residual speed is below 2% of
-    sqrt(2 g H). Per-particle pressure noise (printed) is larger: ~6% of rho g H."""
+    sqrt(2 g H). Per-particle pressure noise (printed): 0.3-0.4 % of rho g H with the
+    example's initial_mass = 'density' (docs/validation/wcsph.md; the issue-13 targets,
+    0.5 % and 2 % against the compressed Tait column, are tests/test_hydrostatic_tank.py)."""
     over = {"boundary.name": boundary, "scheme.artificial_viscosity": 0.1,
             "run.end_time": 3.0, "run.output_interval": 0.5, "run.probe_interval": 0.05,
             "run.progress": False}
