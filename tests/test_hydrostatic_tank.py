@@ -85,15 +85,34 @@ def test_dynamic_walls_start_from_the_fluid():
     assert bad[0] < -5.0
 
 
-def tank_errors(ds, dx: float, scale: float = RHO * G * H) -> tuple[np.ndarray, float]:
-    """Probe errors (time average over the last 0.5 s) and particle noise (rms over the
-    fluid at the last frame) against the Tait column of the run's mass, over rho g H. The
-    mass: density masses of the hydrostatic start on rows (k + 1/2) dx (the run file's
-    ``mass`` is written before the scheme sets them)."""
-    c0 = float(ds.sound_speed.values[-1])
+def density_mass_depth(dx: float, c0: float) -> float:
+    """Mass per width over rho0 (m) of the example's column with density masses: the Tait
+    densities of rho g (H - y) on the rows (k + 1/2) dx, times dx, over rho0."""
     B = RHO * c0**2 / 7.0
     rows = (np.arange(round(H / dx)) + 0.5) * dx
-    depth = float(np.sum((RHO * G * (H - rows) / B + 1.0) ** (1 / 7.0)) * dx)
+    return float(np.sum((RHO * G * (H - rows) / B + 1.0) ** (1 / 7.0)) * dx)
+
+
+def test_run_file_records_the_masses_the_scheme_set(tmp_path):
+    """With initial_mass = 'density' the run file's ``mass`` is the scheme's (written after
+    ``initialise``): the fluid's mass per width is rho0 W x density_mass_depth to 1e-12,
+    0.25 % above rho0 W H at c0 = 10 sqrt(2 g H)."""
+    W = 0.3
+    ds = sphkit.run(EXAMPLES / "hydrostatic_tank.toml", output=tmp_path / "m.nc",
+                    overrides={"scene.width": W, "probes": [], "run.end_time": 0.002,
+                               "run.output_interval": 0.002, "run.progress": False})
+    f = ds.kind.values == "fluid"
+    total = float(ds["mass"].values[f].sum())
+    assert total == pytest.approx(RHO * W * density_mass_depth(0.02, C0), rel=1e-12)
+    assert total / (RHO * W * H) - 1 == pytest.approx(0.0025, rel=0.05)
+
+
+def tank_errors(ds, dx: float, scale: float = RHO * G * H) -> tuple[np.ndarray, float]:
+    """Probe errors (time average over the last 0.5 s) and particle noise (rms over the
+    fluid at the last frame) against the Tait column of the run's mass (density masses),
+    over rho g H."""
+    c0 = float(ds.sound_speed.values[-1])
+    depth = density_mass_depth(dx, c0)
     end = float(ds.probe_time[-1])
     late = ds.pressure.sel(probe_time=slice(end - 0.5, end)).mean("probe_time").values
     probe = (late - hydrostatic_pressure_tait(ds.pressure_y.values, RHO, G, depth, c0)) / scale

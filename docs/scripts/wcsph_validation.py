@@ -117,7 +117,7 @@ def tank_run(job: tuple[str, str, dict, str, float]) -> dict:
     f = ds.kind.values == "fluid"
     # the column's mass per width over rho0: H with rest masses, the sum of the Tait
     # densities of the hydrostatic start over rho0 with density masses (the run file's
-    # ``mass`` is written before the scheme sets them)
+    # ``mass`` / rho0 / width)
     depth = H
     if over["scheme.initial_mass"] == "density":
         dx = 0.02  # the example's

@@ -479,6 +479,13 @@ class RunWriter:
         finally:
             os.close(null)
 
+    def write_masses(self) -> None:
+        """Rewrite ``mass`` (kg per m of width) from the particles: the scheme's
+        ``initialise`` may set the masses from the initial densities (wcsph with
+        ``initial_mass = 'density'`` or the transport velocity), after this file was laid
+        out. Called once, before the first frame."""
+        self.ds["mass"][:] = self.sim.particles.in_id_order("m")
+
     def close(self, status: str, *, complete: bool = True, **attrs: float | int | str) -> None:
         """Record the final status and run statistics, then close the file.
 

@@ -323,6 +323,8 @@ def _run_locked(sim: Simulation, output: Path, progress: bool, stop: StopFlag, l
         if mark:
             mark(STARTUP)
         scheme.initialise()
+        if resume is None:  # the masses as the scheme set them
+            writer.write_masses()
         limit = cfg.max_speed or scheme.speed_limit()
         check_state(sim, limit)
         health = HealthMonitor(sim, cfg.health)
