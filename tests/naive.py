@@ -57,9 +57,14 @@ def wcsph_forces(kernel, pos, vel, vwall, rho, p, m, mu, kind, h, alpha, c0, del
     return acc, drho
 
 
-def velocity_gradient(kernel, pos, vel, vwall, kind, rho, m, h):
+def velocity_gradient(kernel, pos, vel, vwall, kind, rho, m, h, form="standard"):
+    """sphkit.sph.kernel_ops.velocity_gradient_loop: standard, renormalised (times L^-1 over
+    every neighbour) or renormalised_fluid (both sums over fluid neighbours)."""
     n = len(pos)
     i, j = pairs(pos, kernel.support * h)
+    if form == "renormalised_fluid":
+        keep = kind[j] == 0
+        i, j = i[keep], j[keep]
     d = pos[i] - pos[j]
     r = np.sqrt(np.sum(d * d, axis=1))
     _, dw = kernel_values(kernel, r, h)
@@ -68,6 +73,16 @@ def velocity_gradient(kernel, pos, vel, vwall, kind, rho, m, h):
     du = vj - vel[i]
     grad = np.column_stack([np.bincount(i, du[:, a] * gw[:, b], n)
                             for a in range(2) for b in range(2)])
+    if form != "standard":
+        # L = sum V (r_b - r_a) (x) grad W; grad u <- grad u L^-1 where det L is large enough
+        L = np.stack([np.bincount(i, -d[:, a] * gw[:, b], n) for a in range(2)
+                      for b in range(2)], axis=1).reshape(n, 2, 2)
+        det = np.linalg.det(L)
+        tr = L[:, 0, 0] + L[:, 1, 1]
+        ok = det > tr * tr / 16
+        G = grad.reshape(n, 2, 2)
+        G[ok] = G[ok] @ np.linalg.inv(L[ok])
+        grad = G.reshape(n, 4)
     d01 = 0.5 * (grad[:, 1] + grad[:, 2])
     shear = np.sqrt(2 * (grad[:, 0] ** 2 + grad[:, 3] ** 2 + 2 * d01**2))
     return grad, shear

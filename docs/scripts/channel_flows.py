@@ -73,7 +73,8 @@ TRANSIENT_TIMES = (0.01, 0.02, 0.05, 0.1, 0.2, 0.5, 1.0)
 def config(rheology: dict[str, Any], rows: int, h_over_dx: float = 1.3,
            end: float = END_TIME, probe_interval: float | None = None,
            scene: str = "poiseuille", gravity: tuple[float, float] = (FORCE, 0.0),
-           scheme: dict[str, Any] | None = None, **scene_opts: Any):
+           scheme: dict[str, Any] | None = None, boundary: dict[str, Any] | None = None,
+           **scene_opts: Any):
     """A validated channel-flow Config: ``rows`` particle rows across L, one frame at the end."""
     from sphkit.engine.config import validate_config
 
@@ -83,7 +84,7 @@ def config(rheology: dict[str, Any], rows: int, h_over_dx: float = 1.3,
         "scene": {"name": scene, "width": WIDTH, "dx": WIDTH / rows, **scene_opts},
         "scheme": {"name": "wcsph", "sound_speed": SOUND_SPEED, **(scheme or {})},
         "kernel": {"name": KERNEL, "h_over_dx": h_over_dx},
-        "boundary": {"name": "dummy_particles"},
+        "boundary": {"name": "dummy_particles", **(boundary or {})},
         "materials": [{"name": "fluid", "density": RHO, "rheology": rheology}],
         "gravity": list(gravity),
     }
@@ -135,11 +136,13 @@ def _run(cfg) -> tuple[Any, Any, float]:
 
 
 def steady_case(name: str, rows: int, h_over_dx: float = 1.3,
-                end: float = END_TIME) -> dict[str, Any]:
-    """Run one steady case; errors of the final profile and of the one at 3/4 of the run."""
+                end: float = END_TIME, scheme: dict[str, Any] | None = None,
+                boundary: dict[str, Any] | None = None) -> dict[str, Any]:
+    """Run one steady case; errors of the final profile and of the one at 3/4 of the run.
+    ``scheme`` / ``boundary``: WCSPH / dummy_particles options on top of the script's."""
     from sphkit_plugins.scenes.poiseuille import steady_profile
 
-    cfg = config(CASES[name], rows, h_over_dx, end=end)
+    cfg = config(CASES[name], rows, h_over_dx, end=end, scheme=scheme, boundary=boundary)
     sim, ds, wall = _run(cfg)
     y = ds["velocity_profile_y"].values
     prof = ds["velocity_profile"].values
@@ -160,10 +163,11 @@ def steady_case(name: str, rows: int, h_over_dx: float = 1.3,
     }
 
 
-def transient_case(rows: int, h_over_dx: float = 1.3, scene: str = "poiseuille"
-                   ) -> dict[str, Any]:
+def transient_case(rows: int, h_over_dx: float = 1.3, scene: str = "poiseuille",
+                   boundary: dict[str, Any] | None = None) -> dict[str, Any]:
     """Newtonian start-up (mu = 1 Pa s) against the Morris et al. (1997) series (poiseuille)
-    or the Couette series (couette, u0 = 1 mm/s, no body force) at TRANSIENT_TIMES."""
+    or the Couette series (couette, u0 = 1 mm/s, no body force) at TRANSIENT_TIMES;
+    ``boundary``: dummy_particles options on top of the script's."""
     from sphkit.reference.analytic import (
         couette_newtonian_transient,
         poiseuille_newtonian_transient,
@@ -173,11 +177,11 @@ def transient_case(rows: int, h_over_dx: float = 1.3, scene: str = "poiseuille"
     t_visc = WIDTH**2 / nu
     if scene == "poiseuille":
         cfg = config(CASES["newtonian"], rows, h_over_dx, end=t_visc,
-                     probe_interval=0.01 * t_visc)
+                     probe_interval=0.01 * t_visc, boundary=boundary)
     else:
         cfg = config(CASES["newtonian"], rows, h_over_dx, end=t_visc,
                      probe_interval=0.01 * t_visc, scene="couette", gravity=(0.0, 0.0),
-                     wall_velocity=1.0e-3)
+                     boundary=boundary, wall_velocity=1.0e-3)
     sim, ds, wall = _run(cfg)
     y = ds["velocity_profile_y"].values
     t = ds["probe_time"].values
@@ -285,6 +289,29 @@ def compensated_case(name: str, rows: int, h_over_dx: float = 1.3) -> dict[str, 
             "centre_error": float((prof[-1][rows // 2] - exact[rows // 2]) / exact.max())}
 
 
+#: the options of the corrected runs (issue 13, target 3): the strain rate from the
+#: renormalised velocity gradient (no lattice factor c) and the no-slip wall velocity continued
+#: linearly through the wall surface (the near-wall shear rate and the wall stress); the
+#: tables above are the defaults (standard gradient, Adami's Shepard wall velocity)
+CORRECTED: dict[str, dict[str, Any]] = {
+    "scheme": {"strain_rate_gradient": "renormalised"},
+    "boundary": {"velocity": "linear"},
+}
+
+
+def corrected_case(name: str, rows: int, h_over_dx: float = 1.3) -> dict[str, Any]:
+    """The steady case with the CORRECTED options."""
+    return steady_case(name, rows, h_over_dx, scheme=CORRECTED["scheme"],
+                       boundary=CORRECTED["boundary"])
+
+
+def corrected_transient_case(rows: int, h_over_dx: float = 1.3, scene: str = "poiseuille"
+                             ) -> dict[str, Any]:
+    """The Newtonian start-up with the CORRECTED wall velocity (the strain-rate gradient
+    does not enter a Newtonian run)."""
+    return transient_case(rows, h_over_dx, scene, boundary=CORRECTED["boundary"])
+
+
 # -- tables and figures ------------------------------------------------------------------------
 def orders(errors: list[float], rows: list[int]) -> list[str]:
     """Observed order log(e_N / e_2N) / log(2N / N) between successive resolutions."""
@@ -305,7 +332,7 @@ def steady_table(results: list[dict], h_over_dx: float, rows: list[int]) -> str:
     lines = [head, sep]
     for name in CASES:
         errs = [by[(name, n)]["error"] if (name, n) in by else float("nan") for n in rows]
-        cells = [f"{100 * e:.2f} %" for e in errs]
+        cells = [f"{100 * e:.2f} %" if math.isfinite(e) else "-" for e in errs]
         ords = orders(errs, rows)
         last = by.get((name, rows[-1]))
         centre = f"{100 * last['centre_error']:+.2f} %" if last else "-"
@@ -352,6 +379,20 @@ def transient_table(results: list[dict]) -> str:
     for r in rs:
         lines.append(f"| {r['case']} | {r['h_over_dx']} | {r['rows']} | "
                      + " | ".join(f"{100 * e:.2f} %" for e in r["errors"]) + " |")
+    return "\n".join(lines)
+
+
+def transient_order_table(results: list[dict]) -> str:
+    """Observed orders log(e_N / e_2N) / log 2 of the start-up errors between successive
+    resolutions, per case and time."""
+    lines = ["| case | rows | " + " | ".join(f"t nu/L^2 = {t:g}" for t in TRANSIENT_TIMES)
+             + " |", "|" + "---|" * (2 + len(TRANSIENT_TIMES))]
+    for case in sorted({r["case"] for r in results}):
+        rs = sorted((r for r in results if r["case"] == case), key=lambda r: r["rows"])
+        for a, b in zip(rs, rs[1:], strict=False):
+            cells = [f"{math.log(e0 / e1) / math.log(b['rows'] / a['rows']):.2f}"
+                     for e0, e1 in zip(a["errors"], b["errors"], strict=True)]
+            lines.append(f"| {case} | {a['rows']}-{b['rows']} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
 
@@ -479,6 +520,36 @@ def figures(steady: list[dict], transient: list[dict], rows: list[int],
     return written
 
 
+def corrected_figure(plain: list[dict], corrected: list[dict], h_over_dx: float) -> str:
+    """Steady L2 error against rows, defaults (dashed) and CORRECTED options (solid)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 4.5))
+    for i, name in enumerate(CASES):
+        for rs, style, tag in ((plain, "o--", "default"), (corrected, "s-", "corrected")):
+            pts = sorted((x["rows"], x["error"]) for x in rs
+                         if x["case"] == name and x["h_over_dx"] == h_over_dx)
+            if pts:
+                n, e = zip(*pts, strict=True)
+                ax.loglog(n, e, style, color=f"C{i}", ms=4, lw=1,
+                          label=f"{name}, {tag}", alpha=1.0 if tag == "corrected" else 0.5)
+    ax.axhline(0.003, color="k", lw=0.8, ls=":", label="0.3 % (target at 80 rows)")
+    ax.set_xlabel("particle rows across the channel N")
+    ax.set_ylabel("L2 relative error")
+    ax.set_title(f"default (dashed) and corrected (solid) options, h = {h_over_dx} dx",
+                 fontsize=9)
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=6, ncol=2)
+    fig.tight_layout()
+    path = OUT / "channel_flows_corrected.png"
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path.name
+
+
 def replace_block(text: str, name: str, body: str) -> str:
     """Replace the text between the BEGIN/END GENERATED markers called ``name``."""
     pattern = re.compile(rf"(<!-- BEGIN GENERATED {re.escape(name)} -->\n).*?"
@@ -499,7 +570,8 @@ def _call(job: tuple) -> dict:
     kind, args = job
     t0 = time.perf_counter()
     fn = {"steady": steady_case, "transient": transient_case,
-          "compensated": compensated_case}[kind]
+          "compensated": compensated_case, "corrected": corrected_case,
+          "corrected_transient": corrected_transient_case}[kind]
     out = fn(*args)
     out["kind"] = kind
     print(f"  {kind} {args}: {time.perf_counter() - t0:.0f} s"
@@ -507,8 +579,12 @@ def _call(job: tuple) -> dict:
     return out
 
 
+#: the kinds of run stored in channel_flows_results.json
+KINDS = ("steady", "transient", "compensated", "corrected", "corrected_transient")
+
+
 def _key(kind: str, r: dict) -> tuple:
-    if kind == "transient":
+    if kind in ("transient", "corrected_transient"):
         return (kind, r["case"].removesuffix("_transient"), r["rows"], r["h_over_dx"])
     return (kind, r["case"], r["rows"], r["h_over_dx"])
 
@@ -523,6 +599,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--transient-rows", type=int, nargs="+", default=[20, 40])
     ap.add_argument("--compensated-rows", type=int, nargs="*", default=[20, 40, 80],
                     help="rows of the diagnosis runs (Carreau-Yasuda, rheology at g / c)")
+    ap.add_argument("--corrected-rows", type=int, nargs="*", default=[10, 20, 40, 80],
+                    help="rows of the runs with the CORRECTED options (every --corrected-models)")
+    ap.add_argument("--corrected-models", nargs="+", default=list(CASES), choices=list(CASES))
+    ap.add_argument("--corrected-transient-rows", type=int, nargs="*",
+                    default=[10, 20, 40, 80], help="rows of the corrected start-ups")
     ap.add_argument("--jobs", type=int, default=max(1, (os.cpu_count() or 1)),
                     help="parallel processes (each single-threaded)")
     ap.add_argument("--reuse", action="store_true",
@@ -533,14 +614,18 @@ def main(argv: list[str] | None = None) -> int:
     jobs = [("steady", (m, n, h)) for h in args.h_over_dx for n in sorted(args.rows)
             for m in args.models]
     jobs += [("compensated", ("carreau_yasuda", n, h0)) for n in args.compensated_rows]
+    jobs += [("corrected", (m, n, h0)) for n in args.corrected_rows
+             for m in args.corrected_models]
     jobs = sorted(jobs, key=lambda j: -j[1][1])  # longest first
-    jobs += [("transient", (n, h0, s)) for s in ("poiseuille", "couette")
-             for n in args.transient_rows]
+    jobs += [(kind, (n, h0, s)) for s in ("poiseuille", "couette")
+             for kind, rows in (("transient", args.transient_rows),
+                                ("corrected_transient", args.corrected_transient_rows))
+             for n in rows]
     store = OUT / "channel_flows_results.json"
     old: list[dict] = []
     if args.reuse and store.exists():
         saved = json.loads(store.read_text())
-        for kind in ("steady", "transient", "compensated"):
+        for kind in KINDS:
             for r in saved.get(kind, []):
                 r["kind"] = kind
                 old.append(r)
@@ -548,7 +633,7 @@ def main(argv: list[str] | None = None) -> int:
 
     def job_key(job: tuple) -> tuple:
         kind, a = job
-        if kind == "transient":
+        if kind in ("transient", "corrected_transient"):
             return (kind, a[2], a[0], a[1])
         return (kind, a[0], a[1], a[2])
 
@@ -559,24 +644,44 @@ def main(argv: list[str] | None = None) -> int:
     with ProcessPoolExecutor(max_workers=args.jobs, initializer=_worker_init) as pool:
         new = list(pool.map(_call, todo))
     wanted = {job_key(j) for j in jobs}
-    results = [r for r in old + new if _key(r["kind"], r) in wanted]
+    # the corrected runs are added to, not replaced: a later --reuse invocation with other
+    # --corrected-rows / --corrected-models keeps the stored ones
+    results = [r for r in old + new if _key(r["kind"], r) in wanted
+               or r["kind"] in ("corrected", "corrected_transient")]
     steady = [r for r in results if r["kind"] == "steady"]
     transient = [r for r in results if r["kind"] == "transient"]
     compensated = [r for r in results if r["kind"] == "compensated"]
+    corrected = [r for r in results if r["kind"] == "corrected"]
+    corrected_tr = [r for r in results if r["kind"] == "corrected_transient"]
     rows = sorted(args.rows)
     OUT.mkdir(parents=True, exist_ok=True)
     meta = {"python": sys.version.split()[0], "machine": platform.machine(),
             "wall_time_of_this_invocation_s": time.perf_counter() - t0, "jobs": args.jobs,
             "width": WIDTH, "density": RHO, "force": FORCE, "sound_speed": SOUND_SPEED,
             "end_time": END_TIME, "kernel": KERNEL}
+    if store.exists():  # corrected runs another invocation stored meanwhile
+        have_now = {_key(r["kind"], r) for r in results}
+        for kind in ("corrected", "corrected_transient"):
+            for r in json.loads(store.read_text()).get(kind, []):
+                r["kind"] = kind
+                if _key(kind, r) not in have_now:
+                    (corrected if kind == "corrected" else corrected_tr).append(r)
     store.write_text(json.dumps({"meta": meta, "steady": steady, "transient": transient,
-                                 "compensated": compensated}, indent=1))
+                                 "compensated": compensated, "corrected": corrected,
+                                 "corrected_transient": corrected_tr,
+                                 "corrected_options": CORRECTED}, indent=1))
     pngs = figures(steady, transient, rows, args.h_over_dx)
+    pngs.append(corrected_figure(steady, corrected, h0))
     blocks = {"parameters": parameters_table(),
               "lattice": lattice_table(args.h_over_dx, steady, rows),
               "compensated": compensated_table(compensated, steady),
               "transient": transient_table(transient),
-              "cost": cost_table(steady, rows)}
+              "cost": cost_table(steady, rows),
+              "transient corrected": transient_table(corrected_tr),
+              "transient orders": transient_order_table(transient + corrected_tr)}
+    corrected_rows = sorted({r["rows"] for r in corrected if r["h_over_dx"] == h0})
+    if corrected_rows:
+        blocks["steady corrected"] = steady_table(corrected, h0, corrected_rows)
     for h in args.h_over_dx:
         blocks[f"steady h={h}"] = steady_table(steady, h, rows)
     for key, body in blocks.items():

@@ -8,7 +8,7 @@ import numpy as np
 from pydantic import Field
 
 from sphkit.api.plugins import BODY_PARTICLES, WALL_EXTRAPOLATED, Boundary, Options
-from sphkit_plugins.boundaries._loops import adami_loop
+from sphkit_plugins.boundaries._loops import adami_loop, nearest_fluid_loop
 
 
 class DummyOptions(Options):
@@ -17,6 +17,13 @@ class DummyOptions(Options):
         description="rows of wall particles (default: enough to cover the kernel support)")
     slip: Literal["no_slip", "free_slip"] = Field(
         "no_slip", description="wall condition for the viscous terms")
+    velocity: Literal["shepard", "linear"] = Field(
+        "shepard", description="no-slip wall velocity: shepard: 2 v_wall - the Shepard "
+        "average of the fluid (Adami et al. 2012); linear: the line through v_wall at the "
+        "wall surface and that average at the fluid's kernel centroid, continued to the wall "
+        "particle's depth (Morris et al. 1997), exact for a linear shear; the depth is the "
+        "distance to the nearest fluid particle at the start minus dx / 2, so walls dry at "
+        "the start keep shepard")
 
 
 class DummyParticles(Boundary):
@@ -43,10 +50,27 @@ class DummyParticles(Boundary):
         super().__init__(options, sim)
         if sim.needs.walls:  # what ``provides`` declares, allocated when there are walls
             sim.particles.add_field("vel_wall", (2,))
-        self._loop = adami_loop(sim.kernel, options.slip == "no_slip")
+        linear = options.velocity == "linear" and options.slip == "no_slip"
+        self._loop = adami_loop(sim.kernel, options.slip == "no_slip", linear)
         ps = sim.particles
+        self._depth = self._initial_depth(sim) if linear else np.zeros(1)
         # prescribed velocity: vel, or vel + wall_velocity where a scene sets one
         self._vpres = np.empty_like(ps.vel) if ps.has("wall_velocity") else None
+
+    @staticmethod
+    def _initial_depth(sim) -> np.ndarray:
+        """Per particle, the depth (m) of a wall or body particle below the wall surface:
+        the distance to its nearest fluid neighbour at the start minus dx / 2 (the surface
+        lies half a spacing from the outer wall row); 0 (unknown) for fluid particles and
+        for wall particles without a fluid neighbour at the start."""
+        ps = sim.particles
+        nb = sim.neighbors
+        walls = ps.solids()
+        depth = np.zeros(len(ps))
+        near = np.empty(len(walls))
+        nearest_fluid_loop()(walls, ps.pos, ps.kind, nb.start, nb.index, nb.px, nb.py, near)
+        depth[walls] = np.where(near > 0.0, near - 0.5 * sim.dx, 0.0)
+        return depth
 
     def update(self) -> None:
         sim = self.sim
@@ -59,4 +83,5 @@ class DummyParticles(Boundary):
         if self._vpres is not None:
             vpres = np.add(ps.vel, ps.wall_velocity, out=self._vpres)
         self._loop(walls, ps.pos, ps.vel, vpres, ps.rho, ps.p, ps.kind, ps.material, nb.start,
-                   nb.index, sim.h, nb.px, nb.py, sim.gravity[0], sim.gravity[1], ps.vel_wall)
+                   nb.index, sim.h, nb.px, nb.py, sim.gravity[0], sim.gravity[1], ps.vel_wall,
+                   self._depth)

@@ -150,6 +150,11 @@ class ISPHOptions(Options):
         1.0, ge=0, le=1, description="continuity density only: the share of the density "
         "error carried into rho* (1: the paper's (31) and (37) as written; 0: every step "
         "starts from rho_0, making (37) a velocity-divergence source)")
+    strain_rate_gradient: Literal["standard", "renormalised", "renormalised_fluid"] = Field(
+        "standard", description="velocity gradient the strain rate (and so a rate-dependent "
+        "viscosity) is taken from: standard: the SPH sum; renormalised: corrected by the "
+        "Bonet & Lok (1999) matrix over every neighbour, walls with their extrapolated "
+        "velocity; renormalised_fluid: corrected over fluid neighbours only")
     pressure_gradient: Literal["symmetric", "corrected"] = Field(
         "symmetric", description="form of grad p / rho in the correction: symmetric (eq. 40, "
         "conserves momentum) or corrected (renormalised, first-order consistent)")
@@ -239,7 +244,9 @@ class ISPHThreeStep(Scheme):
         if needs.walls:
             st.append(Stage(WALLS, ("boundary plugin",)))
         if needs.strain_rate:
-            st.append(Stage(STRAIN_RATE, ("velocity_gradient", "rheology")))
+            gradient = ("velocity_gradient" if options.strain_rate_gradient == "standard"
+                        else f"velocity_gradient_{options.strain_rate_gradient}")
+            st.append(Stage(STRAIN_RATE, (gradient, "rheology")))
         if needs.viscous or options.artificial_viscosity > 0:
             terms = ("viscous_shao_lo",) if needs.viscous else ()
             if options.artificial_viscosity > 0:
@@ -305,6 +312,8 @@ class ISPHThreeStep(Scheme):
         self._bodies = self.runs(BODIES)
         self._walls = self.runs(WALLS)
         self._strain = self.runs(STRAIN_RATE)
+        if self._strain:
+            sim.viscosity.use_gradient(options.strain_rate_gradient)
         if needs.bodies and options.wall_pressure == "ppe":
             raise ConfigError(
                 "scheme.wall_pressure = 'ppe' with rigid bodies ([[bodies]]): body particles "

@@ -99,6 +99,11 @@ class WCSPHOptions(Options):
         False, description="divide the viscous term by its second moment on the particle "
         "arrangement (exact Laplacian of a quadratic field on a lattice); not summed in the "
         "reaction on rigid bodies")
+    strain_rate_gradient: Literal["standard", "renormalised", "renormalised_fluid"] = Field(
+        "standard", description="velocity gradient the strain rate (and so a rate-dependent "
+        "viscosity) is taken from: standard: the SPH sum; renormalised: corrected by the "
+        "Bonet & Lok (1999) matrix over every neighbour, walls with their extrapolated "
+        "velocity; renormalised_fluid: corrected over fluid neighbours only")
     viscous_eta: float = Field(
         0.1, gt=0.0, le=0.5,
         description="eta / h of the r^2 + eta^2 that keeps the viscous and artificial-"
@@ -152,7 +157,9 @@ class WCSPH(Scheme):
         if needs.walls:
             st.append(Stage(WALLS, ("boundary plugin",)))
         if needs.strain_rate:
-            st.append(Stage(STRAIN_RATE, ("velocity_gradient", "rheology")))
+            gradient = ("velocity_gradient" if options.strain_rate_gradient == "standard"
+                        else f"velocity_gradient_{options.strain_rate_gradient}")
+            st.append(Stage(STRAIN_RATE, (gradient, "rheology")))
         if options.gradient_correction or options.viscous_normalisation:
             st.append(Stage(CORRECTION, ("renormalisation_matrix", "laplacian_moment")))
         st.append(Stage(FORCES, cls._terms(options, needs), f"{evals} evaluation(s) per step"))
@@ -211,6 +218,8 @@ class WCSPH(Scheme):
         self._bodies = self.runs(BODIES)
         self._walls = self.runs(WALLS)
         self._strain = self.runs(STRAIN_RATE)
+        if self._strain:
+            sim.viscosity.use_gradient(options.strain_rate_gradient)
         for name in self.fields(options, needs):
             shape = (2,) if name in ("acc", "vel_half", "pos_start", "vel_start", "dvel",
                                      "acc_bg") else (4,) if name == "kinv" else ()

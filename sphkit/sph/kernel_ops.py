@@ -19,6 +19,7 @@ import numpy as np
 from numba.extending import register_jitable
 
 from sphkit.api.plugins import Kernel
+from sphkit.sph import terms
 from sphkit.sph.jit import jit, prange
 from sphkit.sph.neighbors import min_image
 from sphkit.sph.terms import pair_geometry
@@ -100,19 +101,42 @@ def summation_loops(kernel: type[Kernel]):
     return density_sum
 
 
+#: the strain-rate gradients :func:`velocity_gradient_loop` builds: the plain SPH sum, the sum
+#: corrected by the renormalisation matrix over every neighbour (walls with the velocity the
+#: boundary gives them), or corrected over the fluid neighbours only (walls left out)
+GRADIENT_FORMS = ("standard", "renormalised", "renormalised_fluid")
+
+
 @functools.cache
-def velocity_gradient_loop(kernel: type[Kernel]):
+def velocity_gradient_loop(kernel: type[Kernel], form: str = "standard"):
     """Velocity gradient (eqs. 19-20) and the shear rate sqrt(2 D:D) per particle.
 
-    (grad u)_a = sum_b (m_b / rho_b) (u_b - u_a) (x) grad_a W_ab, for rows in ``rows``;
-    fluid neighbours contribute ``vel``, other particles ``vwall`` (walls: the velocity the
-    boundary plugin extrapolates for viscous terms). Writes
-    ``grad[a] = [du/dx, du/dy, dv/dx, dv/dy]`` and ``shear[a]`` = sqrt(2 D:D) (1/s), which is
-    du/dy in simple shear; the reference paper's |D| = sqrt(D:D) is shear / sqrt(2).
+    ``form = "standard"``: (grad u)_a = sum_b (m_b / rho_b) (u_b - u_a) (x) grad_a W_ab, for
+    rows in ``rows``; fluid neighbours contribute ``vel``, other particles ``vwall`` (walls:
+    the velocity the boundary plugin extrapolates for viscous terms). On a lattice this sum
+    overestimates a uniform shear by a factor that does not vanish as dx -> 0 at fixed h / dx
+    (1.0105 for the cubic spline at h = 1.3 dx).
+
+    ``form = "renormalised"``: the same sum times L_a^-1, L_a = sum_b V_b (r_b - r_a) (x)
+    grad_a W_ab over the same neighbours (Bonet & Lok 1999,
+    :func:`sphkit.sph.terms.inverse_renormalisation`), exact for a linear velocity on any
+    arrangement whose walls carry the linear field. ``"renormalised_fluid"``: both sums over
+    fluid neighbours only, a one-sided gradient exact for a linear velocity of the fluid
+    whatever the walls carry (near a wall the support is truncated and L corrects for it).
+    Where L is near singular the gradient is left uncorrected.
+
+    Writes ``grad[a] = [du/dx, du/dy, dv/dx, dv/dy]`` (1/s) and ``shear[a]`` = sqrt(2 D:D)
+    (1/s), which is du/dy in simple shear; the reference paper's |D| = sqrt(D:D) is
+    shear / sqrt(2).
     """
+    if form not in GRADIENT_FORMS:
+        raise ValueError(f"velocity gradient form {form!r}: one of {GRADIENT_FORMS}")
     ops = kernel_ops(kernel)
     dwdr = ops.dwdr
     support = ops.support
+    corrected = form != "standard"
+    walls = form != "renormalised_fluid"
+    inverse = terms.inverse_renormalisation
 
     @jit(parallel=True)
     def velocity_gradient(rows, pos, vel, vwall, kind, rho, m, start, index, h, px, py, grad,
@@ -124,8 +148,13 @@ def velocity_gradient_loop(kernel: type[Kernel]):
             g1 = 0.0
             g2 = 0.0
             g3 = 0.0
+            l00 = 0.0
+            l01 = 0.0
+            l11 = 0.0
             for k in range(start[i], start[i + 1]):
                 j = index[k]
+                if not walls and kind[j] != 0:
+                    continue
                 dx = min_image(pos[i, 0] - pos[j, 0], px)
                 dy = min_image(pos[i, 1] - pos[j, 1], py)
                 r = math.sqrt(dx * dx + dy * dy)
@@ -141,6 +170,15 @@ def velocity_gradient_loop(kernel: type[Kernel]):
                     g1 += fw * du * dy
                     g2 += fw * dv * dx
                     g3 += fw * dv * dy
+                    # L = sum V (r_b - r_a) (x) grad_a W_ab, symmetric (grad W || r_ab)
+                    l00 -= fw * dx * dx
+                    l01 -= fw * dx * dy
+                    l11 -= fw * dy * dy
+            if corrected:
+                # (grad u) L^-1 row by row; L^-1 is symmetric
+                i00, i01, i10, i11 = inverse(l00, l01, l01, l11)
+                g0, g1 = g0 * i00 + g1 * i10, g0 * i01 + g1 * i11
+                g2, g3 = g2 * i00 + g3 * i10, g2 * i01 + g3 * i11
             grad[i, 0] = g0
             grad[i, 1] = g1
             grad[i, 2] = g2

@@ -10,7 +10,7 @@ import numpy as np
 
 from sphkit.api.particles import FLUID
 from sphkit.sph.jit import jit
-from sphkit.sph.kernel_ops import velocity_gradient_loop
+from sphkit.sph.kernel_ops import GRADIENT_FORMS, velocity_gradient_loop
 
 if TYPE_CHECKING:  # pragma: no cover
     from sphkit.api.state import Simulation
@@ -39,6 +39,17 @@ class ViscosityStage:
             ps.add_field("shear_rate")
             ps.add_field("grad_v", (4,))
             self._gradient = velocity_gradient_loop(sim.kernel)
+        self.gradient_form = "standard"
+
+    def use_gradient(self, form: str) -> None:
+        """Choose the velocity gradient the strain rate is taken from, one of
+        :data:`sphkit.sph.kernel_ops.GRADIENT_FORMS` (a scheme's option; "standard" until
+        called)."""
+        if form not in GRADIENT_FORMS:
+            raise ValueError(f"velocity gradient form {form!r}: one of {GRADIENT_FORMS}")
+        self.gradient_form = form
+        if self.needs_strain_rate:
+            self._gradient = velocity_gradient_loop(self.sim.kernel, form)
 
     def update(self, vwall: np.ndarray) -> None:
         """Recompute shear rate and mu from the current velocities (``vwall`` for walls)."""
