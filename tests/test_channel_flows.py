@@ -99,3 +99,75 @@ def test_newtonian_start_up_converges_slow(scene):
         print(f"{scene}, t nu/L^2 = {tau:.3g}: {100 * e0:.2f} % (20 rows), "
               f"{100 * e1:.2f} % (40 rows)")
         assert e1 < e0
+
+
+# -- the corrected options (issue 13 target 3): cf.CORRECTED = renormalised strain-rate
+# gradient + linear no-slip wall velocity
+
+
+def test_corrected_start_up_converges_at_second_order():
+    """Poiseuille start-up with the CORRECTED (linear) wall velocity, 10 and 20 rows: the
+    observed order is >= 1.8 at every t nu / L^2 from 0.02 to 1 (measured 1.90-1.98; with
+    Adami's wall velocity 1.73-1.81 at these resolutions). At t nu / L^2 = 0.01 the boundary
+    layer is one row thick at 10 rows (measured 1.68), so that time is not asserted."""
+    coarse = cf.corrected_transient_case(10, 1.3, "poiseuille")
+    fine = cf.corrected_transient_case(20, 1.3, "poiseuille")
+    for tau, e0, e1 in zip(coarse["times"], coarse["errors"], fine["errors"], strict=True):
+        order = math.log(e0 / e1) / math.log(2.0)
+        print(f"t nu/L^2 = {tau:.3g}: {100 * e0:.2f} % (10 rows), {100 * e1:.2f} % (20 rows), "
+              f"order {order:.2f}")
+        if tau >= 0.015:
+            assert order >= 1.8, f"t nu/L^2 = {tau}: order {order:.2f}"
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("scene", ["poiseuille", "couette"])
+def test_corrected_start_up_order_slow(scene):
+    """20 -> 40 rows with the linear wall velocity: Poiseuille order >= 1.8 at every time
+    (measured 1.88-1.97, Adami's wall 1.53-1.81: the target of issue 13 is met with the
+    option, not with the default); Couette errors fall at least 3.2x up to t nu / L^2 = 0.2
+    (measured 3.5-4.2x) and its steady linear profile is exact (< 0.01 %, measured 0.003 %
+    at 0.5 and 0.000 % at 1 with 40 rows)."""
+    coarse = cf.corrected_transient_case(20, 1.3, scene)
+    fine = cf.corrected_transient_case(40, 1.3, scene)
+    for tau, e0, e1 in zip(coarse["times"], coarse["errors"], fine["errors"], strict=True):
+        order = math.log(e0 / e1) / math.log(2.0)
+        print(f"{scene}, t nu/L^2 = {tau:.3g}: {100 * e0:.3f} % -> {100 * e1:.3f} %, "
+              f"order {order:.2f}")
+        if scene == "poiseuille":
+            assert order >= 1.8
+        elif tau < 0.5:
+            assert e0 / e1 > 3.2
+        else:
+            assert e1 < 1e-4
+
+
+#: L2 errors measured with cf.CORRECTED at 20 and 40 rows (docs/validation/channel_flows.md)
+CORRECTED_40 = {"newtonian": 0.0013, "carreau_yasuda": 0.0087, "cross": 0.0126}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", MODELS)
+def test_corrected_channel_flow_converges_slow(name):
+    """20 -> 40 rows with cf.CORRECTED: the error falls at an observed order >= 1.5 with no
+    floor in sight (plain runs: the shear-thinning orders go negative from 40 to 80 rows);
+    at 40 rows within 1.25x of the measured error where measured."""
+    coarse = cf.corrected_case(name, 20, 1.3)
+    fine = cf.corrected_case(name, 40, 1.3)
+    order = math.log(coarse["error"] / fine["error"]) / math.log(2.0)
+    print(f"{name}, corrected: {100 * coarse['error']:.2f} % (20 rows), "
+          f"{100 * fine['error']:.2f} % (40 rows), order {order:.2f}")
+    assert order >= 1.5
+    if name in CORRECTED_40:
+        assert fine["error"] < 1.25 * CORRECTED_40[name]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", MODELS)
+def test_corrected_channel_flow_target_at_80_rows_slow(name):
+    """Issue 13 target 3: the steady L2 error <= 0.3 % at 80 rows for every rheology, with
+    cf.CORRECTED. Not yet run on the branch that added it (a case is 10-30 min; see the
+    docs page for which 80-row figures exist)."""
+    r = cf.corrected_case(name, 80, 1.3)
+    print(f"{name}, corrected, 80 rows: {100 * r['error']:.3f} %")
+    assert r["error"] <= 0.003

@@ -382,17 +382,20 @@ def transient_table(results: list[dict]) -> str:
     return "\n".join(lines)
 
 
-def transient_order_table(results: list[dict]) -> str:
+def transient_order_table(groups: dict[str, list[dict]]) -> str:
     """Observed orders log(e_N / e_2N) / log 2 of the start-up errors between successive
-    resolutions, per case and time."""
-    lines = ["| case | rows | " + " | ".join(f"t nu/L^2 = {t:g}" for t in TRANSIENT_TIMES)
-             + " |", "|" + "---|" * (2 + len(TRANSIENT_TIMES))]
-    for case in sorted({r["case"] for r in results}):
-        rs = sorted((r for r in results if r["case"] == case), key=lambda r: r["rows"])
-        for a, b in zip(rs, rs[1:], strict=False):
-            cells = [f"{math.log(e0 / e1) / math.log(b['rows'] / a['rows']):.2f}"
-                     for e0, e1 in zip(a["errors"], b["errors"], strict=True)]
-            lines.append(f"| {case} | {a['rows']}-{b['rows']} | " + " | ".join(cells) + " |")
+    resolutions, per group of runs (label: results), case and time."""
+    lines = ["| case | wall velocity | rows | "
+             + " | ".join(f"t nu/L^2 = {t:g}" for t in TRANSIENT_TIMES) + " |",
+             "|" + "---|" * (3 + len(TRANSIENT_TIMES))]
+    for label, results in groups.items():
+        for case in sorted({r["case"] for r in results}):
+            rs = sorted((r for r in results if r["case"] == case), key=lambda r: r["rows"])
+            for a, b in zip(rs, rs[1:], strict=False):
+                cells = [f"{math.log(e0 / e1) / math.log(b['rows'] / a['rows']):.2f}"
+                         for e0, e1 in zip(a["errors"], b["errors"], strict=True)]
+                lines.append(f"| {case} | {label} | {a['rows']}-{b['rows']} | "
+                             + " | ".join(cells) + " |")
     return "\n".join(lines)
 
 
@@ -678,7 +681,8 @@ def main(argv: list[str] | None = None) -> int:
               "transient": transient_table(transient),
               "cost": cost_table(steady, rows),
               "transient corrected": transient_table(corrected_tr),
-              "transient orders": transient_order_table(transient + corrected_tr)}
+              "transient orders": transient_order_table({"shepard (default)": transient,
+                                                         "linear": corrected_tr})}
     corrected_rows = sorted({r["rows"] for r in corrected if r["h_over_dx"] == h0})
     if corrected_rows:
         blocks["steady corrected"] = steady_table(corrected, h0, corrected_rows)
