@@ -143,7 +143,8 @@ def test_corrected_start_up_order_slow(scene):
 
 
 #: L2 errors measured with cf.CORRECTED at 20 and 40 rows (docs/validation/channel_flows.md)
-CORRECTED_40 = {"newtonian": 0.0013, "carreau_yasuda": 0.0087, "cross": 0.0126}
+CORRECTED_40 = {"newtonian": 0.0013, "carreau_yasuda": 0.0087, "cross": 0.0126,
+                "bingham": 0.0072, "herschel_bulkley": 0.0141, "power_law": 0.0056}
 
 
 @pytest.mark.slow
@@ -151,15 +152,14 @@ CORRECTED_40 = {"newtonian": 0.0013, "carreau_yasuda": 0.0087, "cross": 0.0126}
 def test_corrected_channel_flow_converges_slow(name):
     """20 -> 40 rows with cf.CORRECTED: the error falls at an observed order >= 1.5 with no
     floor in sight (plain runs: the shear-thinning orders go negative from 40 to 80 rows);
-    at 40 rows within 1.25x of the measured error where measured."""
+    at 40 rows within 1.25x of the measured error (docs/validation/channel_flows.md)."""
     coarse = cf.corrected_case(name, 20, 1.3)
     fine = cf.corrected_case(name, 40, 1.3)
     order = math.log(coarse["error"] / fine["error"]) / math.log(2.0)
     print(f"{name}, corrected: {100 * coarse['error']:.2f} % (20 rows), "
           f"{100 * fine['error']:.2f} % (40 rows), order {order:.2f}")
     assert order >= 1.5
-    if name in CORRECTED_40:
-        assert fine["error"] < 1.25 * CORRECTED_40[name]
+    assert fine["error"] < 1.25 * CORRECTED_40[name]
 
 
 @pytest.mark.slow
@@ -171,3 +171,19 @@ def test_corrected_channel_flow_target_at_80_rows_slow(name):
     r = cf.corrected_case(name, 80, 1.3)
     print(f"{name}, corrected, 80 rows: {100 * r['error']:.3f} %")
     assert r["error"] <= 0.003
+
+
+@pytest.mark.slow
+def test_start_up_order_40_80_with_viscous_normalisation_slow():
+    """40 -> 80 rows, Poiseuille start-up, linear wall velocity and the scheme's
+    viscous_normalisation: order >= 1.9 at every t nu / L^2 (measured 1.99-2.01). Without
+    the normalisation the order falls to 1.56 at t nu / L^2 >= 0.5, where the 80-row error
+    (0.044 %) nears the viscous term's lattice bias (Laplacian factor 0.99984 at
+    h = 1.3 dx)."""
+    runs = [cf.transient_case(n, 1.3, "poiseuille", boundary=cf.CORRECTED["boundary"],
+                              scheme={"viscous_normalisation": True}) for n in (40, 80)]
+    for tau, e0, e1 in zip(runs[0]["times"], runs[0]["errors"], runs[1]["errors"],
+                           strict=True):
+        order = math.log(e0 / e1) / math.log(2.0)
+        print(f"t nu/L^2 = {tau:.3g}: {100 * e0:.3f} % -> {100 * e1:.3f} %, order {order:.2f}")
+        assert order >= 1.9

@@ -164,10 +164,11 @@ def steady_case(name: str, rows: int, h_over_dx: float = 1.3,
 
 
 def transient_case(rows: int, h_over_dx: float = 1.3, scene: str = "poiseuille",
-                   boundary: dict[str, Any] | None = None) -> dict[str, Any]:
+                   boundary: dict[str, Any] | None = None,
+                   scheme: dict[str, Any] | None = None) -> dict[str, Any]:
     """Newtonian start-up (mu = 1 Pa s) against the Morris et al. (1997) series (poiseuille)
     or the Couette series (couette, u0 = 1 mm/s, no body force) at TRANSIENT_TIMES;
-    ``boundary``: dummy_particles options on top of the script's."""
+    ``boundary`` / ``scheme``: dummy_particles / WCSPH options on top of the script's."""
     from sphkit.reference.analytic import (
         couette_newtonian_transient,
         poiseuille_newtonian_transient,
@@ -177,11 +178,11 @@ def transient_case(rows: int, h_over_dx: float = 1.3, scene: str = "poiseuille",
     t_visc = WIDTH**2 / nu
     if scene == "poiseuille":
         cfg = config(CASES["newtonian"], rows, h_over_dx, end=t_visc,
-                     probe_interval=0.01 * t_visc, boundary=boundary)
+                     probe_interval=0.01 * t_visc, boundary=boundary, scheme=scheme)
     else:
         cfg = config(CASES["newtonian"], rows, h_over_dx, end=t_visc,
                      probe_interval=0.01 * t_visc, scene="couette", gravity=(0.0, 0.0),
-                     boundary=boundary, wall_velocity=1.0e-3)
+                     boundary=boundary, scheme=scheme, wall_velocity=1.0e-3)
     sim, ds, wall = _run(cfg)
     y = ds["velocity_profile_y"].values
     t = ds["probe_time"].values
@@ -384,7 +385,8 @@ def transient_table(results: list[dict]) -> str:
 
 def transient_order_table(groups: dict[str, list[dict]]) -> str:
     """Observed orders log(e_N / e_2N) / log 2 of the start-up errors between successive
-    resolutions, per group of runs (label: results), case and time."""
+    resolutions, per group of runs (label: results), case and time; "(exact)" where an
+    error is below 1e-6 (the steady Couette profile with the linear wall velocity)."""
     lines = ["| case | wall velocity | rows | "
              + " | ".join(f"t nu/L^2 = {t:g}" for t in TRANSIENT_TIMES) + " |",
              "|" + "---|" * (3 + len(TRANSIENT_TIMES))]
@@ -393,6 +395,7 @@ def transient_order_table(groups: dict[str, list[dict]]) -> str:
             rs = sorted((r for r in results if r["case"] == case), key=lambda r: r["rows"])
             for a, b in zip(rs, rs[1:], strict=False):
                 cells = [f"{math.log(e0 / e1) / math.log(b['rows'] / a['rows']):.2f}"
+                         if e0 > 1e-6 and e1 > 1e-6 else "(exact)"
                          for e0, e1 in zip(a["errors"], b["errors"], strict=True)]
                 lines.append(f"| {case} | {label} | {a['rows']}-{b['rows']} | "
                              + " | ".join(cells) + " |")
