@@ -166,8 +166,9 @@ def test_corrected_channel_flow_converges_slow(name):
 @pytest.mark.parametrize("name", MODELS)
 def test_corrected_channel_flow_target_at_80_rows_slow(name):
     """Issue 13 target 3: the steady L2 error <= 0.3 % at 80 rows for every rheology, with
-    cf.CORRECTED. Not yet run on the branch that added it (a case is 10-30 min; see the
-    docs page for which 80-row figures exist)."""
+    cf.CORRECTED. NOT MET: Carreau-Yasuda measured 0.51 % (its error passes 0.23 % at 5 ms,
+    then rises late in the run; docs/validation/channel_flows.md); the other models were
+    not run at 80 rows (a case is 10-30 min)."""
     r = cf.corrected_case(name, 80, 1.3)
     print(f"{name}, corrected, 80 rows: {100 * r['error']:.3f} %")
     assert r["error"] <= 0.003
