@@ -63,7 +63,7 @@ class DynamicBoundary(Boundary):
         material = ps.material.copy()  # the walls keep their own material
         self._extrapolate(walls, ps.pos, ps.vel, ps.vel, ps.rho, ps.p, ps.kind, material,
                           nb.start, nb.index, sim.h, nb.px, nb.py, sim.gravity[0],
-                          sim.gravity[1], scratch)
+                          sim.gravity[1], scratch, np.zeros(1))  # depth: linear is off
 
     def update(self) -> None:
         """vel_wall = vel (+ wall_velocity where a scene lets a wall slide in place)."""
