@@ -20,9 +20,15 @@ def decay_time(re: float) -> float:
     return re / (16.0 * math.pi**2)
 
 
+#: the convergence runs of docs/validation/taylor_green.md: c0 = 20 U (Mach 0.05), so that
+#: the weak compressibility's O(Mach^2) error stays below the L/100 target (at the example's
+#: c0 = 10 U the L/100 error is 0.68 %, order 1.22 from L/50)
+CONVERGENCE = {"scheme.sound_speed_factor": 20.0}
+
+
 def tg_overrides(n: int, re: float, decays: float, **over) -> dict:
     end = decays * decay_time(re)
-    return {"scene.dx": 1.0 / n, "run.end_time": end, "run.output_interval": end,
+    return {**CONVERGENCE, "scene.dx": 1.0 / n, "run.end_time": end, "run.output_interval": end,
             "run.probe_interval": end / 40, "run.progress": False,
             "materials": [{"name": "fluid", "density": 1.0,
                            "rheology": {"model": "newtonian", "mu": 1.0 / re}}], **over}
@@ -128,11 +134,11 @@ def test_shifting_velocity_moves_as_plain_shifting_and_carries_the_velocity(exam
 # -- convergence (issue 13, target 1) ------------------------------------------------------
 def test_decay_error_shrinks_from_l25_to_l50(examples, tmp_path):
     """examples/taylor_green.toml (shifting with the velocity carried, gradient correction,
-    normalised viscous term), Re 100, two decay times: the energy error falls from L/25 to
-    L/50 at an observed order >= 1.2 (measured 1.45: 4.30 % and 1.58 %, the table of
-    docs/validation/taylor_green.md), L/50 within 2 %, and the mean density stays within
-    0.1 % of rho0 (measured +0.023 % and -0.010 %; +1.4 % and +1.0 % without the gradient
-    correction)."""
+    normalised viscous term) at c0 = 20 U, Re 100, two decay times: the energy error falls
+    from L/25 to L/50 at the target's observed order >= 1.5 (measured 1.56: 4.12 % and
+    1.40 %, the table of docs/validation/taylor_green.md), L/50 within 1.5 %, and the mean
+    density stays within 0.1 % of rho0 (measured +0.027 % and -0.002 %; +1.4 % and +1.0 %
+    without the gradient correction)."""
     err = {}
     for n in (25, 50):
         ds = run_tg(examples, tmp_path, n, 100.0)
@@ -142,26 +148,49 @@ def test_decay_error_shrinks_from_l25_to_l50(examples, tmp_path):
         assert abs(float(ds.rho.isel(time=-1).values[fluid].mean()) - 1.0) < 1e-3
     order = math.log2(err[25] / err[50])
     print(f"\nL/25 {100 * err[25]:.3f} %, L/50 {100 * err[50]:.3f} %, order {order:.2f}")
-    assert order >= 1.2
-    assert err[50] < 0.02
+    assert order >= 1.5
+    assert err[50] < 0.015
+
+
+@pytest.mark.slow
+def test_issue_13_target_1_at_re_100(examples, tmp_path):
+    """The target at Re 100 (c0 = 20 U): the energy error over two decay times falls at an
+    observed order >= 1.5 over L/25, L/50, L/100 and is <= 0.5 % at L/100 (measured 4.12 %,
+    1.40 %, 0.478 %: orders 1.56, 1.55), and the mean density stays within 0.1 %."""
+    err = []
+    for n in (25, 50, 100):
+        ds = run_tg(examples, tmp_path, n, 100.0)
+        err.append(energy_error(ds, 100.0))
+        fluid = ds.kind.values == 0 if ds.kind.dtype.kind in "iu" else ds.kind.values == "fluid"
+        assert abs(float(ds.rho.isel(time=-1).values[fluid].mean()) - 1.0) <= 1e-3
+    orders = [math.log2(a / b) for a, b in zip(err[:-1], err[1:], strict=True)]
+    print(f"\nRe 100: errors {err}, orders {orders}")
+    assert min(orders) >= 1.5
+    assert err[-1] <= 0.005
 
 
 @pytest.mark.slow
 @pytest.mark.xfail(strict=True, reason=(
-    "issue 13 target 1 not reached by wcsph (docs/validation/taylor_green.md): Re 100 "
-    "4.30 %, 1.58 %, 0.68 % at L/25, L/50, L/100 (orders 1.45, 1.22); Re 1000 2.23 %, "
-    "0.98 % at L/25, L/50 (1.19); ten decay times at L/50 6.4 %"))
-def test_issue_13_target_1(examples, tmp_path):
-    """The full target: at Re 100 and Re 1000 the energy error over two decay times falls at
-    an observed order >= 1.5 over L/25, L/50, L/100 and is <= 0.5 % at L/100; at L/100 and
-    Re 100 the energy over ten decay times stays within 2 % of exact and the mean density
-    within 0.1 % of rho0."""
-    for re in (100.0, 1000.0):
-        err = [energy_error(run_tg(examples, tmp_path, n, re), re) for n in (25, 50, 100)]
-        orders = [math.log2(a / b) for a, b in zip(err[:-1], err[1:], strict=True)]
-        print(f"\nRe {re:g}: errors {err}, orders {orders}")
-        assert min(orders) >= 1.5
-        assert err[-1] <= 0.005
+    "issue 13 target 1 not reached by wcsph at Re 1000 (docs/validation/taylor_green.md): "
+    "at c0 = 20 U the L/25 and L/50 runs go unstable at t = 9.2 s and 7.7 s of 12.7 s (a "
+    "particle above the bound c0); at 10 U 2.23 % and 0.98 %, order 1.19"))
+def test_issue_13_target_1_at_re_1000(examples, tmp_path):
+    """The target at Re 1000: order >= 1.5 over L/25, L/50, L/100, <= 0.5 % at L/100."""
+    err = [energy_error(run_tg(examples, tmp_path, n, 1000.0), 1000.0) for n in (25, 50, 100)]
+    orders = [math.log2(a / b) for a, b in zip(err[:-1], err[1:], strict=True)]
+    print(f"\nRe 1000: errors {err}, orders {orders}")
+    assert min(orders) >= 1.5
+    assert err[-1] <= 0.005
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason=(
+    "issue 13 target 1, ten decay times, not reached (docs/validation/taylor_green.md): "
+    "2.35 % at L/100, c0 = 20 U (the normalised viscous term's second-order bias, summed "
+    "over ten decay times); the mean density drifts -0.0034 %"))
+def test_issue_13_target_1_ten_decay_times(examples, tmp_path):
+    """At L/100 and Re 100 the energy over ten decay times stays within 2 % of exact and the
+    mean density within 0.1 % of rho0."""
     ds = run_tg(examples, tmp_path, 100, 100.0, decays=10.0)
     assert energy_error(ds, 100.0) <= 0.02
     fluid = ds.kind.values == 0 if ds.kind.dtype.kind in "iu" else ds.kind.values == "fluid"

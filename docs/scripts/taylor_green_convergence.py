@@ -33,6 +33,7 @@ from pathlib import Path
 import numpy as np
 
 import sphkit
+from sphkit.api.errors import InstabilityError
 from sphkit.reference.analytic import taylor_green_kinetic_energy
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -71,7 +72,14 @@ def run_case(n: int, re: float, decays: float, tmp: Path, extra: dict) -> dict:
             "materials": [{"name": "fluid", "density": 1.0,
                            "rheology": {"model": "newtonian", "mu": 1.0 / re}}], **extra}
     wall = time.perf_counter()
-    ds = sphkit.run(EXAMPLE, overrides=over, output=tmp / f"tg{n}_{re:g}_{decays:g}.nc")
+    try:
+        ds = sphkit.run(EXAMPLE, overrides=over, output=tmp / f"tg{n}_{re:g}_{decays:g}.nc")
+    except InstabilityError as e:  # a result too: the page says where it stopped
+        return {"n": n, "re": re, "decays": decays, "end_time": end, "status": "unstable",
+                "message": str(e), "particles": n * n, "steps": 0, "wall_s": math.nan,
+                "particle_steps_per_s": math.nan, "error": math.nan,
+                "final_error": math.nan, "mean_density_drift": math.nan,
+                "max_density_error": math.nan, "t": [], "ke": []}
     wall = time.perf_counter() - wall
     t = ds.probe_time.values
     ke = ds.kinetic_energy.values
@@ -89,9 +97,67 @@ def run_case(n: int, re: float, decays: float, tmp: Path, extra: dict) -> dict:
             "t": t.tolist(), "ke": ke.tolist()}
 
 
+def anatomy_case(n: int, re: float, tmp: Path, extra: dict, cache: Path | None) -> dict:
+    """Where the error of the run at dx = 1/n comes from, at 20 frames over two decay times:
+    E / E_exact - 1 (the page's error) split into E / E_q - 1, the particles' velocities
+    against the exact field at their own positions (E_q = sum m |u_exact(x_a, t)|^2 / 2 /
+    sum m), and E_q / E_exact - 1, the quadrature of the exact field on the particle
+    arrangement; and the mass-weighted L2 velocity error against u_exact(x_a, t)."""
+    key = json.dumps(["anatomy", n, re, extra, EXAMPLE.read_text()], sort_keys=True)
+    path = None
+    if cache is not None:
+        path = cache / f"tg_anatomy_{n}_{re:g}_{hashlib.sha256(key.encode()).hexdigest()[:12]}.json"
+        if path.exists():
+            return json.loads(path.read_text())
+    end = 2.0 * decay_time(re)
+    over = {"scene.dx": 1.0 / n, "run.end_time": end, "run.output_interval": end / 20,
+            "run.progress": False,
+            "materials": [{"name": "fluid", "density": 1.0,
+                           "rheology": {"model": "newtonian", "mu": 1.0 / re}}], **extra}
+    ds = sphkit.run(EXAMPLE, overrides=over, output=tmp / f"anatomy{n}_{re:g}.nc")
+    fluid = ds.kind.values == 0 if ds.kind.dtype.kind in "iu" else ds.kind.values == "fluid"
+    m = ds.mass.values[fluid]
+    k = 2 * math.pi
+    rows = []
+    for i in range(ds.sizes["time"]):
+        f = ds.isel(time=i)
+        t = float(f.time)
+        x, y = f.x.values[fluid], f.y.values[fluid]
+        u, v = f.u.values[fluid], f.v.values[fluid]
+        decay = math.exp(-8 * math.pi**2 * t / re)  # U = L = 1
+        ue, ve = -np.cos(k * x) * np.sin(k * y) * decay, np.sin(k * x) * np.cos(k * y) * decay
+        e = float(np.sum(m * (u * u + v * v)))
+        eq = float(np.sum(m * (ue * ue + ve * ve)))
+        exact = 2.0 * float(m.sum()) * float(taylor_green_kinetic_energy(np.array([t]), re)[0])
+        l2 = math.sqrt(float(np.sum(m * ((u - ue) ** 2 + (v - ve) ** 2))) / eq)
+        rows.append({"t": t, "error": e / exact - 1.0, "velocity": e / eq - 1.0,
+                     "quadrature": eq / exact - 1.0, "l2_velocity": l2})
+    out = {"n": n, "re": re, "rows": rows}
+    if path is not None:
+        cache.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(out))
+    return out
+
+
+def anatomy_lines(a: dict) -> list[str]:
+    lines = [f"## Where the error comes from (Re {a['re']:g}, L/{a['n']})", "",
+             "E / E_exact - 1 is the product of two parts: the particles' velocities against "
+             "the exact field at their own positions (E / E_q - 1, E_q the energy of "
+             "u_exact(x_a, t) on the particles) and the quadrature of the exact field on the "
+             "particle arrangement (E_q / E_exact - 1); L2 is the mass-weighted velocity error "
+             "|u - u_exact(x_a, t)| / |u_exact(x_a, t)|.", "",
+             "| t (s) | E / E_exact - 1 | E / E_q - 1 | E_q / E_exact - 1 | L2 velocity |",
+             "|---|---|---|---|---|"]
+    for r in a["rows"][1::2]:
+        lines.append(f"| {r['t']:.3f} | {100 * r['error']:+.3f} % | {100 * r['velocity']:+.3f} % "
+                     f"| {100 * r['quadrature']:+.3f} % | {100 * r['l2_velocity']:.3f} % |")
+    return [*lines, ""]
+
+
 def orders(cases: list[dict]) -> list[float]:
     """log2(e_coarse / e_fine) between successive resolutions (each a halving of dx)."""
     return [math.log(a["error"] / b["error"]) / math.log(b["n"] / a["n"])
+            if a["status"] != "unstable" and b["status"] != "unstable" else math.nan
             for a, b in zip(cases[:-1], cases[1:], strict=True)]
 
 
@@ -179,6 +245,11 @@ def table(results: dict[str, list[dict]]) -> list[str]:
         ords = [float("nan"), *orders(cases)]
         for c, o in zip(cases, ords, strict=True):
             order = "" if math.isnan(o) else f"{o:.2f}"
+            if c["status"] == "unstable":
+                at = c["message"].split(", t = ")[1].split(":")[0]
+                lines.append(f"| {re} | L/{c['n']} | {c['particles']} | | unstable at t = {at} "
+                             "| | | | |")
+                continue
             lines.append(f"| {re} | L/{c['n']} | {c['particles']} | {c['steps']} | "
                          f"{100 * c['error']:.3f} % | {100 * c['final_error']:+.3f} % | {order} "
                          f"| {100 * c['mean_density_drift']:+.4f} % | "
@@ -229,6 +300,11 @@ def verdicts(results: dict[str, list[dict]], long: dict | None) -> list[str]:
              "at Re 100 and 1000; ten decay times within 2 % at L/100; density drift <= "
              "0.1 %):", ""]
     for re, cases in results.items():
+        bad = [c for c in cases if c["status"] == "unstable"]
+        if bad:
+            lines.append(f"- Re {re}: not met, unstable at " + ", ".join(
+                f"L/{c['n']} (" + c["message"].split(":")[0] + ")" for c in bad) + ".")
+            continue
         ords = orders(cases)
         last = cases[-1]
         text = (f"- Re {re}: orders " + ", ".join(f"{o:.2f}" for o in ords)
@@ -239,7 +315,8 @@ def verdicts(results: dict[str, list[dict]], long: dict | None) -> list[str]:
         if not met and last["n"] < 100:
             text += f": no run finer than L/{last['n']} on this page"
         lines.append(text + ("" if met else ")."))
-    drift = max(abs(c["mean_density_drift"]) for cases in results.values() for c in cases)
+    drift = max(abs(c["mean_density_drift"]) for cases in results.values() for c in cases
+                if c["status"] != "unstable")
     lines.append(f"- Largest mean density drift over these runs: {100 * drift:.4f} % "
                  f"({'met' if drift <= 1e-3 else 'not met'}).")
     if long:
@@ -251,7 +328,7 @@ def verdicts(results: dict[str, list[dict]], long: dict | None) -> list[str]:
 
 
 def page(results: dict[str, list[dict]], long: dict | None, settings: dict,
-         command: str) -> str:
+         command: str, compared: dict | None = None, anatomy: dict | None = None) -> str:
     lines = ["# Taylor-Green vortex: convergence of wcsph", "",
              f"Generated by `python docs/scripts/taylor_green_convergence.py {command}` "
              "(issue 13, target 1). examples/taylor_green.toml: periodic unit square, U = 1, "
@@ -276,6 +353,18 @@ def page(results: dict[str, list[dict]], long: dict | None, settings: dict,
         plain, normalised = lattice_viscosity_bias(n)
         lines.append(f"| L/{n} | {100 * plain:+.3f} % | {100 * normalised:+.3f} % |")
     lines.append("")
+    if compared:
+        lines += ["## The same runs with " + ", ".join(f"`{k} = {v}`" for k, v in
+                                                        compared["settings"].items()), "",
+                  *table({f"{compared['re']:g}": compared["cases"]}), "",
+                  "The weakly-compressible scheme adds an error of order Mach^2 = (U / c0)^2 "
+                  "that refinement does not remove: at c0 = 10 U it is a floor of a few "
+                  "tenths of a percent of the energy, comparable with the smoothing error at "
+                  "L/100, so the order falls off there; at c0 = 20 U (Mach 0.05, the runs "
+                  "above) it is four times smaller. The price is twice the steps (the "
+                  "acoustic limit binds).", ""]
+    if anatomy:
+        lines += anatomy_lines(anatomy)
     if long:
         lines += ["## Ten decay times", "",
                   f"Re {long['re']:g}, L/{long['n']}, to t = {long['end_time']:.3f} s: the largest "
@@ -300,6 +389,12 @@ def main() -> None:
                     help="other resolutions for one Reynolds number, e.g. 1000=25,50")
     ap.add_argument("--long-res", type=int, default=None,
                     help="resolution n (dx = L/n) of the ten decay times (default: the finest)")
+    ap.add_argument("--compare", nargs="*", default=[], metavar="KEY=VALUE",
+                    help="also run the first Reynolds number's resolutions with these "
+                         "overrides on top of --set, for a second table on the page")
+    ap.add_argument("--anatomy", type=int, default=None, metavar="N",
+                    help="also split the error of the first Reynolds number's run at L/N "
+                         "into its velocity and quadrature parts, 20 frames")
     ap.add_argument("--cost", type=int, default=0, metavar="ROUNDS",
                     help="only measure particle-steps/s of each correction at L/50, alternated")
     args = ap.parse_args()
@@ -331,6 +426,18 @@ def main() -> None:
             results[f"{re:g}"] = cases
             print(f"Re {re:g} observed orders: " + ", ".join(f"{o:.2f}" for o in orders(cases)),
                   flush=True)
+        compared = None
+        if args.compare and not args.only_long:
+            over = {**extra, **parse_set(args.compare)}
+            compared = {"settings": parse_set(args.compare), "re": args.re[0], "cases": [
+                cached_case(n, args.re[0], 2.0, Path(tmp), over, args.cache)
+                for n in res_for.get(args.re[0], args.res)]}
+            print("compared (" + json.dumps(compared["settings"]) + "):\n"
+                  + "\n".join(table({f"{args.re[0]:g}": compared["cases"]})), flush=True)
+        anatomy = None
+        if args.anatomy:
+            anatomy = anatomy_case(args.anatomy, args.re[0], Path(tmp), extra, args.cache)
+            print("\n".join(anatomy_lines(anatomy)), flush=True)
         if args.long or args.only_long:
             n_long = args.long_res or args.res[-1]
             long = cached_case(n_long, args.re[0], 10.0, Path(tmp), extra, args.cache)
@@ -340,13 +447,16 @@ def main() -> None:
     print("\n".join(table(results)))
     if args.write:
         (OUT / "taylor_green.json").write_text(json.dumps(
-            {"settings": extra, "results": results, "long": long}, indent=1))
+            {"settings": extra, "results": results, "long": long, "compared": compared,
+             "anatomy": anatomy},
+            indent=1))
         figure(results, long, OUT / "taylor_green.png")
         argv = [a for a in sys.argv[1:]]
         if "--cache" in argv:  # where the runs were kept is not part of the recipe
             k = argv.index("--cache")
             del argv[k:k + 2]
-        (OUT / "taylor_green.md").write_text(page(results, long, extra, " ".join(argv)))
+        (OUT / "taylor_green.md").write_text(page(results, long, extra, " ".join(argv),
+                                                  compared, anatomy))
 
 
 if __name__ == "__main__":
