@@ -11,6 +11,7 @@ benchmarks/results/2026-12-20_anchors_isph_2threads.json --rebuilds
 benchmarks/anchors/rebuilds_wcsph_L24.json --startup
 benchmarks/results/2026-12-20_startup_before.json
 benchmarks/results/2026-12-20_startup_after.json
+benchmarks/results/2026-12-20_startup_idle.json
 
 ``--startup`` takes files of benchmarks/bench_startup.py --json (start-up, import time and
 memory), one table each. Every figure on the page comes from one of the JSON files, with its
