@@ -94,8 +94,9 @@ def test_readers_without_the_variable_open_a_file_being_written(examples, tmp_pa
         assert len(list(vtk.glob("*.vtu"))) >= 2
     finally:
         proc.send_signal(signal.SIGINT)
-        assert proc.wait(120) == 130
-    stderr = proc.stderr.read().decode()
+        code = proc.wait(120)
+        stderr = proc.stderr.read().decode()
+        assert code == 130, stderr[-3000:]  # the writer's own account if it stopped otherwise
     assert "HDF5 locks" not in stderr
 
 

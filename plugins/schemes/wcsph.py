@@ -404,8 +404,8 @@ class WCSPH(Scheme):
         if self.options.sound_speed is not None or self.c0 * end >= L:
             return out
         how = (f"scheme.sound_speed_factor x the scene's velocity scale "
-               f"{sim.setup.velocity_scale:.3g} m/s, which a gravity-driven scene takes "
-               f"from gravity = {list(sim.config.gravity)} m/s^2")
+               f"{sim.setup.velocity_scale:.3g} m/s; gravity = {list(sim.config.gravity)} "
+               "m/s^2, from which a gravity-driven scene takes its velocity scale")
         return out + [f"sound speed c0 = {self.c0:.3g} m/s (from {how}) takes L / c0 = "
                 f"{L / self.c0:.3g} s to cross the scene's length scale L = {L:.3g} m, "
                 f"longer than run.end_time = {end:g} s: the pressure cannot respond within "
