@@ -10,7 +10,7 @@ import sphkit
 from sphkit.api.errors import ConfigError
 
 DX = 0.04
-ISPH = {"name": "isph_three_step", "artificial_viscosity": 0.05, "density_relaxation": 0.0}
+ISPH = {"name": "isph_three_step", "artificial_viscosity": 0.05}
 QUICK = {"scene.length": 3.0, "scene.dx": DX, "run.progress": False, "scheme": ISPH}
 
 

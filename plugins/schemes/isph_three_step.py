@@ -155,9 +155,12 @@ class ISPHOptions(Options):
         "viscosity) is taken from: standard: the SPH sum; renormalised: corrected by the "
         "Bonet & Lok (1999) matrix over every neighbour, walls with their extrapolated "
         "velocity; renormalised_fluid: corrected over fluid neighbours only")
-    pressure_gradient: Literal["symmetric", "corrected"] = Field(
-        "symmetric", description="form of grad p / rho in the correction: symmetric (eq. 40, "
-        "conserves momentum) or corrected (renormalised, first-order consistent)")
+    pressure_gradient: Literal["auto", "symmetric", "corrected"] = Field(
+        "auto", description="form of grad p / rho in the correction: symmetric (eq. 40, "
+        "conserves momentum), corrected (renormalised, first-order consistent), or auto: "
+        "corrected with several densities (materials, rigid bodies), where the symmetric "
+        "volume form's p_a sum_b V_b grad W term turns the fall g dt^2 of x* towards the "
+        "bed into an upward kick (Heinrich at dx 0.02 m blew up), symmetric otherwise")
     density_filter: int = Field(
         1, ge=0, description="continuity density only: Shepard re-initialisation of the "
         "density every this many steps (0: never); removes the particle-scale noise that the "
@@ -340,6 +343,11 @@ class ISPHThreeStep(Scheme):
         self._continuity = continuity_loop(sim.kernel) if options.density == "continuity" \
             else None
         self._gradient = pressure_gradient_loop(sim.kernel, self.multiphase)
+        #: the renormalised gradient (pressure_gradient = 'corrected', or 'auto' with
+        #: several densities)
+        self.corrected_gradient = (options.pressure_gradient == "corrected"
+                                   or (options.pressure_gradient == "auto"
+                                       and self.multiphase))
         self._touches = touches_loop(sim.kernel)
         ps.add_field("p_fixed", dtype=np.bool_, fill=False)
         ps.add_field("fit", dtype=np.bool_, fill=False)
@@ -483,7 +491,7 @@ class ISPHThreeStep(Scheme):
             return 0.0
         grad = np.zeros_like(ps.pos)
         self._gradient(fluid, ps.free_surface, self.options.free_surface.gradient == "mirror",
-                       self.options.pressure_gradient == "corrected", self._no_fit,
+                       self.corrected_gradient, self._no_fit,
                        ps.p_fixed, ps.pos, ps.rho, ps.p, ps.m, nb.start, nb.index, sim.h,
                        nb.px, nb.py, grad)
         a = np.asarray(sim.gravity, dtype=float) - grad[fluid]
@@ -539,6 +547,9 @@ class ISPHThreeStep(Scheme):
                     f"{o.density_relaxation:g} (share of the density error carried into "
                     f"rho*), scheme.density_filter = {o.density_filter} ({filt})")
         notes = [dens]
+        if self.corrected_gradient:
+            why = (" (auto: several densities)" if o.pressure_gradient == "auto" else "")
+            notes.append(f"pressure gradient: renormalised (corrected){why}")
         if self.shift_coef:
             notes.append(f"particle shifting A = {self.shift_coef:g}")
         if o.artificial_viscosity:
@@ -638,7 +649,7 @@ class ISPHThreeStep(Scheme):
             self._touches(fluid, ps.p_fixed, ps.pos, nb.start, nb.index, sim.h, nb.px, nb.py,
                           ps.fit)
         self._gradient(fluid, ps.free_surface, mode == "mirror",
-                       self.options.pressure_gradient == "corrected",
+                       self.corrected_gradient,
                        ps.fit if mode == "fit" else self._no_fit, ps.p_fixed, ps.pos, ps.rho,
                        ps.p, ps.m, nb.start, nb.index, sim.h, nb.px, nb.py, ps.grad_p)
         if stage is not None:  # the fluid's pressure and viscous force on each body, at x*

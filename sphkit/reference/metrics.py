@@ -70,3 +70,21 @@ def format_table(rows: dict[str, dict[str, float]]) -> str:
     for case, vals in rows.items():
         out.append(f"{case:<{width}}  " + "  ".join(f"{vals[k]:8.4f}" for k in keys))
     return "\n".join(out)
+
+
+def mean_level(x: np.ndarray, level: np.ndarray, x_min: float, x_max: float) -> np.ndarray:
+    """Mean of a free-surface probe (m) over the gauges with x_min <= x <= x_max (m), for
+    each row of ``level`` (times x gauges; a 1-D ``level`` is one time). Gauges without
+    water (NaN) are left out of a row's mean; a row with none in range is NaN."""
+    x = np.asarray(x, dtype=float)
+    lv = np.atleast_2d(np.asarray(level, dtype=float))
+    sel = (x >= x_min - 1e-9 * abs(x_max - x_min)) & (x <= x_max + 1e-9 * abs(x_max - x_min))
+    if not sel.any():
+        raise SphkitError(f"mean_level: no gauge in {x_min} <= x <= {x_max} m "
+                          f"(gauges span {x.min():g}-{x.max():g} m)")
+    part = lv[:, sel]
+    ok = np.isfinite(part)
+    n = ok.sum(axis=1)
+    with np.errstate(invalid="ignore"):
+        out = np.where(n > 0, np.where(ok, part, 0.0).sum(axis=1) / np.maximum(n, 1), np.nan)
+    return out if np.ndim(level) > 1 else out[:1]
