@@ -44,8 +44,8 @@ WATER = {"name": "water", "density": 1000.0,
 # the other boundary, the other integrator, shifting, and the strain-rate decisions
 CASES = [(p.stem, p.name, {}) for p in SIMULATIONS] + [
     ("landslide_isph", "landslide.toml",
-     {"scheme": {"name": "isph_three_step", "artificial_viscosity": 0.05,
-                 "density_relaxation": 0.0}, "scene.dx": 0.04}),
+     {"scheme": {"name": "isph_three_step", "artificial_viscosity": 0.05},
+      "scene.dx": 0.04}),
     ("heinrich_isph", "heinrich.toml", {"scheme": {"name": "isph_three_step"},
                                         "scene.dx": 0.04}),
     ("taylor_green_isph", "taylor_green.toml", {"scheme": {"name": "isph_three_step"}}),

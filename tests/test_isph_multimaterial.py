@@ -110,11 +110,14 @@ def test_two_layer_tank_stays_at_rest_with_fixed_levels(tmp_path):
     """Sand (1950 kg/m3) under water, both Newtonian, from p = 0, 1 s: the water surface and
     the interface stay within half a spacing of their initial heights and the largest speed
     stays below 0.15 sqrt(g H) (the spurious motion of an inviscid fluid at rest, see
-    docs/schemes/isph.md, Known limits; measured 0.14 m/s). The instantaneous pressure of
-    that motion swings by ~20% at the bottom from frame to frame, so the pressure is checked
-    by the test above, not here."""
-    scheme = {"name": "isph_three_step", "artificial_viscosity": 0.1,
-              "density_relaxation": 0.0}
+    docs/schemes/isph.md, Known limits). Measured with the defaults (density_relaxation = 1,
+    the corrected gradient of pressure_gradient = 'auto'): top within 0.0038 m, interface
+    0.0023 m, 0.173 m/s. (density_relaxation = 0 with the corrected gradient lets the
+    column settle: the top 0.036 m down by 1 s; with the symmetric gradient it was 0.14 m/s
+    and within half a spacing.) The instantaneous pressure of that motion swings by ~20% at
+    the bottom from frame to frame, so the pressure is checked by the test above, not
+    here."""
+    scheme = {"name": "isph_three_step", "artificial_viscosity": 0.1}
     ds = sphkit.run(two_layer_tank(1950.0, scheme), output=tmp_path / "two_layer.nc")
     fluid = ds.kind.values == "fluid"
     water = fluid & (ds.material.values == "water")

@@ -83,13 +83,17 @@ def test_dam_break_is_scale_free(tight, s):
 
 def test_default_tolerance_takes_the_same_iterations_at_every_scale(examples):
     """With the default tolerance (1e-4) the solves at 1e-4 and 1000 times the size take the
-    lab run's iterations within one per step, and the dimensionless pressures agree to the
-    solver tolerance (measured: 7e-6 of the largest pressure; the systems are equal to 1e-15,
-    and the multigrid aggregation breaks ties between equal strengths of the lattice by
-    rounding, so a solve stops at a different point below the tolerance)."""
+    lab run's iterations exactly, and the dimensionless positions, front and pressures agree
+    with the lab run to 1e-6 (issue 13 target 6; measured 1.5e-14 of the largest pressure,
+    2e-15 in positions). The systems are equal to 1e-15; the multigrid pairing counts
+    couplings within a relative 1e-9 as ties (sphkit.sph.solvers.amg.TIE), without which it
+    broke the lattice's ties by rounding, aggregated each scale differently and the solves
+    stopped at different points below the tolerance (7e-6 of the largest pressure)."""
     ref = dimensionless_run(examples, 1.0)
     for s in (1e-4, 1000.0):
-        run = dimensionless_run(examples, s)
-        assert np.abs(run[1] - ref[1]).max() <= 1, (s, run[1], ref[1])
-        assert np.abs(run[3] - ref[3]).max() <= 1e-4 * np.abs(ref[3]).max()
-        assert abs(run[4] - ref[4]) <= 1e-4
+        t, its, x, p, front = dimensionless_run(examples, s)
+        assert np.array_equal(its, ref[1]), (s, its, ref[1])
+        assert abs(t - ref[0]) <= 1e-6 * ref[0]
+        assert np.abs(x - ref[2]).max() <= 1e-6
+        assert np.abs(p - ref[3]).max() <= 1e-6 * np.abs(ref[3]).max()
+        assert abs(front - ref[4]) <= 1e-6

@@ -60,14 +60,21 @@ POST_SWEEPS = 1
 GAMMA = 2
 #: most levels of a hierarchy
 MAX_LEVELS = 12
+#: relative margin by which a coupling must be stronger than the strongest so far to take
+#: the pairing: couplings within it are ties, broken by the lower index. The strengths
+#: a_ij / a_ii are scale-free, but on a lattice many are equal up to rounding, and a strict
+#: comparison broke those ties by the last bit, so the same system at 1e-4 and 1000 times
+#: the size (equal to 1e-15) was aggregated differently (tests/test_isph_scale.py)
+TIE = 1e-9
 
 
 @jit
 def _pairing(indptr, indices, data, diag):
     """Pair each unknown with its unpaired neighbour of the most negative coupling relative to
-    the diagonal (a_ij / a_ii, row i's own entries); an unknown with no negative coupling to
-    an unpaired neighbour stays alone. Returns (aggregate of each unknown (uint32),
-    aggregates)."""
+    the diagonal (a_ij / a_ii, row i's own entries; couplings within a relative ``TIE`` of
+    each other count as equal and the first in the row wins); an unknown with no negative
+    coupling to an unpaired neighbour stays alone. Returns (aggregate of each unknown
+    (uint32), aggregates)."""
     n = indptr.shape[0] - 1
     paired = np.zeros(n, dtype=np.bool_)
     agg = np.empty(n, dtype=np.uint32)
@@ -83,7 +90,7 @@ def _pairing(indptr, indices, data, diag):
             if paired[j] or j == i:
                 continue
             c = data[k] * scale
-            if c < strongest:
+            if c < strongest * (1.0 + TIE):
                 strongest = c
                 best = j
         paired[i] = True
