@@ -96,7 +96,8 @@ def test_mean_level_leaves_out_dry_gauges():
 @pytest.mark.slow
 @pytest.mark.xfail(strict=True, reason="issue 13 target 6 not met: the mean level over "
                    "0.7-3.9 m at 0.8 s is +0.025 m with the defaults (+0.021 m with "
-                   "artificial_viscosity = 0.05; wcsph +0.0074 m at this dx)")
+                   "artificial_viscosity = 0.05; wcsph +0.0074 m at this dx and +0.0131 m "
+                   "at dx 0.02, where isph has +0.0204 m: the mean holds the wave)")
 def test_landslide_level_target(examples, tmp_path):
     """Target 6 as written: the mean level over x = 0.7-3.9 m within 0.006 m of still water
     at 0.8 s, dx = 0.05 m, defaults."""
