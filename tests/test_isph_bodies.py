@@ -91,16 +91,18 @@ def test_continuity_density_is_galilean_invariant_next_to_a_body(examples):
 @pytest.mark.slow
 def test_heinrich_at_the_example_resolution_runs_with_the_defaults(examples, tmp_path):
     """examples/heinrich.toml at its dx = 0.02 m with isph_three_step's bare defaults
-    (alpha = 0.25, density_relaxation = 1), 0.3 s: completed, fluid speeds below 3 m/s (the
-    prism's free fall along the slope reaches 2.1 m/s at 0.3 s). With the symmetric gradient a
+    (alpha = 0.25, density_relaxation = 1), 0.3 s: completed without health warnings, and
+    no fluid particle faster than twice the prism's free fall along the slope at 0.3 s
+    (g sin 45 t = 2.08 m/s; measured 2.98 m/s, water pushed ahead of the prism). With the
+    symmetric gradient a
     bottom-row particle on the flat bed reached 0.50 m/s in the first step, 1.68 m/s in the
     second and the run blew up by 0.04 s (docs/schemes/isph.md, the bed kick)."""
     ds = sphkit.run(examples / "heinrich.toml", output=tmp_path / "heinrich.nc",
                     overrides={"run.progress": False, "run.end_time": 0.3,
                                "scheme": {"name": "isph_three_step"}})
-    assert ds.attrs["status"].startswith("completed"), ds.attrs["status"]
+    assert ds.attrs["status"] == "completed", ds.attrs["status"]
     fluid = ds.kind.values == "fluid"
     speed = np.hypot(ds.u.values[:, fluid], ds.v.values[:, fluid])
     print(f"\nHeinrich dx 0.02, defaults: largest fluid speed {speed.max():.3f} m/s, "
           f"status {ds.attrs['status']}")
-    assert speed.max() < 3.0
+    assert speed.max() < 2 * 9.81 * math.sin(math.pi / 4) * 0.3
