@@ -72,16 +72,17 @@ def _run(examples, tmp_path, end, **scheme):
 
 def test_landslide_runs_with_the_defaults_and_keeps_its_volume(examples, tmp_path):
     """The bare defaults (density_relaxation = 1, alpha = 0.25, no artificial viscosity) run
-    0.3 s at dx = 0.05 m (the symmetric gradient: unstable at t = 0.079 s); the water's
-    continuity volume sum m / rho stays within 0.1 % (a drift that density_relaxation = 0
-    leaves growing: +0.3 % by 0.8 s), and the mean level over x = 0.7-3.9 m stays within
-    0.015 m of still water (measured +0.0083 m at 0.2 s; wcsph +0.0031 m)."""
+    0.3 s at dx = 0.05 m (the symmetric gradient: unstable at t = 0.079 s); the fluid's
+    continuity volume sum m / rho stays within 0.1 % in every frame (measured at most
+    0.064 %, at 0.1 s; with density_relaxation = 0 it drifts, -0.44 % by 0.8 s with this
+    gradient, +0.3 % with the symmetric one), and the mean level over x = 0.7-3.9 m stays
+    within 0.015 m of still water (measured +0.0083 m at 0.2 s; wcsph +0.0031 m)."""
     ds = _run(examples, tmp_path, 0.3)
     # completed; the health check flags a local density error of 7.5 % at 0.3 s (bound 5 %)
     assert ds.attrs["status"].startswith("completed"), ds.attrs["status"]
     fluid = ds.kind.values == "fluid"
     vol = (ds.mass.values[fluid] / ds.rho.values[:, fluid]).sum(axis=1)
-    assert abs(vol[-1] / vol[0] - 1) < 1e-3
+    assert np.abs(vol / vol[0] - 1).max() < 1e-3
     level = mean_level(ds.surface_x.values, ds.water_level.values, 0.7, 3.9) - DEPTH
     assert np.all(np.isfinite(level)) and np.max(np.abs(level)) < 0.015
 
