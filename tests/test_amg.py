@@ -29,6 +29,27 @@ def hierarchy(A):
     return _amg.build_hierarchy(A.indptr, A.indices, A.data, A.diagonal())
 
 
+def test_pairing_treats_couplings_equal_to_rounding_as_ties():
+    """The lattice's equal couplings perturbed in the last bits (as the same system at
+    another length scale is) pair exactly as the exact ones: ties within the relative
+    ``TIE`` go to the first neighbour in the row, not to the rounding."""
+    A = poisson(20)
+    rng = np.random.default_rng(3)
+    B = A.copy()
+    B.data = B.data * (1.0 + 4e-16 * rng.standard_normal(B.data.size))
+    ptr, ind = A.indptr.astype(np.uint32), A.indices.astype(np.uint32)
+    agg_a, nc_a = _amg._pairing(ptr, ind, A.data, A.diagonal())
+    agg_b, nc_b = _amg._pairing(ptr, ind, B.data, B.diagonal())
+    assert nc_a == nc_b and np.array_equal(agg_a, agg_b)
+    # a coupling stronger by more than TIE still wins
+    C = A.copy()
+    off = [k for k in range(C.indptr[0], C.indptr[1]) if C.indices[k] != 0]
+    last = C.indices[off[-1]]
+    C.data[off[-1]] *= 1.0 + 1e3 * _amg.TIE
+    agg_c, _ = _amg._pairing(ptr, ind, C.data, C.diagonal())
+    assert agg_a[last] != agg_a[0] and agg_c[last] == agg_c[0]
+
+
 def test_pairing_puts_every_unknown_in_one_aggregate_of_at_most_two():
     A = poisson(20)
     agg, nc = _amg._pairing(A.indptr.astype(np.uint32), A.indices.astype(np.uint32), A.data,
