@@ -61,7 +61,7 @@ GAMMA = 2
 #: most levels of a hierarchy
 MAX_LEVELS = 12
 #: relative margin by which a coupling must be stronger than the strongest so far to take
-#: the pairing: couplings within it are ties, broken by the lower index. The strengths
+#: the pairing: couplings within it are ties, won by the first in the row. The strengths
 #: a_ij / a_ii are scale-free, but on a lattice many are equal up to rounding, and a strict
 #: comparison broke those ties by the last bit, so the same system at 1e-4 and 1000 times
 #: the size (equal to 1e-15) was aggregated differently (tests/test_isph_scale.py)
