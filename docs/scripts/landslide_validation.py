@@ -149,8 +149,7 @@ def main() -> None:
         wanted = sys.argv[sys.argv.index("--schemes") + 1:] if "--schemes" in sys.argv else [
             "isph_three_step", "wcsph"]
         tables = {"wcsph": {"name": "wcsph", "artificial_viscosity": 0.05, "delta": 0.1},
-                  "isph_three_step": {"name": "isph_three_step", "artificial_viscosity": 0.05,
-                                      "density_relaxation": 0.0}}
+                  "isph_three_step": {"name": "isph_three_step", "artificial_viscosity": 0.05}}
         studies = [(name, EX / "landslide_rheologies.toml", {"scheme": tables[name]})
                    for name in wanted]
         table = [*HEAD]
@@ -194,10 +193,6 @@ def main() -> None:
                   "from a deeper particle.", ""]
         for scheme, _, over in studies:
             table = dict(over["scheme"])
-            if scheme == "isph_three_step":
-                # at dx = 0.02 m the default alpha = 0.25 lets a bed particle of this scene
-                # blow up at t = 0.065 s (docs/schemes/isph.md, Known limits)
-                table["alpha"] = 0.1
             try:
                 lines += heinrich(tmp, quick, scheme, table)
             except sphkit.SphkitError as exc:  # the page records a failed run
