@@ -1,0 +1,282 @@
+"""Dam-break self-convergence of wcsph and isph_three_step (issue 13, target 2): the surge
+front and the pressure on the downstream wall at 0.2 H at dx = L/24, L/48, L/96, the
+largest differences between successive resolutions, their ratios, and the
+Richardson-extrapolated values with their observed order.
+
+    python docs/scripts/dam_break_convergence.py [--scheme wcsph isph_three_step]
+        [--res 24 48 96] [--set scheme.artificial_viscosity=0.05 ...] [--tag NAME]
+        [--cache DIR] [--write]
+
+Runs examples/dam_break.toml (wcsph) and examples/dam_break_isph.toml (isph_three_step) to
+``END`` s with a ``point`` probe ``p_wall`` on the downstream wall (x = tank_length,
+y = 0.2 H, ``include_walls = true``) and frames every ``FRAME`` s. Each finished run's file is
+kept in ``--cache`` (default /tmp/dam_break_convergence) under a name from its settings and is
+reused, so the runs can be spread over several invocations before one with ``--write``.
+Without ``--write`` it prints the tables; with it, it writes
+docs/validation/dam_break_convergence.md and dam_break_convergence.json from the runs of the
+default settings plus every ``--compare`` set. The statistics are
+:mod:`sphkit.reference.dam_break` (what each one is and why it is defined that way).
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import math
+import time
+import tomllib
+from pathlib import Path
+
+import numpy as np
+
+import sphkit
+from sphkit.api.errors import InstabilityError
+from sphkit.reference import dam_break as db
+
+ROOT = Path(__file__).resolve().parents[2]
+EXAMPLES = {"wcsph": ROOT / "examples" / "dam_break.toml",
+            "isph_three_step": ROOT / "examples" / "dam_break_isph.toml"}
+OUT = ROOT / "docs" / "validation"
+L = 0.146  # m, column width (examples' scene.column_width)
+H = 2 * L  # m, column height
+TANK = 0.584  # m, tank length: the downstream wall's surface
+END = 0.40  # s (T = t sqrt(2 g / L) = 4.64): past the impact (T ~ 2.6) and the run-up
+FRAME = 0.01  # s between frames (the smoothed front is computed from frames)
+PROBE = 0.0025  # s between probe samples (front, wall pressure)
+P_WALL = {"name": "p_wall", "type": "point", "points": [[TANK, 0.2 * H]],
+          "include_walls": True}
+
+
+def case_path(scheme: str, n: int, extra: dict, cache: Path) -> Path:
+    """The cache file of one run: scheme, resolution and a hash of the settings and the
+    example file, so a changed example or override is a new run."""
+    key = json.dumps([scheme, n, extra, END, FRAME, PROBE, P_WALL,
+                      EXAMPLES[scheme].read_text()], sort_keys=True)
+    return cache / f"db_{scheme}_{n}_{hashlib.sha256(key.encode()).hexdigest()[:12]}.nc"
+
+
+def run_case(scheme: str, n: int, extra: dict, cache: Path) -> dict:
+    """Run (or reuse) one dam break at dx = L / n; the result's statistics as a dict."""
+    path = case_path(scheme, n, extra, cache)
+    meta = path.with_suffix(".json")
+    if meta.exists():
+        info = json.loads(meta.read_text())
+        if info.get("status") != "ok":
+            return info
+        return {**info, **db.statistics(sphkit.open_run(path))}
+    over = {"scene.dx": L / n, "run.end_time": END, "run.output_interval": FRAME,
+            "run.probe_interval": PROBE, "run.progress": False, "probes": [P_WALL], **extra}
+    cache.mkdir(parents=True, exist_ok=True)
+    wall = time.perf_counter()
+    try:
+        ds = sphkit.run(EXAMPLES[scheme], overrides=over, output=path, overwrite=True)
+    except InstabilityError as e:  # a result too: the page says where it stopped
+        info = {"scheme": scheme, "n": n, "extra": extra, "status": "unstable",
+                "message": str(e)}
+        meta.write_text(json.dumps(info))
+        return info
+    info = {"scheme": scheme, "n": n, "extra": extra, "status": "ok",
+            "particles": int(ds.sizes["particle"]), "steps": int(ds.attrs["steps"]),
+            "wall_s": time.perf_counter() - wall}
+    meta.write_text(json.dumps(info))
+    return {**info, **db.statistics(ds)}
+
+
+def parse_set(items: list[str]) -> dict:
+    """``["a.b=1"]`` to ``{"a.b": 1}``, values parsed as TOML (strings left as they are)."""
+    out = {}
+    for item in items:
+        key, value = item.split("=", 1)
+        try:
+            out[key] = tomllib.loads(f"v = {value}")["v"]
+        except tomllib.TOMLDecodeError:
+            out[key] = value
+    return out
+
+
+def settings(fixed: list[str], scaled: list[str], n: int) -> dict:
+    """The overrides of a run at L/n: ``fixed`` as given, each of ``scaled`` times 24 / n."""
+    extra = parse_set(fixed)
+    extra.update({k: v * 24.0 / n for k, v in parse_set(scaled).items()})
+    return extra
+
+
+# windows (T) over which each statistic is compared between resolutions
+WINDOWS = {"front": [(0.0, 3.0), (0.0, 2.5)], "front_mass": [(0.0, 3.0), (0.0, 2.5)],
+           "p_wall_mean": [(2.0, 4.5)]}
+NAMES = {"front": "front, furthest particle + dx/2 (Z)",
+         "front_mass": f"front, mass quantile q = {db.MASS_FRACTION:g} (Z)",
+         "p_wall_mean": f"p at (4L, 0.2H) / rho0 g H, running mean over {db.PRESSURE_WINDOW:g}"
+                        " in T"}
+RICHARDSON_T = {"front": [1.0, 1.5, 2.0, 2.5], "front_mass": [1.0, 1.5, 2.0, 2.5, 3.0],
+                "p_wall_mean": [3.0, 3.5, 4.0, 4.4]}
+
+
+def label(fixed: list[str], scaled: list[str]) -> str:
+    parts = list(fixed) + [f"{k} x 24/n" for k in scaled]
+    return ", ".join(parts) if parts else "example defaults"
+
+
+def series(c: dict, key: str) -> tuple[np.ndarray, np.ndarray]:
+    t = c["T_frame"] if key == "front_mass" else c["T"]
+    return np.asarray(t), np.asarray(c[key], dtype=float)
+
+
+def differences(cases: dict, key: str, window: tuple[float, float]) -> list[dict]:
+    """Largest |difference| of ``key`` between successive resolutions over ``window`` (T),
+    on a grid of step 0.01, and the T where it sits."""
+    ns = sorted(n for n in cases if cases[n].get("status") == "ok" and key in cases[n])
+    grid = np.arange(window[0], window[1] + 1e-9, 0.01)
+    out = []
+    for a, b in zip(ns, ns[1:], strict=False):
+        fa, fb = (np.interp(grid, *series(cases[m], key)) for m in (a, b))
+        d = np.abs(fb - fa)
+        k = int(np.nanargmax(d))
+        out.append({"pair": (a, b), "max": float(d[k]), "at": float(grid[k]),
+                    "mean": float(np.nanmean(d))})
+    return out
+
+
+def extrapolated(cases: dict, key: str, times: list[float]) -> list[dict]:
+    """Richardson extrapolation of ``key`` at each of ``times`` over the three finest
+    resolutions (:func:`sphkit.study.trade.richardson`)."""
+    from sphkit.study.trade import richardson
+
+    ns = sorted(n for n in cases if cases[n].get("status") == "ok" and key in cases[n])
+    if len(ns) < 3:
+        return []
+    out = []
+    for t in times:
+        q = [float(np.interp(t, *series(cases[n], key))) for n in ns]
+        try:
+            c = richardson([1.0 / n for n in ns], q)
+        except ValueError:
+            continue
+        out.append({"T": t, "q": q, "extrapolated": c.extrapolated, "order": c.order,
+                    "asymptotic": c.asymptotic})
+    return out
+
+
+def report(scheme: str, cases: dict, what: str) -> list[str]:
+    """Markdown tables of one scheme and one set of settings."""
+    lines = [f"### {scheme}: {what}", "",
+             "| resolution | particles | steps | wall s (loaded machine) | status |",
+             "|---|---|---|---|---|"]
+    for n, c in sorted(cases.items()):
+        if c.get("status") == "ok":
+            lines.append(f"| L/{n} | {c['particles']} | {c['steps']} | {c['wall_s']:.0f} | ok |")
+        else:
+            lines.append(f"| L/{n} | | | | {c.get('message', c.get('status'))[:120]} |")
+    lines += ["", "| statistic | window T | pair | largest difference | at T | mean difference "
+              "| ratio |", "|---|---|---|---|---|---|---|"]
+    for key, windows in WINDOWS.items():
+        for w in windows:
+            d = differences(cases, key, w)
+            for k, e in enumerate(d):
+                ratio = f"{d[k - 1]['max'] / e['max']:.2f}" if k else ""
+                lines.append(f"| {NAMES[key]} | {w[0]:g}-{w[1]:g} | L/{e['pair'][0]}-L/"
+                             f"{e['pair'][1]} | {e['max']:.4f} | {e['at']:.2f} | "
+                             f"{e['mean']:.4f} | {ratio} |")
+    rich = [(key, e) for key in RICHARDSON_T for e in extrapolated(cases, key,
+                                                                   RICHARDSON_T[key])]
+    if rich:
+        lines += ["", "| statistic | T | values L/24, L/48, L/96 | Richardson | observed order "
+                  "| monotone |", "|---|---|---|---|---|---|"]
+        for key, e in rich:
+            vals = ", ".join(f"{v:.4f}" for v in e["q"])
+            lines.append(f"| {NAMES[key]} | {e['T']:g} | {vals} | {e['extrapolated']:.4f} | "
+                         f"{e['order']:.2f} | {'yes' if e['asymptotic'] else 'no'} |")
+    return lines + [""]
+
+
+# what the page shows: (scheme, fixed overrides, overrides scaled with dx, resolutions)
+GROUPS = [("wcsph", [], [], [24, 48, 96]),
+          ("isph_three_step", [], [], [24, 48, 96]),
+          ("wcsph", [], ["scheme.artificial_viscosity=0.1"], [24, 48, 96]),
+          ("wcsph", ["scheme.artificial_viscosity=0.02"], [], [24, 48]),
+          ("isph_three_step", [], ["scheme.artificial_viscosity=0.1"], [24, 48, 96])]
+
+INTRO = """# Dam break: self-convergence of the front and the wall pressure
+
+Generated by `python docs/scripts/dam_break_convergence.py --write` (runs cached in
+`--cache`; wall times on a loaded 2-core machine, not performance figures). Issue 13,
+target 2: the largest front difference between successive resolutions L/24, L/48, L/96
+shrinks by at least 1.5x per halving, with the Richardson-extrapolated front; the same for
+the pressure on the downstream wall at 0.2 H.
+
+Setup: examples/dam_break.toml (wcsph) and examples/dam_break_isph.toml (isph_three_step) to
+t = {end} s (T = t sqrt(2g/L) = {T_end:.2f}), frames every {frame} s, probes every {probe} s,
+with a `point` probe `p_wall` at (x, y) = (4L, 0.2H) = (0.584, 0.0584) m on the downstream
+wall's surface, `include_walls = true` (docs/probes.md). Statistics
+(`sphkit.reference.dam_break`):
+
+- **front**: the scene's `front` probe, the furthest fluid particle + dx/2, over L: a
+  maximum over particles, so one particle running ahead moves it, and its differences are
+  those of a first-order, noisy statistic. Kept as it was.
+- **front, mass quantile**: the x beyond which q = {q:g} of the fluid mass lies, each
+  particle's mass spread over a slab dx wide (`mass_front`), computed from the frames: a
+  functional of the mass distribution with the same continuum value at every resolution,
+  exactly L (1 - q) on the initial lattice at any dx; it trails the tip by the length of the
+  thinnest 1 % of the fluid.
+- **wall pressure**: `p_wall` over rho0 g H, filtered by a centred running mean over
+  {w:g} in T ({w_ms:.1f} ms); the impact spike is not convergent pointwise. Compared over
+  T = 2-4.5 (the front reaches the wall at T ~ 2.6-3.2).
+
+Differences are the largest |f(L/2n) - f(L/n)| over the window on a grid of step 0.01 in T
+(series interpolated linearly), ratio = the previous pair's over this pair's (target >= 1.5).
+Richardson: q = q* + C h^p through the three resolutions at a given T
+(`sphkit.study.trade.richardson`, Celik et al. 2008); 'monotone' = the differences keep their
+sign and shrink (otherwise the extrapolation is not in the asymptotic range and only shown).
+"""
+
+
+def write(args: argparse.Namespace) -> None:
+    """Write docs/validation/dam_break_convergence.md and .json from the cached runs."""
+    lines = [INTRO.format(end=END, T_end=END * math.sqrt(2 * 9.81 / L), frame=FRAME,
+                          probe=PROBE, q=db.MASS_FRACTION, w=db.PRESSURE_WINDOW,
+                          w_ms=1e3 * db.PRESSURE_WINDOW / math.sqrt(2 * 9.81 / L))]
+    record = []
+    for scheme, fixed, scaled, res in GROUPS:
+        cases = {n: run_case(scheme, n, settings(fixed, scaled, n), args.cache) for n in res}
+        lines += report(scheme, cases, label(fixed, scaled))
+        record.append({"scheme": scheme, "set": fixed, "scaled": scaled,
+                       "differences": {k: {f"{w[0]:g}-{w[1]:g}": differences(cases, k, w)
+                                           for w in ws} for k, ws in WINDOWS.items()},
+                       "richardson": {k: extrapolated(cases, k, t)
+                                      for k, t in RICHARDSON_T.items()},
+                       "runs": {n: {k: c.get(k) for k in ("status", "particles", "steps",
+                                                          "wall_s", "message")}
+                                for n, c in cases.items()}})
+    (OUT / "dam_break_convergence.md").write_text("\n".join(lines))
+    (OUT / "dam_break_convergence.json").write_text(json.dumps(record, indent=1))
+    print(f"wrote {OUT / 'dam_break_convergence.md'}")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--scheme", nargs="+", default=list(EXAMPLES), choices=list(EXAMPLES))
+    ap.add_argument("--res", nargs="+", type=int, default=[24, 48, 96])
+    ap.add_argument("--set", nargs="*", default=[], help="overrides (TOML values)")
+    ap.add_argument("--scale", nargs="*", default=[], metavar="KEY=V24",
+                    help="a setting scaled with dx: V24 x 24 / n at L/n (e.g. "
+                         "scheme.artificial_viscosity=0.1 keeps nu_art = alpha h c0 / 8 at its "
+                         "L/24 value)")
+    ap.add_argument("--cache", type=Path, default=Path("/tmp/dam_break_convergence"))
+    ap.add_argument("--write", action="store_true")
+    args = ap.parse_args()
+    for scheme in args.scheme:
+        for n in args.res:
+            extra = settings(args.set, args.scale, n)
+            c = run_case(scheme, n, extra, args.cache)
+            print(scheme, n, extra, c.get("status"), c.get("wall_s"), flush=True)
+    for scheme in args.scheme:
+        cases = {n: run_case(scheme, n, settings(args.set, args.scale, n), args.cache)
+                 for n in args.res}
+        print("\n".join(report(scheme, cases, label(args.set, args.scale))))
+    if args.write:
+        write(args)
+
+
+if __name__ == "__main__":
+    main()
