@@ -1,6 +1,6 @@
 """The dam-break convergence statistics (sphkit.reference.dam_break) against cases with a
 known answer: the mass-quantile front on lattices and layers, the running mean on linear
-and periodic signals, the largest difference between interpolated series."""
+and periodic signals, the differences between runs at successive resolutions."""
 
 import math
 
@@ -82,10 +82,13 @@ def test_running_mean_attenuates_a_sine_by_its_sinc():
     np.testing.assert_allclose(half[ok], (2 / math.pi) * f[ok], atol=1e-6)
 
 
-def test_largest_difference_interpolates_both_series_to_the_grid():
-    """Two straight lines sampled on different times: the largest gap over [0, 2] is that
-    of the lines, at the end."""
-    ta, tb = np.linspace(0, 2, 7), np.linspace(0, 2, 11)
-    grid = np.linspace(0, 2, 201)
-    d = db.largest_difference(ta, 1.0 + ta, tb, 1.0 + 1.1 * tb, grid)
-    assert d == pytest.approx(0.2, rel=1e-12)
+def test_successive_differences_interpolate_each_run_to_the_grid():
+    """Three straight lines f_n = 1 + (1 + 0.4/n') T on different sample times (n' = n/24):
+    the largest gaps over [0, 2] are 0.4 and 0.2, both at T = 2, so the ratio is 2."""
+    runs = {n: (np.linspace(0, 2, 5 + n), 1.0 + (1.0 + 0.4 * 24 / n) * np.linspace(0, 2, 5 + n))
+            for n in (24, 48, 96)}
+    d = db.successive_differences(runs, (0.0, 2.0))
+    assert [e["pair"] for e in d] == [(24, 48), (48, 96)]
+    assert [e["max"] for e in d] == pytest.approx([0.4, 0.2], rel=1e-12)
+    assert [e["at"] for e in d] == pytest.approx([2.0, 2.0])
+    assert db.ratios(d) == pytest.approx([2.0], rel=1e-12)

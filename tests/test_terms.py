@@ -760,3 +760,32 @@ from numba.extending import register_jitable  # noqa: E402
 @register_jitable
 def _twice_symmetric(m_b, rho_a, rho_b, p_a, p_b):
     return 2.0 * terms.pressure_symmetric(m_b, rho_a, rho_b, p_a, p_b)
+
+
+def test_wcsph_artificial_viscosity_off_at_walls_removes_only_the_wall_pairs():
+    """``artificial_walls=False`` changes the force loop's accelerations by exactly the
+    Monaghan term of the fluid-wall pairs, -sum_(b wall) m_b Pi_ab grad_a W_ab (numpy over
+    the pairs), and leaves the density rates as they are."""
+    ps, nl = lattice(seed=3)
+    vwall = np.zeros_like(ps.vel)
+    mu = np.full(len(ps), 0.001)
+    material = np.zeros(len(ps), dtype=np.int16)
+    alpha, c0 = 0.1, 20.0
+    out = {}
+    for walls in (True, False):
+        acc, drho = np.zeros((len(ps), 2)), np.zeros(len(ps))
+        loop = _wcsph_loops.force_loop(KERNEL, True, True, True, False, artificial_walls=walls)
+        loop(ps.pos, ps.vel, vwall, ps.rho, ps.p, ps.m, mu, ps.kind, material, nl.start,
+             nl.index, H, 0.0, 0.0, ETA2, alpha, c0, 0.1, 0.0, -9.81, acc, drho,
+             np.zeros((1, 4)), np.ones(1))
+        out[walls] = acc, drho
+    i, j, d, r2, r, dw = naive_pairs(ps)
+    keep = (ps.kind[i] == 0) & (ps.kind[j] == 1)
+    i, j, d, r2, r, dw = i[keep], j[keep], d[keep], r2[keep], r[keep], dw[keep]
+    vr = np.sum((ps.vel[i] - ps.vel[j]) * d, axis=1)
+    mu_ab = H * np.minimum(vr, 0.0) / (r2 + ETA2)
+    c = -ps.m[j] * alpha * c0 * mu_ab / (0.5 * (ps.rho[i] + ps.rho[j]))
+    wall_av = bincount2(i, -(c * dw / r)[:, None] * d, len(ps))
+    assert np.abs(wall_av).max() > 0  # the lattice has approaching fluid-wall pairs
+    close(out[True][0] - out[False][0], wall_av, 1e-9)
+    np.testing.assert_array_equal(out[True][1], out[False][1])

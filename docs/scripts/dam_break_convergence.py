@@ -124,18 +124,10 @@ def series(c: dict, key: str) -> tuple[np.ndarray, np.ndarray]:
 
 
 def differences(cases: dict, key: str, window: tuple[float, float]) -> list[dict]:
-    """Largest |difference| of ``key`` between successive resolutions over ``window`` (T),
-    on a grid of step 0.01, and the T where it sits."""
-    ns = sorted(n for n in cases if cases[n].get("status") == "ok" and key in cases[n])
-    grid = np.arange(window[0], window[1] + 1e-9, 0.01)
-    out = []
-    for a, b in zip(ns, ns[1:], strict=False):
-        fa, fb = (np.interp(grid, *series(cases[m], key)) for m in (a, b))
-        d = np.abs(fb - fa)
-        k = int(np.nanargmax(d))
-        out.append({"pair": (a, b), "max": float(d[k]), "at": float(grid[k]),
-                    "mean": float(np.nanmean(d))})
-    return out
+    """:func:`sphkit.reference.dam_break.successive_differences` of ``key`` over the runs
+    that finished."""
+    return db.successive_differences({n: series(c, key) for n, c in cases.items()
+                                      if c.get("status") == "ok" and key in c}, window)
 
 
 def extrapolated(cases: dict, key: str, times: list[float]) -> list[dict]:
@@ -231,15 +223,45 @@ sign and shrink (otherwise the extrapolation is not in the asymptotic range and 
 """
 
 
+def figure(cases: dict, title: str, path: Path) -> None:
+    """Both fronts and the filtered wall pressure against T, one line per resolution."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (a, b) = plt.subplots(1, 2, figsize=(10, 3.8))
+    for n, c in sorted(cases.items()):
+        if c.get("status") != "ok":
+            continue
+        line, = a.plot(*series(c, "front"), lw=1, label=f"L/{n} furthest particle")
+        a.plot(*series(c, "front_mass"), "--", color=line.get_color(),
+               label=f"L/{n} mass quantile")
+        if "p_wall_mean" in c:
+            b.plot(*series(c, "p_wall"), color=line.get_color(), lw=0.3, alpha=0.5)
+            b.plot(*series(c, "p_wall_mean"), color=line.get_color(), label=f"L/{n}")
+    a.set(xlabel="T = t sqrt(2g/L)", ylabel="Z = x/L", xlim=(0, 4.7))
+    b.set(xlabel="T", ylabel="p / rho0 g H at (4L, 0.2H)", xlim=(2, 4.7), ylim=(-1, 3))
+    a.legend(fontsize=7)
+    b.legend(fontsize=7, title="thin: unfiltered", title_fontsize=7)
+    fig.suptitle(title, fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
 def write(args: argparse.Namespace) -> None:
     """Write docs/validation/dam_break_convergence.md and .json from the cached runs."""
     lines = [INTRO.format(end=END, T_end=END * math.sqrt(2 * 9.81 / L), frame=FRAME,
                           probe=PROBE, q=db.MASS_FRACTION, w=db.PRESSURE_WINDOW,
                           w_ms=1e3 * db.PRESSURE_WINDOW / math.sqrt(2 * 9.81 / L))]
     record = []
-    for scheme, fixed, scaled, res in GROUPS:
+    for k, (scheme, fixed, scaled, res) in enumerate(GROUPS):
         cases = {n: run_case(scheme, n, settings(fixed, scaled, n), args.cache) for n in res}
         lines += report(scheme, cases, label(fixed, scaled))
+        name = f"dam_break_convergence_{k}.png"
+        figure(cases, f"{scheme}: {label(fixed, scaled)}", OUT / name)
+        lines += [f"![{scheme}]({name})", ""]
         record.append({"scheme": scheme, "set": fixed, "scaled": scaled,
                        "differences": {k: {f"{w[0]:g}-{w[1]:g}": differences(cases, k, w)
                                            for w in ws} for k, ws in WINDOWS.items()},

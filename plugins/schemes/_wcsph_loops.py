@@ -22,7 +22,8 @@ MOMENTUM_TERMS = terms.MASS_FORMS
 
 @functools.cache
 def force_loop(kernel, viscous, artificial, delta_sph, wall_continuity,
-               momentum=MOMENTUM_TERMS, corrected=False, normalised=False):
+               momentum=MOMENTUM_TERMS, corrected=False, normalised=False,
+               artificial_walls=True):
     """Continuity, pressure gradient, gravity and the optional terms in one pass, with the
     pressure and viscous terms ``momentum`` (:class:`sphkit.sph.terms.MomentumTerms`; by
     default the mass forms written here):
@@ -43,6 +44,8 @@ def force_loop(kernel, viscous, artificial, delta_sph, wall_continuity,
     conserved pairwise. ``normalised``: the viscous term of a pair is divided by the mean
     (n_a + n_b) / 2 of the Laplacian moments ``lnorm`` of :func:`renormalisation_loop`
     (n_a alone for a wall neighbour), :func:`sphkit.sph.terms.laplacian_moment`.
+    ``artificial_walls``: Pi_ab also between a fluid particle and wall or body particles
+    (their stored velocity); False: between fluid particles only.
     """
     pair = kernel_ops(kernel).pair
     continuity = terms.continuity
@@ -103,7 +106,7 @@ def force_loop(kernel, viscous, artificial, delta_sph, wall_continuity,
                 if ki != 0:
                     continue
                 coef = pressure_q(m[j], rhoi, rhoj, qi, q[j])
-                if artificial:
+                if artificial and (artificial_walls or kind[j] == 0):
                     coef += artificial_term(m[j], rhoi, rhoj, uxij * dx + uyij * dy, r2, h,
                                             alpha, c0, eta2)
                 ax -= coef * pgx

@@ -78,6 +78,11 @@ class WCSPHOptions(Options):
                                 description="dt <= force_factor sqrt(h / |a|_max)")
     artificial_viscosity: float = Field(
         0.0, ge=0.0, le=1.0, description="Monaghan alpha (0: off)")
+    artificial_viscosity_walls: bool = Field(
+        True, description="apply the artificial viscosity between fluid and wall/body "
+        "particles too (false: between fluid particles only; at a no-slip wall the term "
+        "then no longer acts as a bed friction that does not vanish with h, see "
+        "docs/validation/dam_break_convergence.md)")
     delta: float = Field(0.0, ge=0.0, le=1.0,
                          description="delta-SPH density diffusion coefficient (0: off; 0.1 usual)")
     shifting: float = Field(
@@ -236,7 +241,8 @@ class WCSPH(Scheme):
                                   options.delta > 0, self.wall_continuity,
                                   self.body_terms(options, needs),
                                   corrected=options.gradient_correction,
-                                  normalised=options.viscous_normalisation and needs.viscous)
+                                  normalised=options.viscous_normalisation and needs.viscous,
+                                  artificial_walls=options.artificial_viscosity_walls)
         self._renormalise = (renormalisation_loop(sim.kernel) if self.runs(CORRECTION)
                              else None)
         self._kinv_dummy = np.zeros((1, 4))

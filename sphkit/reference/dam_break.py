@@ -93,9 +93,22 @@ def statistics(ds: xr.Dataset, q: float = MASS_FRACTION, window: float = PRESSUR
     return out
 
 
-def largest_difference(t_a: np.ndarray, f_a: np.ndarray, t_b: np.ndarray, f_b: np.ndarray,
-                       grid: np.ndarray) -> float:
-    """max over ``grid`` of |f_a - f_b|, each series interpolated linearly in t to the grid
-    (points where either is NaN are skipped)."""
-    d = np.abs(np.interp(grid, t_a, f_a) - np.interp(grid, t_b, f_b))
-    return float(np.nanmax(d))
+def successive_differences(runs: dict[int, tuple[np.ndarray, np.ndarray]],
+                           window: tuple[float, float], step: float = 0.01) -> list[dict]:
+    """For runs at L/n (``runs[n] = (T, f)``), the largest |f(L/n') - f(L/n)| between each
+    pair of successive resolutions n < n' over ``window`` in T, on a grid of ``step``:
+    ``{"pair": (n, n'), "max": ..., "at": T of the max, "mean": mean |difference|}``."""
+    ns = sorted(runs)
+    grid = np.arange(window[0], window[1] + 0.5 * step, step)
+    out = []
+    for a, b in zip(ns, ns[1:], strict=False):
+        d = np.abs(np.interp(grid, *runs[b]) - np.interp(grid, *runs[a]))
+        k = int(np.nanargmax(d))
+        out.append({"pair": (a, b), "max": float(d[k]), "at": float(grid[k]),
+                    "mean": float(np.nanmean(d))})
+    return out
+
+
+def ratios(differences: list[dict]) -> list[float]:
+    """Each pair's largest difference over the next finer pair's (>= 1.5 is the target)."""
+    return [a["max"] / b["max"] for a, b in zip(differences, differences[1:], strict=False)]
