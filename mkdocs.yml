@@ -79,6 +79,7 @@ nav:
       - validation/README.md
       - Dam break, tank, Taylor-Green (WCSPH): validation/wcsph.md
       - Taylor-Green convergence: validation/taylor_green.md
+      - Dam-break convergence: validation/dam_break_convergence.md
       - Channel flows: validation/channel_flows.md
       - ISPH: validation/isph_validation.md
       - Submarine landslides: validation/landslide.md

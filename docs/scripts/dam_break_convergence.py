@@ -4,17 +4,19 @@ largest differences between successive resolutions, their ratios, and the
 Richardson-extrapolated values with their observed order.
 
     python docs/scripts/dam_break_convergence.py [--scheme wcsph isph_three_step]
-        [--res 24 48 96] [--set scheme.artificial_viscosity=0.05 ...] [--tag NAME]
-        [--cache DIR] [--write]
+        [--res 24 48 96] [--set scheme.artificial_viscosity_walls=false ...]
+        [--scale scheme.artificial_viscosity=0.1] [--cache DIR]
+    python docs/scripts/dam_break_convergence.py --write [--run] [--cache DIR]
 
 Runs examples/dam_break.toml (wcsph) and examples/dam_break_isph.toml (isph_three_step) to
 ``END`` s with a ``point`` probe ``p_wall`` on the downstream wall (x = tank_length,
-y = 0.2 H, ``include_walls = true``) and frames every ``FRAME`` s. Each finished run's file is
-kept in ``--cache`` (default /tmp/dam_break_convergence) under a name from its settings and is
-reused, so the runs can be spread over several invocations before one with ``--write``.
-Without ``--write`` it prints the tables; with it, it writes
-docs/validation/dam_break_convergence.md and dam_break_convergence.json from the runs of the
-default settings plus every ``--compare`` set. The statistics are
+y = 0.2 H, ``include_walls = true``), frames every ``FRAME`` s, and prints the tables of
+the runs asked for. Each finished run's file is kept in ``--cache`` (default
+/tmp/dam_break_convergence) under a name from its settings and is reused, so the runs can be
+spread over several invocations (one L/96 run takes about 25 minutes on a loaded 2-core
+machine). ``--write`` writes docs/validation/dam_break_convergence.md, .json and the figures
+from the runs of ``GROUPS`` found in the cache (``--run``: making the missing ones).
+The statistics are
 :mod:`sphkit.reference.dam_break` (what each one is and why it is defined that way).
 """
 
@@ -56,15 +58,19 @@ def case_path(scheme: str, n: int, extra: dict, cache: Path) -> Path:
     return cache / f"db_{scheme}_{n}_{hashlib.sha256(key.encode()).hexdigest()[:12]}.nc"
 
 
-def run_case(scheme: str, n: int, extra: dict, cache: Path) -> dict:
-    """Run (or reuse) one dam break at dx = L / n; the result's statistics as a dict."""
+def run_case(scheme: str, n: int, extra: dict, cache: Path, run: bool = True) -> dict:
+    """Run (or reuse) one dam break at dx = L / n; the result's statistics as a dict.
+    With ``run`` False a run missing from the cache is reported as not run."""
     path = case_path(scheme, n, extra, cache)
     meta = path.with_suffix(".json")
     if meta.exists():
         info = json.loads(meta.read_text())
         if info.get("status") != "ok":
             return info
-        return {**info, **db.statistics(sphkit.open_run(path))}
+        return {**info, **stats(sphkit.open_run(path))}
+    if not run:
+        return {"scheme": scheme, "n": n, "extra": extra, "status": "not run",
+                "message": "not run (not in the cache when the page was written)"}
     over = {"scene.dx": L / n, "run.end_time": END, "run.output_interval": FRAME,
             "run.probe_interval": PROBE, "run.progress": False, "probes": [P_WALL], **extra}
     cache.mkdir(parents=True, exist_ok=True)
@@ -80,7 +86,22 @@ def run_case(scheme: str, n: int, extra: dict, cache: Path) -> dict:
             "particles": int(ds.sizes["particle"]), "steps": int(ds.attrs["steps"]),
             "wall_s": time.perf_counter() - wall}
     meta.write_text(json.dumps(info))
-    return {**info, **db.statistics(ds)}
+    return {**info, **stats(ds)}
+
+
+#: wider running means of the wall pressure, reported beside the page's 0.2 in T
+WIDER = (0.5, 1.0)
+
+
+def stats(ds) -> dict:
+    """:func:`sphkit.reference.dam_break.statistics` plus the wall pressure's running means
+    over the ``WIDER`` widths (``p_wall_mean_<width>``)."""
+    s = db.statistics(ds)
+    if "p_wall" in s:
+        for w in WIDER:
+            s[f"p_wall_mean_{w:g}"] = db.running_mean(np.asarray(s["T"]),
+                                                      np.asarray(s["p_wall"]), w).tolist()
+    return s
 
 
 def parse_set(items: list[str]) -> dict:
@@ -103,12 +124,16 @@ def settings(fixed: list[str], scaled: list[str], n: int) -> dict:
 
 
 # windows (T) over which each statistic is compared between resolutions
-WINDOWS = {"front": [(0.0, 3.0), (0.0, 2.5)], "front_mass": [(0.0, 3.0), (0.0, 2.5)],
-           "p_wall_mean": [(2.0, 4.5)]}
+WINDOWS = {"front": [(0.0, 3.0), (0.0, 2.5), (0.0, 2.0)],
+           "front_mass": [(0.0, 3.0), (0.0, 2.5), (0.0, 2.0)],
+           "p_wall_mean": [(2.0, 4.5)], "p_wall_mean_0.5": [(2.0, 4.5)],
+           "p_wall_mean_1": [(2.0, 4.5)]}
 NAMES = {"front": "front, furthest particle + dx/2 (Z)",
          "front_mass": f"front, mass quantile q = {db.MASS_FRACTION:g} (Z)",
          "p_wall_mean": f"p at (4L, 0.2H) / rho0 g H, running mean over {db.PRESSURE_WINDOW:g}"
-                        " in T"}
+                        " in T",
+         "p_wall_mean_0.5": "the same, running mean over 0.5 in T",
+         "p_wall_mean_1": "the same, running mean over 1 in T"}
 RICHARDSON_T = {"front": [1.0, 1.5, 2.0, 2.5], "front_mass": [1.0, 1.5, 2.0, 2.5, 3.0],
                 "p_wall_mean": [3.0, 3.5, 4.0, 4.4]}
 
@@ -185,9 +210,10 @@ def report(scheme: str, cases: dict, what: str) -> list[str]:
 # what the page shows: (scheme, fixed overrides, overrides scaled with dx, resolutions)
 GROUPS = [("wcsph", [], [], [24, 48, 96]),
           ("isph_three_step", [], [], [24, 48, 96]),
-          ("wcsph", [], ["scheme.artificial_viscosity=0.1"], [24, 48, 96]),
-          ("wcsph", ["scheme.artificial_viscosity=0.02"], [], [24, 48]),
-          ("isph_three_step", [], ["scheme.artificial_viscosity=0.1"], [24, 48, 96])]
+          ("wcsph", ["scheme.artificial_viscosity_walls=false"], [], [24, 48, 96]),
+          ("wcsph", [], ["scheme.artificial_viscosity=0.1"], [24, 48]),
+          ("wcsph", ["scheme.artificial_viscosity=0.0", "materials.water.rheology.mu=1.0"], [],
+           [24, 48])]
 
 INTRO = """# Dam break: self-convergence of the front and the wall pressure
 
@@ -250,6 +276,29 @@ def figure(cases: dict, title: str, path: Path) -> None:
     plt.close(fig)
 
 
+def summary(record: list[dict]) -> list[str]:
+    """The verdict table: per scheme and settings, each statistic's largest differences and
+    their ratio against the 1.5 of the target."""
+    out = ["", "## Summary", "",
+           "Largest differences L/24-L/48 and L/48-L/96 and their ratio (target >= 1.5; "
+           "'-' where L/96 was not run).", "",
+           "| scheme | settings | statistic | window T | L/24-L/48 | L/48-L/96 | ratio | target |",
+           "|---|---|---|---|---|---|---|---|"]
+    for g in record:
+        what = label(g["set"], g["scaled"])
+        for key, by_window in g["differences"].items():
+            for w, d in by_window.items():
+                if not d:
+                    continue
+                fine = f"{d[1]['max']:.4f}" if len(d) > 1 else "-"
+                r = d[0]["max"] / d[1]["max"] if len(d) > 1 else math.nan
+                verdict = "-" if math.isnan(r) else ("met" if r >= 1.5 else "not met")
+                out.append(f"| {g['scheme']} | {what} | {NAMES[key]} | {w} | "
+                           f"{d[0]['max']:.4f} | {fine} | {'-' if math.isnan(r) else f'{r:.2f}'}"
+                           f" | {verdict} |")
+    return out + [""]
+
+
 def write(args: argparse.Namespace) -> None:
     """Write docs/validation/dam_break_convergence.md and .json from the cached runs."""
     lines = [INTRO.format(end=END, T_end=END * math.sqrt(2 * 9.81 / L), frame=FRAME,
@@ -257,7 +306,8 @@ def write(args: argparse.Namespace) -> None:
                           w_ms=1e3 * db.PRESSURE_WINDOW / math.sqrt(2 * 9.81 / L))]
     record = []
     for k, (scheme, fixed, scaled, res) in enumerate(GROUPS):
-        cases = {n: run_case(scheme, n, settings(fixed, scaled, n), args.cache) for n in res}
+        cases = {n: run_case(scheme, n, settings(fixed, scaled, n), args.cache, args.run)
+                 for n in res}
         lines += report(scheme, cases, label(fixed, scaled))
         name = f"dam_break_convergence_{k}.png"
         figure(cases, f"{scheme}: {label(fixed, scaled)}", OUT / name)
@@ -270,6 +320,7 @@ def write(args: argparse.Namespace) -> None:
                        "runs": {n: {k: c.get(k) for k in ("status", "particles", "steps",
                                                           "wall_s", "message")}
                                 for n, c in cases.items()}})
+    lines[1:1] = summary(record)
     (OUT / "dam_break_convergence.md").write_text("\n".join(lines))
     (OUT / "dam_break_convergence.json").write_text(json.dumps(record, indent=1))
     print(f"wrote {OUT / 'dam_break_convergence.md'}")
@@ -285,8 +336,14 @@ def main() -> None:
                          "scheme.artificial_viscosity=0.1 keeps nu_art = alpha h c0 / 8 at its "
                          "L/24 value)")
     ap.add_argument("--cache", type=Path, default=Path("/tmp/dam_break_convergence"))
-    ap.add_argument("--write", action="store_true")
+    ap.add_argument("--write", action="store_true",
+                    help="write the page from the GROUPS runs in the cache")
+    ap.add_argument("--run", action="store_true",
+                    help="with --write: make the GROUPS runs missing from the cache")
     args = ap.parse_args()
+    if args.write:
+        write(args)
+        return
     for scheme in args.scheme:
         for n in args.res:
             extra = settings(args.set, args.scale, n)
@@ -296,8 +353,6 @@ def main() -> None:
         cases = {n: run_case(scheme, n, settings(args.set, args.scale, n), args.cache)
                  for n in args.res}
         print("\n".join(report(scheme, cases, label(args.set, args.scale))))
-    if args.write:
-        write(args)
 
 
 if __name__ == "__main__":
