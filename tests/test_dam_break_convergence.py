@@ -95,3 +95,16 @@ def test_wcsph_front_converges_before_the_tip_thins(three_resolutions):
 @pytest.mark.parametrize("key", ["front", "front_mass"])
 def test_wcsph_front_converges_to_the_impact(three_resolutions, key):
     assert convergence(three_resolutions("wcsph"), key, (0.0, 3.0)) >= TARGET
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason=(
+    "measured (docs/validation/dam_break_convergence.md), isph_three_step example: up to "
+    "T = 3 the furthest-particle front changes by 0.092 then 0.077 L (ratio 1.20), the mass "
+    "front by 0.075 then 0.056 (1.35); the wall pressure (running mean 0.2 in T, T = 2-4.5) "
+    "by 4.79 then 5.14 rho0 g H (0.93: spikes of several rho0 g H after the impact at every "
+    "resolution)"))
+@pytest.mark.parametrize("key, window", [("front", (0.0, 3.0)), ("front_mass", (0.0, 3.0)),
+                                         ("p_wall_mean", (2.0, 4.5))])
+def test_isph_converges(three_resolutions, key, window):
+    assert convergence(three_resolutions("isph_three_step"), key, window) >= TARGET
