@@ -92,3 +92,13 @@ def test_successive_differences_interpolate_each_run_to_the_grid():
     assert [e["max"] for e in d] == pytest.approx([0.4, 0.2], rel=1e-12)
     assert [e["at"] for e in d] == pytest.approx([2.0, 2.0])
     assert db.ratios(d) == pytest.approx([2.0], rel=1e-12)
+
+
+def test_successive_differences_stop_where_a_run_stopped():
+    """A run that ended at T = 1.5 (an unstable one keeps its frames): the pair is compared
+    up to 1.5 only, not against the constant its series would be extrapolated with."""
+    t = np.linspace(0, 3, 31)
+    runs = {24: (t, t.copy()), 48: (t[:16], 2 * t[:16])}
+    d = db.successive_differences(runs, (0.0, 3.0))[0]
+    assert d["until"] == pytest.approx(1.5)
+    assert d["max"] == pytest.approx(1.5) and d["at"] == pytest.approx(1.5)

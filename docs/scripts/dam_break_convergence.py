@@ -65,7 +65,7 @@ def run_case(scheme: str, n: int, extra: dict, cache: Path, run: bool = True) ->
     meta = path.with_suffix(".json")
     if meta.exists():
         info = json.loads(meta.read_text())
-        if info.get("status") != "ok":
+        if info.get("status") != "ok" and not path.exists():
             return info
         return {**info, **stats(sphkit.open_run(path))}
     if not run:
@@ -77,11 +77,12 @@ def run_case(scheme: str, n: int, extra: dict, cache: Path, run: bool = True) ->
     wall = time.perf_counter()
     try:
         ds = sphkit.run(EXAMPLES[scheme], overrides=over, output=path, overwrite=True)
-    except InstabilityError as e:  # a result too: the page says where it stopped
+    except InstabilityError as e:  # a result too: the page says where it stopped, and the
+        # frames written before it count up to there
         info = {"scheme": scheme, "n": n, "extra": extra, "status": "unstable",
-                "message": str(e)}
+                "message": str(e), "frames": path.exists()}
         meta.write_text(json.dumps(info))
-        return info
+        return {**info, **stats(sphkit.open_run(path))} if info["frames"] else info
     info = {"scheme": scheme, "n": n, "extra": extra, "status": "ok",
             "particles": int(ds.sizes["particle"]), "steps": int(ds.attrs["steps"]),
             "wall_s": time.perf_counter() - wall}
@@ -152,7 +153,7 @@ def differences(cases: dict, key: str, window: tuple[float, float]) -> list[dict
     """:func:`sphkit.reference.dam_break.successive_differences` of ``key`` over the runs
     that finished."""
     return db.successive_differences({n: series(c, key) for n, c in cases.items()
-                                      if c.get("status") == "ok" and key in c}, window)
+                                      if key in c}, window)
 
 
 def extrapolated(cases: dict, key: str, times: list[float]) -> list[dict]:
@@ -160,11 +161,12 @@ def extrapolated(cases: dict, key: str, times: list[float]) -> list[dict]:
     resolutions (:func:`sphkit.study.trade.richardson`)."""
     from sphkit.study.trade import richardson
 
-    ns = sorted(n for n in cases if cases[n].get("status") == "ok" and key in cases[n])
+    ns = sorted(n for n in cases if key in cases[n])
     if len(ns) < 3:
         return []
     out = []
-    for t in times:
+    last = min(float(series(cases[n], key)[0][-1]) for n in ns)
+    for t in (t for t in times if t <= last):
         q = [float(np.interp(t, *series(cases[n], key))) for n in ns]
         try:
             c = richardson([1.0 / n for n in ns], q)
@@ -192,7 +194,7 @@ def report(scheme: str, cases: dict, what: str) -> list[str]:
             d = differences(cases, key, w)
             for k, e in enumerate(d):
                 ratio = f"{d[k - 1]['max'] / e['max']:.2f}" if k else ""
-                lines.append(f"| {NAMES[key]} | {w[0]:g}-{w[1]:g} | L/{e['pair'][0]}-L/"
+                lines.append(f"| {NAMES[key]} | {w[0]:g}-{e['until']:g} | L/{e['pair'][0]}-L/"
                              f"{e['pair'][1]} | {e['max']:.4f} | {e['at']:.2f} | "
                              f"{e['mean']:.4f} | {ratio} |")
     rich = [(key, e) for key in RICHARDSON_T for e in extrapolated(cases, key,
@@ -258,7 +260,7 @@ def figure(cases: dict, title: str, path: Path) -> None:
 
     fig, (a, b) = plt.subplots(1, 2, figsize=(10, 3.8))
     for n, c in sorted(cases.items()):
-        if c.get("status") != "ok":
+        if "front" not in c:
             continue
         line, = a.plot(*series(c, "front"), lw=1, label=f"L/{n} furthest particle")
         a.plot(*series(c, "front_mass"), "--", color=line.get_color(),
@@ -293,10 +295,82 @@ def summary(record: list[dict]) -> list[str]:
                 fine = f"{d[1]['max']:.4f}" if len(d) > 1 else "-"
                 r = d[0]["max"] / d[1]["max"] if len(d) > 1 else math.nan
                 verdict = "-" if math.isnan(r) else ("met" if r >= 1.5 else "not met")
-                out.append(f"| {g['scheme']} | {what} | {NAMES[key]} | {w} | "
+                until = min(e["until"] for e in d)
+                out.append(f"| {g['scheme']} | {what} | {NAMES[key]} | "
+                           f"{w.split('-')[0]}-{until:g} | "
                            f"{d[0]['max']:.4f} | {fine} | {'-' if math.isnan(r) else f'{r:.2f}'}"
                            f" | {verdict} |")
     return out + [""]
+
+
+def _diff(record: list[dict], scheme: str, fixed: list[str], key: str, window: str
+          ) -> list[dict]:
+    for g in record:
+        if g["scheme"] == scheme and g["set"] == fixed and not g["scaled"]:
+            return g["differences"][key][window]
+    return []
+
+
+def _pair(d: list[dict]) -> str:
+    """'a then b (ratio r)' of a statistic's two largest differences (or the one run)."""
+    if len(d) < 2:
+        return f"{d[0]['max']:.3f} (L/24-L/48 only)" if d else "not run"
+    return f"{d[0]['max']:.3f} then {d[1]['max']:.3f} (ratio {d[0]['max'] / d[1]['max']:.2f})"
+
+
+def findings(record: list[dict]) -> list[str]:
+    """What the tables say, in words, with their figures."""
+    base, no_wall = [], ["scheme.artificial_viscosity_walls=false"]
+    w = "wcsph"
+    return ["## What the runs show", "",
+            "- **Where the differences sit.** With the example defaults the largest front "
+            "differences sit at the end of the window, just before the impact (T = 3): the "
+            "fronts move apart steadily as they run, they do not jitter. The furthest-"
+            "particle front converges up to T = 2 "
+            f"({_pair(_diff(record, w, base, 'front', '0-2'))}) and not to T = 3 "
+            f"({_pair(_diff(record, w, base, 'front', '0-3'))}); the mass-quantile front, "
+            "free of the particle noise, does not converge either "
+            f"({_pair(_diff(record, w, base, 'front_mass', '0-3'))}): the flow itself "
+            "speeds up with refinement, a resolution-dependent resistance, not noise.",
+            "- **What the resistance is.** Halving alpha with dx (fixed nu_art = alpha h c0 "
+            "/ 8) doubles the L/24-L/48 difference instead of removing it, so the resistance "
+            "scales with alpha, not with alpha h: Monaghan's term between fluid and the "
+            "no-slip wall's particles (zero velocity) acts on the bottom rows as a bed "
+            "friction whose stress goes with alpha c0 and not with h. Dropping those pairs "
+            "(`scheme.artificial_viscosity_walls = false`, fluid pairs keep alpha = 0.1) "
+            "gives a front difference L/24-L/48 over T <= 3 of "
+            f"{_diff(record, w, no_wall, 'front', '0-3')[0]['max']:.3f} (furthest particle) "
+            f"and {_diff(record, w, no_wall, 'front_mass', '0-3')[0]['max']:.3f} (mass "
+            "quantile) against the defaults' "
+            f"{_diff(record, w, base, 'front', '0-3')[0]['max']:.3f} and "
+            f"{_diff(record, w, base, 'front_mass', '0-3')[0]['max']:.3f}; with L/96: "
+            f"{_pair(_diff(record, w, no_wall, 'front', '0-3'))} and "
+            f"{_pair(_diff(record, w, no_wall, 'front_mass', '0-3'))}. Without the wall "
+            "friction the run-up on the downstream wall climbs higher: at L/48 a particle "
+            "leaves over the top of the tank wall (y = 0.365 m > tank_height 0.353 m) at "
+            "t = 0.339 s (T = 3.92), which ends the run; the pressure window of such a run "
+            "ends there.",
+            "- **Wall pressure.** wcsph's filtered pressure converges over T = 2-4.5 with "
+            "the 0.2 filter "
+            f"({_pair(_diff(record, w, base, 'p_wall_mean', '2-4.5'))}); wider filters "
+            "shrink the differences but not as fast (0.5: "
+            f"{_pair(_diff(record, w, base, 'p_wall_mean_0.5', '2-4.5'))}; 1: "
+            f"{_pair(_diff(record, w, base, 'p_wall_mean_1', '2-4.5'))}). isph_three_step's "
+            "wall pressure carries spikes of several rho0 g H after the impact at every "
+            f"resolution ({_pair(_diff(record, 'isph_three_step', base, 'p_wall_mean', '2-4.5'))}"
+            "), and its fronts converge at ratios 1.2-1.35 "
+            f"({_pair(_diff(record, 'isph_three_step', base, 'front_mass', '0-3'))} for the "
+            "mass front): its artificial viscosity also acts on wall pairs; the wall option "
+            "exists for wcsph only.",
+            "- **What the pressure ratio means.** The largest pressure difference sits at "
+            "the impact (T ~ 3.3-3.5), the arrival time of the pressure rise, and halves; "
+            "after it, the filtered values at a fixed T move with refinement at observed "
+            "orders 0.3-0.6 (Richardson table), so the plateau after the impact is not yet "
+            "in the asymptotic range.",
+            "- **Richardson.** Where the three values are monotone the observed orders of "
+            "the fronts are 0.05-1.2, mostly below 1 (tables below), so the extrapolated "
+            "fronts are shown, not trusted: these resolutions are not in the asymptotic "
+            "range.", ""]
 
 
 def write(args: argparse.Namespace) -> None:
@@ -320,7 +394,7 @@ def write(args: argparse.Namespace) -> None:
                        "runs": {n: {k: c.get(k) for k in ("status", "particles", "steps",
                                                           "wall_s", "message")}
                                 for n, c in cases.items()}})
-    lines[1:1] = summary(record)
+    lines[1:1] = summary(record) + findings(record)
     (OUT / "dam_break_convergence.md").write_text("\n".join(lines))
     (OUT / "dam_break_convergence.json").write_text(json.dumps(record, indent=1))
     print(f"wrote {OUT / 'dam_break_convergence.md'}")

@@ -83,7 +83,10 @@ def dam_breaks(tmp: Path, fractions: list[int]) -> list[str]:
               "simulations of this case do (the experiments include the gate's opening time "
               "and bed friction), and more so at finer resolution: the agreement at coarse "
               "resolution owes part of its quality to numerical dissipation (Monaghan alpha = "
-              "0.1 scales with h).", ""]
+              "0.1 scales with h). Where the differences come from and which statistics "
+              "converge (a mass-quantile front, the pressure on the downstream wall, the "
+              "artificial viscosity at walls): "
+              "[dam_break_convergence.md](dam_break_convergence.md).", ""]
     return lines
 
 

@@ -96,16 +96,20 @@ def statistics(ds: xr.Dataset, q: float = MASS_FRACTION, window: float = PRESSUR
 def successive_differences(runs: dict[int, tuple[np.ndarray, np.ndarray]],
                            window: tuple[float, float], step: float = 0.01) -> list[dict]:
     """For runs at L/n (``runs[n] = (T, f)``), the largest |f(L/n') - f(L/n)| between each
-    pair of successive resolutions n < n' over ``window`` in T, on a grid of ``step``:
-    ``{"pair": (n, n'), "max": ..., "at": T of the max, "mean": mean |difference|}``."""
+    pair of successive resolutions n < n' over ``window`` in T, on a grid of ``step``,
+    cut at the end of the shorter series of the pair (a run that stopped early):
+    ``{"pair": (n, n'), "max": ..., "at": T of the max, "mean": mean |difference|,
+    "until": the grid's last T}``."""
     ns = sorted(runs)
-    grid = np.arange(window[0], window[1] + 0.5 * step, step)
     out = []
     for a, b in zip(ns, ns[1:], strict=False):
+        end = min(window[1], float(runs[a][0][-1]), float(runs[b][0][-1]))
+        grid = np.arange(window[0], end + 0.5 * step, step)
+        grid = grid[grid <= end + 1e-12]
         d = np.abs(np.interp(grid, *runs[b]) - np.interp(grid, *runs[a]))
         k = int(np.nanargmax(d))
         out.append({"pair": (a, b), "max": float(d[k]), "at": float(grid[k]),
-                    "mean": float(np.nanmean(d))})
+                    "mean": float(np.nanmean(d)), "until": float(grid[-1])})
     return out
 
 
