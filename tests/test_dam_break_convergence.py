@@ -108,3 +108,39 @@ def test_wcsph_front_converges_to_the_impact(three_resolutions, key):
                                          ("p_wall_mean", (2.0, 4.5))])
 def test_isph_converges(three_resolutions, key, window):
     assert convergence(three_resolutions("isph_three_step"), key, window) >= TARGET
+
+
+NO_WALL_AV = {"scheme.artificial_viscosity_walls": False}
+
+
+def test_artificial_viscosity_at_walls_holds_the_front_back(examples, tmp_path):
+    """wcsph at L/24 to T = 2.5: without the fluid-wall pairs of the artificial viscosity
+    the front is ahead by 0.23 L at T = 2.5 (measured: Z = 3.266 against 3.039; the default's
+    L/96 front is at 3.194), the bed friction that term adds at a no-slip wall."""
+    end = 2.5 / math.sqrt(2 * 9.81 / L)
+    over = {"scene.dx": L / 24, "run.end_time": end, "run.output_interval": end,
+            "run.progress": False}
+    z = {}
+    for walls in (True, False):
+        ds = sphkit.run(examples / "dam_break.toml", output=tmp_path / f"w{walls}.nc",
+                        overrides={**over, "scheme.artificial_viscosity_walls": walls})
+        z[walls] = float(ds["front"].values[-1]) / L
+    print(f"\nZ(T = 2.5) at L/24: with the wall pairs {z[True]:.3f}, without {z[False]:.3f}")
+    assert z[False] - z[True] > 0.15
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("key", ["front", "front_mass"])
+def test_wcsph_front_converges_without_artificial_viscosity_at_walls(examples, tmp_path, key):
+    """Issue 13 target 2 for the wcsph front, with artificial_viscosity_walls = false, to
+    T = 3 (before the run-up, which overtops the tank wall at L/48 from T = 3.9): measured
+    (L/96 up to T = 2.89) 0.040 then 0.023 L (ratio 1.74) for the furthest particle, 0.020
+    then 0.0065 (3.0) for the mass quantile."""
+    end = 3.05 / math.sqrt(2 * 9.81 / L)
+    runs = {}
+    for n in (24, 48, 96):
+        over = {"scene.dx": L / n, "run.end_time": end, "run.output_interval": 0.01,
+                "run.probe_interval": 0.0025, "run.progress": False, **NO_WALL_AV}
+        runs[n] = db.statistics(sphkit.run(examples / "dam_break.toml", overrides=over,
+                                           output=tmp_path / f"nw{n}.nc"))
+    assert convergence(runs, key, (0.0, 3.0)) >= TARGET
