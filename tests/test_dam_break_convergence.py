@@ -133,9 +133,9 @@ def test_artificial_viscosity_at_walls_holds_the_front_back(examples, tmp_path):
 @pytest.mark.parametrize("key", ["front", "front_mass"])
 def test_wcsph_front_converges_without_artificial_viscosity_at_walls(examples, tmp_path, key):
     """Issue 13 target 2 for the wcsph front, with artificial_viscosity_walls = false, to
-    T = 3 (before the run-up, which overtops the tank wall at L/48 from T = 3.9): measured
-    (L/96 up to T = 2.89) 0.040 then 0.023 L (ratio 1.74) for the furthest particle, 0.020
-    then 0.0065 (3.0) for the mass quantile."""
+    T = 3 (before the run-up, which overtops the tank wall at L/48 and L/96 from T = 3.9):
+    measured 0.040 then 0.023 L (ratio 1.74) for the furthest particle, 0.020 then 0.0065
+    (3.04) for the mass quantile (docs/validation/dam_break_convergence.md)."""
     end = 3.05 / math.sqrt(2 * 9.81 / L)
     runs = {}
     for n in (24, 48, 96):

@@ -346,10 +346,15 @@ def findings(record: list[dict]) -> list[str]:
             f"{_diff(record, w, base, 'front_mass', '0-3')[0]['max']:.3f}; with L/96: "
             f"{_pair(_diff(record, w, no_wall, 'front', '0-3'))} and "
             f"{_pair(_diff(record, w, no_wall, 'front_mass', '0-3'))}. Without the wall "
-            "friction the run-up on the downstream wall climbs higher: at L/48 a particle "
-            "leaves over the top of the tank wall (y = 0.365 m > tank_height 0.353 m) at "
-            "t = 0.339 s (T = 3.92), which ends the run; the pressure window of such a run "
-            "ends there.",
+            "friction the run-up on the downstream wall climbs higher: at L/48 and L/96 a "
+            "particle leaves over the top of the tank wall (y = 0.365 and 0.370 m > "
+            "tank_height 0.353 m) at t = 0.339 and 0.346 s (T = 3.92, 4.01), which ends "
+            "the run; the pressure window of these runs ends there (the wall pressure, "
+            "0.2 filter, to T = 3.91: "
+            f"{_pair(_diff(record, w, no_wall, 'p_wall_mean', '2-4.5'))}). The example "
+            "keeps the default (wall pairs included): with the option its 0.4 s runs at "
+            "L/48 and L/96 stop there (a taller tank or an earlier end would be needed), "
+            "and the pages generated from it would all change.",
             "- **Wall pressure.** wcsph's filtered pressure converges over T = 2-4.5 with "
             "the 0.2 filter "
             f"({_pair(_diff(record, w, base, 'p_wall_mean', '2-4.5'))}); wider filters "
@@ -367,10 +372,27 @@ def findings(record: list[dict]) -> list[str]:
             "after it, the filtered values at a fixed T move with refinement at observed "
             "orders 0.3-0.6 (Richardson table), so the plateau after the impact is not yet "
             "in the asymptotic range.",
-            "- **Richardson.** Where the three values are monotone the observed orders of "
-            "the fronts are 0.05-1.2, mostly below 1 (tables below), so the extrapolated "
-            "fronts are shown, not trusted: these resolutions are not in the asymptotic "
-            "range.", ""]
+            "- **Richardson.** " + _orders(record, w, base, "example defaults") + " "
+            + _orders(record, w, no_wall, "without the wall pairs")
+            + " Where the orders are below 1 or scattered the extrapolated values are shown, "
+            "not trusted: those sequences are not in the asymptotic range.", ""]
+
+
+def _orders(record: list[dict], scheme: str, fixed: list[str], what: str) -> str:
+    """The observed orders of both fronts and the extrapolated mass front at T = 3."""
+    for g in record:
+        if g["scheme"] == scheme and g["set"] == fixed and not g["scaled"]:
+            parts = []
+            for key, name in (("front", "furthest particle"), ("front_mass", "mass front")):
+                o = [e["order"] for e in g["richardson"][key] if e["asymptotic"]]
+                if o:
+                    parts.append(f"{name} {min(o):.2f}-{max(o):.2f}")
+            at3 = [e for e in g["richardson"]["front_mass"] if e["T"] == 3.0
+                   and e["asymptotic"]]
+            tail = (f"; the mass front extrapolated to Z = {at3[0]['extrapolated']:.4f} at "
+                    f"T = 3 (L/96: {at3[0]['q'][-1]:.4f})") if at3 else ""
+            return (f"{scheme}, {what}: monotone orders " + ", ".join(parts) + tail + ".")
+    return ""
 
 
 def write(args: argparse.Namespace) -> None:
