@@ -14,7 +14,7 @@ MAX_DEPTH_RATIO = 5.0
 
 
 @functools.cache
-def adami_loop(kernel, no_slip, linear=False):
+def adami_loop(kernel, no_slip, linear=False, by_material=False):
     """Wall pressure and viscous velocity extrapolated from the fluid (Adami et al. 2012):
     p_w = (sum_f p_f W_wf + g . sum_f rho_f r_wf W_wf) / sum_f W_wf,
     v_w = 2 v_prescribed - sum_f v_f W_wf / sum_f W_wf (no-slip) or the average (free-slip),
@@ -30,6 +30,9 @@ def adami_loop(kernel, no_slip, linear=False):
     capped at MAX_DEPTH_RATIO. Adami's formula is the case d_w / d_c = 1.
 
     A wall also takes the material of its nearest fluid particle (for the equation of state).
+    ``by_material``: the sums run over the fluid particles of that material only, so a wall
+    next to air over water continues the air's pressure, not the water's hydrostatic
+    pressure extrapolated upwards (a pass more over the neighbours to find the material).
     """
     ops = kernel_ops(kernel)
     w = ops.w
@@ -52,9 +55,21 @@ def adami_loop(kernel, no_slip, linear=False):
             scy = 0.0
             wmax = 0.0
             mat = material[i]
+            if by_material:  # the nearest fluid particle's material first
+                d2min = math.inf
+                for k in range(start[i], start[i + 1]):
+                    j = index[k]
+                    if kind[j] != 0:
+                        continue
+                    dx = min_image(pos[i, 0] - pos[j, 0], px)
+                    dy = min_image(pos[i, 1] - pos[j, 1], py)
+                    if dx * dx + dy * dy < d2min:
+                        d2min = dx * dx + dy * dy
+                        mat = material[j]
+            own = mat
             for k in range(start[i], start[i + 1]):
                 j = index[k]
-                if kind[j] != 0:
+                if kind[j] != 0 or (by_material and material[j] != own):
                     continue
                 dx = min_image(pos[i, 0] - pos[j, 0], px)
                 dy = min_image(pos[i, 1] - pos[j, 1], py)

@@ -24,6 +24,12 @@ class DummyOptions(Options):
         "particle's depth (Morris et al. 1997), exact for a linear shear; the depth is the "
         "distance to the nearest fluid particle at the start minus dx / 2, so walls dry at "
         "the start keep shepard")
+    phases: Literal["mixed", "nearest"] = Field(
+        "mixed", description="which fluid a wall's pressure and velocity are extrapolated "
+        "from: mixed, every fluid neighbour (Adami et al. 2012); nearest, only those of the "
+        "material of the nearest fluid particle, for layers of several densities, where a "
+        "wall beside air over water would otherwise continue the water's hydrostatic "
+        "pressure into the air (docs/validation/two_fluids.md)")
 
 
 class DummyParticles(Boundary):
@@ -51,7 +57,8 @@ class DummyParticles(Boundary):
         if sim.needs.walls:  # what ``provides`` declares, allocated when there are walls
             sim.particles.add_field("vel_wall", (2,))
         linear = options.velocity == "linear" and options.slip == "no_slip"
-        self._loop = adami_loop(sim.kernel, options.slip == "no_slip", linear)
+        self._loop = adami_loop(sim.kernel, options.slip == "no_slip", linear,
+                                options.phases == "nearest")
         ps = sim.particles
         self._depth = self._initial_depth(sim) if linear else np.zeros(1)
         # prescribed velocity: vel, or vel + wall_velocity where a scene sets one

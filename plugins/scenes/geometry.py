@@ -9,6 +9,7 @@ from pydantic import Field, model_validator
 
 from sphkit.api.errors import ConfigError
 from sphkit.api.plugins import Block, Options, Scene, SceneContext, SceneSetup
+from sphkit.scenes.hydrostatic import column_hydrostatic
 from sphkit.scenes.lattice import (
     box_walls,
     distance_to_polygon,
@@ -76,6 +77,10 @@ class GeometryOptions(Options):
     walls: list[Wall] = Field(default_factory=list, description="solid walls")
     velocity_scale: float | None = Field(
         None, gt=0, description="velocity scale, m/s (default sqrt(2 g H) of the fluid height)")
+    initial_pressure: Literal["zero", "hydrostatic"] = Field(
+        "zero", description="pressure at the start: zero, or hydrostatic, the weight of the "
+        "fluid above each particle in its lattice column (p = g sum rho dy, with each "
+        "material's density: layers of several fluids start in balance)")
 
     @model_validator(mode="after")
     def _materials(self):
@@ -133,6 +138,13 @@ class Geometry(Scene):
             placed = np.concatenate([placed, pts])
             blocks.append(Block(pts, "fluid", f.material))
             fluid_all.append(pts)
+        g = max(abs(ctx.gravity[1]), 1e-12)
+        if options.initial_pressure == "hydrostatic":
+            rho = np.concatenate([np.full(len(b.pos), ctx.density(b.material)) for b in blocks])
+            p = column_hydrostatic(np.concatenate(fluid_all), rho, dx, abs(ctx.gravity[1]))
+            cut = np.cumsum([len(b.pos) for b in blocks])[:-1]
+            for b, pb in zip(blocks, np.split(p, cut), strict=True):
+                b.pressure = pb
         blocks.append(Block(walls, "wall"))
         allpts = np.concatenate([*fluid_all, walls])
         lo = allpts.min(axis=0) - 2 * dx
@@ -140,7 +152,6 @@ class Geometry(Scene):
         span = hi - lo
         fl = np.concatenate(fluid_all)
         height = float(fl[:, 1].max() - fl[:, 1].min()) if len(fl) else dx
-        g = max(abs(ctx.gravity[1]), 1e-12)
         return SceneSetup(
             blocks=blocks,
             domain=((lo[0] - span[0], hi[0] + span[0]), (lo[1] - span[1], hi[1] + 2 * span[1])),

@@ -11,7 +11,7 @@ import numpy as np
 from pydantic import Field, model_validator
 
 from sphkit.api.errors import ConfigError
-from sphkit.api.particles import FLUID
+from sphkit.api.particles import FLUID, WALL
 from sphkit.api.plugins import (
     WALL_CONTINUITY,
     WALL_EXTRAPOLATED,
@@ -28,10 +28,9 @@ from sphkit.sph.stability import (
     shear_viscosity,
     viscous_limit,
 )
-from sphkit.sph.terms import MomentumTerms
+from sphkit.sph.terms import MASS_FORMS, VOLUME_FORMS, WEIGHTED_FORMS, MomentumTerms
 from sphkit_plugins.schemes._isph_shift import shift_loop
 from sphkit_plugins.schemes._wcsph_loops import (
-    MOMENTUM_TERMS,
     force_loop,
     max_speed_and_acceleration,
     renormalisation_loop,
@@ -117,6 +116,19 @@ class WCSPHOptions(Options):
         "start balances gravity (with rest masses it misses by about 3 p / (rho0 c0^2) of "
         "grad p / rho, 1.5 % at the bottom of a tank at c0 = 10 sqrt(2 g H): "
         "docs/validation/wcsph.md); the transport velocity always uses density")
+    momentum_forms: Literal["mass", "volume", "weighted"] = Field(
+        "mass", description="pressure and viscous pair terms: mass, m_b (p_a / rho_a^2 + "
+        "p_b / rho_b^2) and the Shao-Lo form (one density); volume, V_b (p_a + p_b) / rho_a "
+        "and V_b (mu_a + mu_b) / rho_a (Colagrossi & Landrini 2003), for several densities, "
+        "since the mass forms give a spurious force across a density jump; weighted, the "
+        "density-weighted pair pressure and harmonic-mean viscosity of Adami, Hu & Adams "
+        "(2013), for large density ratios (air over water) (docs/validation/two_fluids.md)")
+    phase_sound_speed: Literal["equal", "equal_stiffness"] = Field(
+        "equal", description="sound speed of each material: equal, c0 for every one "
+        "(B = rho0 c0^2 / gamma per material, each at the Mach number of c0); "
+        "equal_stiffness, one Tait B for all, that of the densest material used, so a "
+        "lighter material's c = c0 sqrt(rho_max / rho0) (Colagrossi & Landrini 2003): the "
+        "time step follows the fastest")
     integrator: Literal["kdk", "symplectic"] = Field(
         "kdk", description="kdk: kick-drift-kick, one force evaluation per step; "
         "symplectic: two-stage position-Verlet with two evaluations per step")
@@ -181,9 +193,12 @@ class WCSPH(Scheme):
 
     @classmethod
     def body_terms(cls, options: WCSPHOptions, needs: Needs) -> MomentumTerms:
-        """The mass forms of the pressure and viscous terms (``MOMENTUM_TERMS``), which
-        the force loop inlines and whose reaction the body stage sums."""
-        return MOMENTUM_TERMS
+        """The pressure and viscous terms the force loop inlines and whose reaction the body
+        stage sums: the mass forms (``terms.MASS_FORMS``), the volume
+        forms (``terms.VOLUME_FORMS``) or the density-weighted ones
+        (``terms.WEIGHTED_FORMS``), by ``momentum_forms``."""
+        return {"mass": MASS_FORMS, "volume": VOLUME_FORMS,
+                "weighted": WEIGHTED_FORMS}[options.momentum_forms]
 
     @classmethod
     def requires(cls, options: WCSPHOptions, needs: Needs) -> tuple[Requirement, ...]:
@@ -209,6 +224,8 @@ class WCSPH(Scheme):
             extra = (*extra, "dvel", "acc_bg")
         if options.gradient_correction or options.viscous_normalisation:
             extra = (*extra, "kinv", "lnorm")
+        if options.momentum_forms != "mass" and needs.walls and needs.multi_material:
+            extra = (*extra, "vol_wall")  # each wall's lattice volume, m^2
         return ("acc", "drho", *extra)
 
     def __init__(self, options: WCSPHOptions, sim) -> None:
@@ -218,7 +235,12 @@ class WCSPH(Scheme):
         setup = sim.setup
         self.c0 = float(options.sound_speed or options.sound_speed_factor * setup.velocity_scale)
         self._check_sound_speed(sim)
-        self.B = sim.rho0 * self.c0**2 / options.gamma
+        #: sound speed of each material (m/s) and its Tait stiffness B (Pa)
+        self.c_material = self._material_sound_speeds(sim)
+        self.B = sim.rho0 * self.c_material**2 / options.gamma
+        #: the fastest sound speed of the materials in the scene, m/s: time step, speed bound
+        self.c_max = float(max(self.c_material[k] for k, m in enumerate(needs.materials)
+                               if m.used))
         boundary = type(sim.boundary)
         self.wall_continuity = WALL_CONTINUITY in boundary.capabilities
         # the wall velocity through the declared name, or the walls' own velocity
@@ -228,10 +250,16 @@ class WCSPH(Scheme):
         self._strain = self.runs(STRAIN_RATE)
         if self._strain:
             sim.viscosity.use_gradient(options.strain_rate_gradient)
+        #: walls whose mass follows their density (volume forms, extrapolated walls)
+        self._fixed_wall_volumes = (self._walls and options.momentum_forms != "mass"
+                                    and not self.wall_continuity and needs.multi_material)
         for name in self.fields(options, needs):
             shape = (2,) if name in ("acc", "vel_half", "pos_start", "vel_start", "dvel",
                                      "acc_bg") else (4,) if name == "kinv" else ()
             ps.add_field(name, shape)
+        if self._fixed_wall_volumes:  # a field, so that it follows the particles' reordering
+            walls = ps.indices(WALL)
+            ps.vol_wall[walls] = ps.m[walls] / ps.rho[walls]
         self._forces = force_loop(sim.kernel, needs.viscous, options.artificial_viscosity > 0,
                                   options.delta > 0, self.wall_continuity,
                                   self.body_terms(options, needs),
@@ -255,6 +283,16 @@ class WCSPH(Scheme):
         self.pb_transport = options.transport_velocity * float(np.max(sim.rho0)) * self.c0**2
         self.evaluations = 0
 
+    def _material_sound_speeds(self, sim) -> np.ndarray:
+        """c of each [[materials]] entry (m/s): c0 for all, or with ``phase_sound_speed =
+        'equal_stiffness'`` c0 sqrt(rho_max / rho0), rho_max the largest reference density
+        among the materials the scene uses, so that B = rho0 c^2 / gamma is one value."""
+        rho0 = np.asarray(sim.rho0, dtype=float)
+        if self.options.phase_sound_speed == "equal":
+            return np.full(len(rho0), self.c0)
+        used = [k for k, m in enumerate(sim.needs.materials) if m.used]
+        return self.c0 * np.sqrt(float(rho0[used].max()) / rho0)
+
     def _check_sound_speed(self, sim) -> None:
         """Refuse a sound speed at or below the fastest fluid particle at the start (Mach >=
         1: the first state check would call it a blow-up, since the bound is c0)."""
@@ -269,6 +307,17 @@ class WCSPH(Scheme):
                 f"{how} gives c0 = {self.c0:.4g} m/s, not above the fastest initial fluid "
                 f"speed {vmax:.4g} m/s (Mach >= 1); wcsph needs c0 of about 10x the flow's "
                 "speeds: raise scheme.sound_speed or scheme.sound_speed_factor")
+
+    def _keep_wall_volumes(self) -> None:
+        """With the volume forms and several materials: each wall particle keeps its lattice
+        volume V = m / rho (m^2). The boundary gives a wall the material of its nearest fluid
+        particle and the equation of state that material's density, while its mass was set
+        with the first material's density: next to air over water a wall's m / rho would be
+        1000 times its cell, and the volume forms weigh every neighbour by it."""
+        if self._fixed_wall_volumes:
+            ps = self.sim.particles
+            rows = ps.indices(WALL)
+            ps.m[rows] = ps.vol_wall[rows] * ps.rho[rows]
 
     # -- pieces ------------------------------------------------------------------------------
     def _eos(self) -> None:
@@ -289,6 +338,7 @@ class WCSPH(Scheme):
             if not self.wall_continuity:
                 tait_density_loop(ps.solids(), ps.rho, ps.p, ps.material, sim.rho0, self.B,
                                   self.options.gamma, self.options.background_pressure)
+                self._keep_wall_volumes()
             vwall = ps.fields[self._wall_velocity]
         if self._strain:
             self.ran(STRAIN_RATE)
@@ -360,12 +410,14 @@ class WCSPH(Scheme):
         o = self.options
         vmax, amax = max_speed_and_acceleration(ps.vel, ps.acc, ps.kind)
         nu = sim.viscosity.max_kinematic() if sim.viscosity is not None else 0.0
-        return finite({"acoustic CFL": acoustic_limit(o.cfl, h, self.c0, vmax),
+        return finite({"acoustic CFL": acoustic_limit(o.cfl, h, self.c_max, vmax),
                        "force": acceleration_limit(o.force_factor, h, amax),
                        "viscous": viscous_limit(o.viscous_factor, h, nu)})
 
     def sound_speed(self) -> float:
-        return self.c0
+        """The fastest material's sound speed (m/s): c0, or more with ``phase_sound_speed =
+        'equal_stiffness'``."""
+        return self.c_max
 
     def numerical_viscosity(self) -> float:
         """Monaghan's artificial viscosity as the kinematic viscosity it adds to a shear
@@ -379,8 +431,15 @@ class WCSPH(Scheme):
         else:
             how = (f"scheme.sound_speed_factor = {o.sound_speed_factor:g} x the scene's "
                    f"velocity scale {self.sim.setup.velocity_scale:.4g} m/s")
-        return [f"sound speed c0 = {self.c0:.4g} m/s from {how}; Tait B = rho0 c0^2 / "
-                f"gamma, gamma = {o.gamma:g}"]
+        notes = [f"sound speed c0 = {self.c0:.4g} m/s from {how}; Tait B = rho0 c0^2 / "
+                 f"gamma, gamma = {o.gamma:g}"]
+        if self.sim.needs.multi_material:
+            per = ", ".join(f"{m.name} {self.c_material[k]:.4g} m/s"
+                            for k, m in enumerate(self.sim.needs.materials) if m.used)
+            notes.append(f"sound speed per material (phase_sound_speed = "
+                         f"'{o.phase_sound_speed}'): {per}; pressure and viscous terms in "
+                         f"the {o.momentum_forms} forms (momentum_forms)")
+        return notes
 
     def plan_warnings(self) -> list[str]:
         """A sound speed derived from the scene's velocity scale (no scheme.sound_speed)

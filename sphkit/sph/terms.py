@@ -150,6 +150,43 @@ def pressure_volume(m_b, rho_a, rho_b, p_a, p_b):
 
 
 @register_jitable
+def pressure_weighted_q(m_b, rho_a, rho_b, q_a, q_b):
+    """:func:`pressure_weighted` from the per-particle factors q = p of
+    :func:`pressure_quotient_volume`: C = 2 V_b p~_ab / rho_a."""
+    return 2.0 * m_b / rho_b * (rho_b * q_a + rho_a * q_b) / ((rho_a + rho_b) * rho_a)
+
+
+@register_jitable
+def pressure_weighted(m_b, rho_a, rho_b, p_a, p_b):
+    """C = 2 V_b p~_ab / rho_a with the density-weighted pair pressure p~_ab = (rho_b p_a +
+    rho_a p_b) / (rho_a + rho_b), V_b = m_b / rho_b: the pressure gradient of the
+    multiphase formulation of Adami, Hu & Adams (2013), J. Comput. Phys. 241:292-307,
+    eq. (7), -(1/m_a) sum_b (V_a^2 + V_b^2) p~_ab grad_a W_ab, written for V_a = V_b (its
+    value on a lattice; m_a C_ab = m_b C_ba still holds, so momentum is conserved pairwise).
+    Across a large density jump p~_ab is the light particle's pressure, so the hydrostatic
+    gradient of the heavy phase, which the kernel would smear over the light particles
+    next to it (1000 times larger per unit mass in air over water), does not push them.
+    Equal to :func:`pressure_volume` for a uniform density."""
+    return pressure_weighted_q(m_b, rho_a, rho_b, pressure_quotient_volume(p_a, rho_a),
+                               pressure_quotient_volume(p_b, rho_b))
+
+
+@register_jitable
+def viscous_harmonic(m_b, rho_a, rho_b, mu_a, mu_b, rdw, r2, eta2):
+    """K = 2 V_b mu~_ab (r_ab . grad_a W_ab) / (rho_a (r_ab^2 + eta^2)) (1/s) with the
+    harmonic mean mu~_ab = 2 mu_a mu_b / (mu_a + mu_b) (Adami, Hu & Adams 2013, eq. 9; Hu &
+    Adams 2006), V_b = m_b / rho_b: the volume form of (21) with the viscosity of a pair
+    that keeps the shear stress continuous across an interface of two viscosities (the
+    arithmetic mean of :func:`viscous_volume` gives a light, thin fluid next to water
+    half the water's viscosity). Equal to :func:`viscous_volume` for one viscosity; 0 if
+    both viscosities are 0."""
+    s = mu_a + mu_b
+    if s <= 0.0:
+        return 0.0
+    return 4.0 * m_b / rho_b * mu_a * mu_b / s * rdw / ((r2 + eta2) * rho_a)
+
+
+@register_jitable
 def viscous_mass(m_b, rho_a, rho_b, mu_a, mu_b, rdw, r2, eta2):
     """K = 4 m_b (mu_a + mu_b) (r_ab . grad_a W_ab) / ((rho_a + rho_b)^2 (r_ab^2 + eta^2))
     (1/s): the viscous acceleration ((1/rho) div tau)_a = sum_b K u_ab of Morris et al.
@@ -298,6 +335,10 @@ MASS_FORMS = MomentumTerms(pressure_symmetric, viscous_mass, pressure_quotient_m
 #: the volume (V = m / rho) forms, for several densities
 VOLUME_FORMS = MomentumTerms(pressure_volume, viscous_volume, pressure_quotient_volume,
                              pressure_volume_q)
+#: the density-weighted pressure and harmonic-mean viscosity (Adami, Hu & Adams 2013), for
+#: density ratios where the volume forms push the light phase (air over water)
+WEIGHTED_FORMS = MomentumTerms(pressure_weighted, viscous_harmonic, pressure_quotient_volume,
+                               pressure_weighted_q)
 
 
 @functools.cache
