@@ -19,7 +19,7 @@ def column_hydrostatic(pos: np.ndarray, rho: np.ndarray, dx: float, g: float) ->
     n = len(pos)
     if n == 0:
         return np.zeros(0)
-    col = np.round(pos[:, 0] / dx).astype(np.int64)
+    col = np.round((pos[:, 0] - pos[:, 0].min()) / dx).astype(np.int64)  # whole numbers
     order = np.lexsort((-pos[:, 1], col))  # each column from its top down
     c, y, w = col[order], pos[order, 1], rho[order] * g * dx
     new = np.ones(n, dtype=bool)  # the top particle of a contiguous stack
