@@ -99,7 +99,7 @@ def test_zero_is_the_default_start():
 
 
 def test_weighted_pressure_reduces_to_volume_form_and_conserves_momentum():
-    m_a, m_b, rho_a, rho_b, p_a, p_b = 0.4, 0.39, 1000.0, 1003.0, 250.0, 310.0
+    m_b, rho_a, p_a, p_b = 0.39, 1000.0, 250.0, 310.0
     vol = terms.pressure_volume(m_b, rho_a, rho_a, p_a, p_b)
     assert terms.pressure_weighted(m_b, rho_a, rho_a, p_a, p_b) == pytest.approx(vol, rel=1e-14)
     # pairwise: m_a C_ab = m_b C_ba at equal volumes V_a = V_b (air 1.2, water 1000)
