@@ -82,6 +82,7 @@ nav:
       - Channel flows: validation/channel_flows.md
       - ISPH: validation/isph_validation.md
       - Submarine landslides: validation/landslide.md
+      - Two fluids at rest: validation/two_fluids.md
       - Lid-driven cavity: validation/lid_driven_cavity.md
   - Benchmarks: benchmarks.md
   - Writing plugins: plugins.md

@@ -22,8 +22,10 @@ from sphkit.sph import terms
 G = 9.81
 W, H1, H2, DX = 0.4, 0.2, 0.2, 0.02  # tank width, lower and upper layer depths, spacing (m)
 #: spurious speeds at rest must stay below this fraction of sqrt(g dx), the speed a particle
-#: gains falling one spacing; measured peaks 0.051 m/s (1.95:1) and 0.033 m/s (1:1.25) over 2 s,
-#: against 0.11 m/s here, while the mass forms reach 0.23 m/s by 0.2 s at 1.95:1
+#: gains falling one spacing; measured peaks over 2 s 0.013 and 0.015 m/s (1.95:1, 1:1.25;
+#: frames every 0.05 s, docs/validation/two_fluids.md), 0.051 and 0.033 m/s with frames every
+#: 0.2 s (the steps land on the frames),
+#: against 0.11 m/s here, while the mass forms reach 0.85 m/s by 0.4 s at 1.95:1
 SPEED_FRACTION = 0.25
 #: the settings of the runs below (docs/validation/two_fluids.md): volume forms, delta-SPH
 #: within each material, a little artificial viscosity, masses from the hydrostatic start
@@ -190,7 +192,7 @@ def test_mass_forms_do_not_keep_sand_under_water_at_rest(tmp_path):
                          ids=["sand_under_water", "water_under_oil"])
 def test_two_layers_stay_at_rest_for_two_seconds(rho_lower, rho_upper, tmp_path):
     """Target 5 at rest: 2 s, interface within dx/2 (measured 0.0006 m at 1.95:1, 0.0042 m
-    at 1:1.25), speeds below SPEED_FRACTION sqrt(g dx)."""
+    at 1:1.25; 0.0005 and 0.0038 m on the docs page), speeds below SPEED_FRACTION sqrt(g dx)."""
     ds = sphkit.run(two_layers(rho_lower, rho_upper, WCSPH, 2.0), output=tmp_path / "t.nc")
     drift, speed = interface_and_speed(ds)
     assert drift < 0.5 * DX

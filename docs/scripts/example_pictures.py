@@ -62,6 +62,7 @@ SETTINGS: dict[str, tuple[dict[str, object], str]] = {
                           "speed"),
     "couette": ({"scene.dx": 1.0e-4, "run.end_time": 2.0e-3, "run.output_interval": 5.0e-4},
                 "u"),
+    "two_fluids_sand_water": ({"run.end_time": 1.0, "run.output_interval": 0.25}, "p"),
     "taylor_green": ({"scene.dx": 0.05, "run.end_time": 0.5, "run.output_interval": 0.1},
                      "speed"),
 }

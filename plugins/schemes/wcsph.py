@@ -458,6 +458,7 @@ class WCSPH(Scheme):
                        "largest value found clean on every case of docs/stability.md (first "
                        "flagged from 0.555 to 0.65): expect density-error or energy health "
                        "warnings")
+        out += self._density_ratio_warnings()
         end = float(sim.config.run.end_time)
         L = float(sim.setup.length_scale)
         if self.options.sound_speed is not None or self.c0 * end >= L:
@@ -470,6 +471,28 @@ class WCSPH(Scheme):
                 f"longer than run.end_time = {end:g} s: the pressure cannot respond within "
                 f"the run and the blow-up bound is {self.c0:.3g} m/s; set scheme.sound_speed "
                 "(m/s) to about 10x the speeds the flow will reach"]
+
+    def _density_ratio_warnings(self) -> list[str]:
+        """Several densities with the mass forms (a spurious force at the interface: sand
+        under water moves within 0.4 s), and a ratio above 10, at which no option set of
+        docs/validation/two_fluids.md keeps a tank at rest (water under air: 0.75-0.84 s)."""
+        sim = self.sim
+        used = [k for k, m in enumerate(sim.needs.materials) if m.used]
+        if len(used) < 2:
+            return []
+        rho0 = np.asarray(sim.rho0, dtype=float)[used]
+        ratio = float(rho0.max() / rho0.min())
+        out = []
+        if self.options.momentum_forms == "mass" and ratio > 1.0:
+            out.append(f"materials of density ratio {ratio:.3g} with scheme.momentum_forms = "
+                       "'mass': the mass forms give a spurious force across a density jump "
+                       "(a layer of sand under water at rest moves within 0.4 s); set "
+                       "momentum_forms = 'volume' (docs/validation/two_fluids.md)")
+        if ratio > 10.0:
+            out.append(f"materials of density ratio {ratio:.3g}: wcsph has not been found "
+                       "stable above 10 (water under air at rest blew up at 0.75-0.84 s "
+                       "with momentum_forms = 'weighted', docs/validation/two_fluids.md)")
+        return out
 
     def step(self, dt: float) -> None:
         sim = self.sim
