@@ -6,7 +6,8 @@ volume forms for one density and conserve momentum pairwise; walls keep their vo
 with ``phases = 'nearest'``, continue the pressure of their own material; and wcsph with the
 volume forms keeps sand under water (1.95:1) and water under oil (1:1.25) at rest, interface
 within dx/2 and speeds below a quarter of sqrt(g dx), where the mass forms do not. Water under
-air (1000:1) is a strict xfail with the measured failure (docs/validation/two_fluids.md)."""
+air (1000:1) at rest is a strict xfail with the measured failure; the water column collapsing
+in air follows the single-phase front (slow; docs/validation/two_fluids.md)."""
 
 import numpy as np
 import pytest
@@ -201,8 +202,8 @@ def test_two_layers_stay_at_rest_for_two_seconds(rho_lower, rho_upper, tmp_path)
 
 @pytest.mark.slow
 @pytest.mark.xfail(strict=True, raises=sphkit.InstabilityError,
-                   reason="water under air (1000:1) with wcsph: blows up near 1 s with every "
-                   "option set tried (docs/validation/two_fluids.md)")
+                   reason="water under air (1000:1) at rest with wcsph: blows up at 0.75-0.84 s "
+                   "with the weighted forms (docs/validation/two_fluids.md)")
 def test_water_under_air_stays_at_rest(tmp_path):
     scheme = {**WCSPH, "momentum_forms": "weighted"}
     ds = sphkit.run(two_layers(1000.0, 1.2, scheme, 2.0, closed=True, mu_upper=1.8e-5),
@@ -210,3 +211,20 @@ def test_water_under_air_stays_at_rest(tmp_path):
     drift, speed = interface_and_speed(ds)
     assert drift < 0.5 * DX
     assert speed < SPEED_FRACTION * np.sqrt(G * DX)
+
+
+@pytest.mark.slow
+def test_water_column_collapsing_in_air_follows_the_single_phase_front():
+    """Target 5, the collapse: the dam-break column at L/10 to T = 6, alone and in air
+    (weighted forms, docs/scripts/two_fluids.py's configs): both complete and the fronts
+    differ by less than 5 % while the single-phase front is short of the far wall."""
+    import runpy
+    from pathlib import Path
+
+    script = Path(__file__).resolve().parents[1] / "docs" / "scripts" / "two_fluids.py"
+    mod = runpy.run_path(str(script), run_name="check")
+    single, air = mod["collapse_front"](False), mod["collapse_front"](True)
+    assert single[0][-1] == pytest.approx(6.0, rel=1e-6)
+    assert air[0][-1] == pytest.approx(6.0, rel=1e-6)
+    diff, _ = mod["front_difference"](single, air)
+    assert diff < 0.05

@@ -70,6 +70,52 @@ def config(rho_lower, rho_upper, mu_upper, closed, scheme, end):
     })
 
 
+#: the dam break of examples/dam_break.toml (Koshizuka & Oka column L x 2L in a 4L tank) at
+#: L/10, closed by a lid; in air, the rest of the tank is filled with air (1.2 kg/m^3)
+L, HC, TL, TH = 0.146, 0.292, 0.584, 0.3504
+
+
+def collapse_config(air):
+    dx = L / 10
+    fluids = [{"shape": "rectangle", "x0": 0, "y0": 0, "x1": L, "y1": HC, "material": "water"}]
+    if air:  # listed after the column, it fills only the cells the column leaves
+        fluids.append({"shape": "rectangle", "x0": 0, "y0": 0, "x1": TL, "y1": TH,
+                       "material": "air"})
+    return validate_config({
+        "run": {"end_time": 6 * (HC / G) ** 0.5, "output_interval": 0.01, "progress": False},
+        "scene": {"name": "geometry", "dx": dx, "initial_pressure": "hydrostatic",
+                  "velocity_scale": (2 * G * HC) ** 0.5, "fluids": fluids,
+                  "walls": [{"shape": "box", "x0": 0, "y0": 0, "x1": TL, "y1": TH,
+                             "sides": ["left", "bottom", "right", "top"]}]},
+        "scheme": {"name": "wcsph", "momentum_forms": "weighted", "initial_mass": "density",
+                   "artificial_viscosity": 0.1, "delta": 0.1},
+        "kernel": {"name": "wendland_c2", "h_over_dx": 1.3},
+        "boundary": {"name": "dummy_particles", "phases": "nearest"},
+        "materials": [
+            {"name": "water", "density": 1000.0, "rheology": {"model": "newtonian", "mu": 1e-3}},
+            {"name": "air", "density": 1.2, "rheology": {"model": "newtonian", "mu": 1.8e-5}}],
+    })
+
+
+def collapse_front(air):
+    """(T = t sqrt(g / H), front / L) of the water of the collapse, single-phase or in air."""
+    ds = sphkit.run(collapse_config(air), output=Path(tempfile.mkdtemp()) / "collapse.nc")
+    water = (ds.kind.values == "fluid") & (ds.material.values == "water")
+    front = ds.x.values[:, water].max(axis=1) + L / 20
+    return (ds.time.values * (G / HC) ** 0.5).tolist(), (front / L).tolist()
+
+
+def front_difference(single, air):
+    """Largest |front in air / single-phase front - 1| while the single-phase front is
+    short of the far wall (front < 3.9 L), and the T where it is."""
+    t, fs = np.array(single[0]), np.array(single[1])
+    fa = np.interp(t, air[0], air[1])
+    before = fs < 3.9
+    rel = np.abs(fa[before] / fs[before] - 1.0)
+    k = int(np.argmax(rel))
+    return float(rel[k]), float(t[before][k])
+
+
 def run_case(case, end):
     label, lo, hi, mu, closed, scheme = case
     out = Path(tempfile.mkdtemp()) / "two_fluids.nc"
@@ -89,6 +135,7 @@ def run_case(case, end):
 
 def figure(results, path):
     fig, (a, b) = plt.subplots(1, 2, figsize=(10, 3.8))
+    results = [r for r in results if "label" in r]
     for r in results:
         if r["blew_up"] is not None:
             continue
@@ -104,7 +151,37 @@ def figure(results, path):
     fig.savefig(path, dpi=110)
 
 
+def collapse_section(c):
+    if c is None:
+        return ""
+    d, t = front_difference(c["single"], c["air"])
+    fig, ax = plt.subplots(figsize=(5, 3.4))
+    ax.plot(*c["single"], label="single phase")
+    ax.plot(*c["air"], "--", label="in air (1000:1)")
+    ax.set(xlabel="T = t sqrt(g / H)", ylabel="front / L", title="water column, L/10")
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(OUT / "two_fluids_collapse.png", dpi=110)
+    return f"""
+## A water column collapsing in air
+
+The column of `examples/dam_break.toml` (L = {L} m, H = 2L, tank 4L, a lid at
+{TH} m) at L/10, wcsph with the weighted forms, alpha = 0.1, delta = 0.1, Wendland C2 at
+h = 1.3 dx, to T = t sqrt(g / H) = 6: once alone (air-free, the lid changes nothing before
+the surge reaches it) and once with the rest of the tank filled with air. Both complete;
+the largest difference of the fronts while the single-phase front is short of the far wall
+is {100 * d:.2f} % (at T = {t:.2f}), within the target's 5 %.
+
+![Front of the column in air and alone](two_fluids_collapse.png)
+
+This is the coarse resolution only: the air at rest next to still water (above) is the
+harder case for this scheme, and finer collapses were not run.
+"""
+
+
 def page(results, end):
+    collapse = next((r for r in results if "collapse" in r), None)
+    results = [r for r in results if "label" in r]
     rows = []
     for r in results:
         if r["blew_up"] is not None:
@@ -162,6 +239,7 @@ largest speed by 0.25 sqrt(g dx) = {0.25 * np.sqrt(G * DX):.3f} m/s.
   sound speed is sqrt(1000) c0. Not used above: at 1000:1 it blew up at t = 0.014 s, and it
   divides the time step by 32.
 
+{collapse_section(collapse["collapse"] if collapse else None)}
 ## Not met
 
 Water under air (1000:1) does not stay at rest with wcsph here: with the weighted forms the
@@ -171,21 +249,34 @@ limit), then water particles near the interface are thrown into the air; a backg
 pressure of 100 Pa with alpha = 0.1 delays it to about 1 s. Without delta-SPH it fails at
 0.15 s, and there the growth is plain: the largest speed doubles about every 0.013 s from
 t = 0.01 s, at the interface in the middle of the tank, where the water's top rows go into
-tension (-3.6 kPa by 0.05 s). The column collapsing in air was therefore not run
-against the single-phase dam break. What is left to try is the rest of Grenier et al. (2009):
-an interface term and a background pressure in the air's equation of state only, and a
-Shepard-filtered or number-density continuity for the light phase.
+tension (-3.6 kPa by 0.05 s). The collapse above runs at alpha = 0.1 and a coarser h / dx,
+and for about 1 s; the tank at rest is the test it fails. What is left to try is the rest of
+Grenier et al. (2009): an interface term and a background pressure in the air's equation of
+state only, and a Shepard-filtered or number-density continuity for the light phase.
 """
 
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--end", type=float, default=2.0, help="run length, s (2: the page)")
+    ap.add_argument("--collapse", action="store_true",
+                    help="run only the column collapse and add it to two_fluids.json")
     ap.add_argument("--page-only", action="store_true",
                     help="write the page and the figure from two_fluids.json, no runs")
     args = ap.parse_args()
     if args.page_only:
         results = json.loads((OUT / "two_fluids.json").read_text())
+        figure(results, OUT / "two_fluids.png")
+        (OUT / "two_fluids.md").write_text(page(results, 2.0))
+        return
+    if args.collapse:
+        results = [r for r in json.loads((OUT / "two_fluids.json").read_text())
+                   if "label" in r]
+        c = {"single": collapse_front(False), "air": collapse_front(True)}
+        d, t = front_difference(c["single"], c["air"])
+        print(f"front difference {d:.4f} at T = {t:.2f}")
+        results.append({"collapse": c})
+        (OUT / "two_fluids.json").write_text(json.dumps(results, indent=1))
         figure(results, OUT / "two_fluids.png")
         (OUT / "two_fluids.md").write_text(page(results, 2.0))
         return

@@ -475,7 +475,8 @@ class WCSPH(Scheme):
     def _density_ratio_warnings(self) -> list[str]:
         """Several densities with the mass forms (a spurious force at the interface: sand
         under water moves within 0.4 s), and a ratio above 10, at which no option set of
-        docs/validation/two_fluids.md keeps a tank at rest (water under air: 0.75-0.84 s)."""
+        docs/validation/two_fluids.md keeps a tank at rest (water under air: 0.75-0.84 s).
+        Warnings, not errors: the landslides run sand under water with the mass forms."""
         sim = self.sim
         used = [k for k, m in enumerate(sim.needs.materials) if m.used]
         if len(used) < 2:
@@ -489,9 +490,10 @@ class WCSPH(Scheme):
                        "(a layer of sand under water at rest moves within 0.4 s); set "
                        "momentum_forms = 'volume' (docs/validation/two_fluids.md)")
         if ratio > 10.0:
-            out.append(f"materials of density ratio {ratio:.3g}: wcsph has not been found "
-                       "stable above 10 (water under air at rest blew up at 0.75-0.84 s "
-                       "with momentum_forms = 'weighted', docs/validation/two_fluids.md)")
+            out.append(f"materials of density ratio {ratio:.3g}: wcsph has not kept such "
+                       "layers at rest (water under air blew up at 0.75-0.84 s with "
+                       "momentum_forms = 'weighted'; a water column collapsing in air ran, "
+                       "docs/validation/two_fluids.md)")
         return out
 
     def step(self, dt: float) -> None:
