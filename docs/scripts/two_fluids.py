@@ -175,7 +175,10 @@ is {100 * d:.2f} % (at T = {t:.2f}), within the target's 5 %.
 ![Front of the column in air and alone](two_fluids_collapse.png)
 
 This is the coarse resolution only: the air at rest next to still water (above) is the
-harder case for this scheme, and finer collapses were not run.
+harder case for this scheme, and finer collapses were not run. The run's health check flags
+the air: its density error passes the 5 % bound from t = 0.29 s, worst 12 % at t = 0.65 s
+(the air is compressed at the common c0; `phase_sound_speed = "equal_stiffness"` would stiffen
+it at 32 times the steps), so the air's own flow is not to be trusted at this setting.
 """
 
 
