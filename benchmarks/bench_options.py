@@ -54,6 +54,9 @@ CASES: dict[str, dict] = {
             "gradient_correction": {"scheme.gradient_correction": True},
             "viscous_normalisation": {"scheme.viscous_normalisation": True},
             "initial_mass = density": {"scheme.initial_mass": "density"},
+            "artificial_viscosity_walls = false": {"scheme.artificial_viscosity_walls": False},
+            "momentum_forms = volume": {"scheme.momentum_forms": "volume"},
+            "momentum_forms = weighted": {"scheme.momentum_forms": "weighted"},
         },
     },
     "wcsph-taylor-green": {
