@@ -86,6 +86,7 @@ nav:
       - Two fluids at rest: validation/two_fluids.md
       - Lid-driven cavity: validation/lid_driven_cavity.md
   - Benchmarks: benchmarks.md
+  - What the corrections cost: option_costs.md
   - Writing plugins: plugins.md
   - API reference:
       - api/index.md

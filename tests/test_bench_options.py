@@ -65,3 +65,22 @@ def test_a_variant_with_every_round_disturbed_is_marked_loaded_not_dropped():
     assert s["ratio"] == pytest.approx(0.7)
     assert "loaded machine" in "\n".join(bench_options.table("case", {
         "about": "a", "example": "e", **result}))
+
+
+def test_the_page_shows_a_case_measured_again_from_the_later_file_only(tmp_path):
+    def result_file(name, rate):
+        runs = {"baseline": [run(1, 100.0)], "option": [run(1, rate)]}
+        data = {"cases": ["case"], "rounds": 1, "max_other_cores": 0.05, "date": "d",
+                "commit": name, "machine": {"cpu": "cpu", "cores": 2}, "threads": 2,
+                "largest_other_cores": 0.0,
+                "results": {"case": {"about": "a", "example": "e", "runs": runs}}}
+        path = tmp_path / f"{name}.json"
+        path.write_text(__import__("json").dumps(data))
+        return str(path)
+
+    first, second = result_file("first", 50.0), result_file("second", 80.0)
+    out = tmp_path / "page.md"
+    bench_options.page([first, second], out)
+    text = out.read_text()
+    assert "| option | 80 | 10 | 0.800" in text and "0.500" not in text
+    assert "Measured again below: case." in text
