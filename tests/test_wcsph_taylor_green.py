@@ -152,6 +152,33 @@ def test_decay_error_shrinks_from_l25_to_l50(examples, tmp_path):
     assert err[50] < 0.015
 
 
+def test_density_diffusion_holds_the_re_1000_vortex(examples, tmp_path):
+    """At Re 1000 (L/25, c0 = 20 U) the continuity density's particle-scale noise grows
+    without bound: its spread is 6e-4 at the start, 1.9e-3 at t = 3 s and 1.05e-2 at 6 s, the
+    mean density climbs with it (+3.6 % at 6 s) and the run blows up at t = 9.4 s, with or
+    without the gradient correction and the shifting velocity (measured, docs/schemes/wcsph.md);
+    the physical viscosity damps it at Re 100. delta-SPH density diffusion, delta = 0.02,
+    holds it: at 6 s the spread is 2.7e-4 and the mean within 0.02 % of rho0, and the energy
+    error so far is 0.98 % (bounded here at 2 %, half the Re 100 error at this resolution:
+    this test is about stability; the accuracy is the convergence page's)."""
+    end = 6.0 / decay_time(1000.0)  # in decay times, t = 6 s
+    runs = {}
+    for d in (0.0, 0.02):
+        (tmp_path / f"delta{d}").mkdir()
+        runs[d] = run_tg(examples, tmp_path / f"delta{d}", 25, 1000.0, decays=end,
+                         **{"scheme.delta": d})
+    stats = {}
+    for d, ds in runs.items():
+        fluid = ds.kind.values == 0 if ds.kind.dtype.kind in "iu" else ds.kind.values == "fluid"
+        rho = ds.rho.isel(time=-1).values[fluid]
+        stats[d] = (float(rho.std()), float(rho.mean()) - 1.0, energy_error(ds, 1000.0))
+    print(f"\nRe 1000 L/25 to 6 s (spread, mean drift, energy error): {stats}")
+    spread0, drift0, _ = stats[0.0]
+    spread, drift, err = stats[0.02]
+    assert spread0 > 5e-3 and drift0 > 0.01  # the instability, without diffusion
+    assert spread < 6.25e-4 and abs(drift) < 1e-3 and err < 0.02
+
+
 @pytest.mark.slow
 def test_issue_13_target_1_at_re_100(examples, tmp_path):
     """The target at Re 100 (c0 = 20 U): the energy error over two decay times falls at an
