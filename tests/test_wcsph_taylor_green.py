@@ -199,11 +199,14 @@ def test_issue_13_target_1_at_re_100(examples, tmp_path):
 @pytest.mark.slow
 @pytest.mark.xfail(strict=True, reason=(
     "issue 13 target 1 not reached by wcsph at Re 1000 (docs/validation/taylor_green.md): "
-    "at c0 = 20 U the L/25 and L/50 runs go unstable at t = 9.2 s and 7.7 s of 12.7 s (a "
-    "particle above the bound c0); at 10 U 2.23 % and 0.98 %, order 1.19"))
+    "with delta-SPH 0.02 (without it the runs go unstable, test_density_diffusion_holds_the_"
+    "re_1000_vortex) the errors are 1.18 %, 0.764 %, 0.471 % at L/25, L/50, L/100, orders "
+    "0.63 and 0.70, the error changing sign between successive resolutions"))
 def test_issue_13_target_1_at_re_1000(examples, tmp_path):
-    """The target at Re 1000: order >= 1.5 over L/25, L/50, L/100, <= 0.5 % at L/100."""
-    err = [energy_error(run_tg(examples, tmp_path, n, 1000.0), 1000.0) for n in (25, 50, 100)]
+    """The target at Re 1000 with the page's delta = 0.02: order >= 1.5 over L/25, L/50,
+    L/100, <= 0.5 % at L/100."""
+    err = [energy_error(run_tg(examples, tmp_path, n, 1000.0, **{"scheme.delta": 0.02}),
+                        1000.0) for n in (25, 50, 100)]
     orders = [math.log2(a / b) for a, b in zip(err[:-1], err[1:], strict=True)]
     print(f"\nRe 1000: errors {err}, orders {orders}")
     assert min(orders) >= 1.5
