@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 import sphkit
-from sphkit.api.particles import WALL
+from sphkit.api.particles import FLUID, WALL
 from sphkit.engine.assembly import assemble, build_scene
 from sphkit.engine.config import validate_config
 from sphkit.scenes.hydrostatic import column_hydrostatic
@@ -153,16 +153,21 @@ def test_walls_keep_their_lattice_volume_across_steps_and_reorderings():
 
 
 def test_nearest_phase_walls_continue_the_airs_pressure():
-    """The side walls beside the first air row: with phases = 'nearest' their pressure is the
-    air's (a few Pa); with 'mixed' Adami's extrapolation carries the water's hydrostatic
-    gradient up into them (-19 to -23 Pa measured)."""
+    """The side walls beside the first air row that have fluid within the kernel's support
+    (the outermost layer has none and keeps p = 0): with phases = 'nearest' their pressure
+    is the air's (a few Pa); with 'mixed' Adami's extrapolation carries the water's
+    hydrostatic gradient up into them (-19 to -23 Pa measured)."""
     out = {}
     for phases in ("nearest", "mixed"):
         sim = _air_over_water(phases)
         ps = sim.particles
         w = ps.indices(WALL)
+        fluid = ps.pos[ps.indices(FLUID)]
+        reach = sim.kops.support * sim.h
         row = w[(np.abs(ps.pos[w, 1] - (H1 + DX / 2)) < 1e-9) & (ps.pos[w, 0] < 0)]
-        out[phases] = ps.p[row]
+        wet = [i for i in row if np.min(np.hypot(*(fluid - ps.pos[i]).T)) < reach]
+        assert len(wet) == 2  # of the three layers
+        out[phases] = ps.p[wet]
     assert np.all(np.abs(out["nearest"]) < 1.2 * G * H2 + 1.0)
     assert np.all(out["mixed"] < -10.0)
 
